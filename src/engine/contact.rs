@@ -1,0 +1,442 @@
+//! Hertzian contact forces and local stiffness with the outer-race defect: MODEL.md E7–E11
+//! (in the nondimensional form E12) and E19.
+//!
+//! Two evaluators share one ball law:
+//! - [`Grid`] evaluates at the `N` AFT samples of one period. A sample stands for the interval
+//!   `[s_n − h/2, s_n + h/2)`; where a ball enters or leaves the defect inside that interval the
+//!   sample's force is split by the exact fraction of the interval the ball spends in the pit
+//!   (MODEL.md §3), so the defect's impulse is integrated exactly instead of point-sampled.
+//! - [`PointForce`] evaluates at any time for the integrator, with the set of balls inside the
+//!   defect fixed per integration segment; [`defect_edges`] gives the segment boundaries.
+
+use super::model::{NdDefect, Nondim};
+use std::collections::HashMap;
+use std::f64::consts::PI;
+use std::sync::{Arc, Mutex, OnceLock};
+
+const TAU: f64 = 2.0 * PI;
+
+/// One ball's force `max(d,0)^{3/2}` and stiffness `1.5·max(d,0)^{1/2}` (E9, E19).
+#[inline(always)]
+pub fn ball(d: f64) -> (f64, f64) {
+    if d > 0.0 {
+        let r = d.sqrt();
+        (d * r, 1.5 * r)
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// cos/sin of every ball angle at every AFT sample, `θ_j(s_n) = 2π(j−1)/Nb + s_n/Nb` with
+/// `s_n = 2πn/N` (E7 in the variable `s = Ωt`). Row-major by sample.
+#[derive(Debug)]
+pub struct Trig {
+    /// Samples per period.
+    pub n: usize,
+    /// Balls.
+    pub nb: usize,
+    /// `cos θ_j(s_n)` at `n·nb + j`.
+    pub cos: Vec<f64>,
+    /// `sin θ_j(s_n)` at `n·nb + j`.
+    pub sin: Vec<f64>,
+}
+
+impl Trig {
+    fn build(nb: usize, n: usize) -> Trig {
+        // θ_j(s_n) = 2π((j)·N + n)/(N·Nb): one table of the N·Nb-th roots of unity.
+        let total = n * nb;
+        let mut cos = vec![0.0; total];
+        let mut sin = vec![0.0; total];
+        for s in 0..n {
+            for j in 0..nb {
+                let m = j * n + s;
+                let a = TAU * (m as f64) / (total as f64);
+                let (sn, cs) = a.sin_cos();
+                cos[s * nb + j] = cs;
+                sin[s * nb + j] = sn;
+            }
+        }
+        Trig { n, nb, cos, sin }
+    }
+
+    /// The shared table for `nb` balls and `n` samples (built once per process and size; the
+    /// tables are pure functions of the two integers, like an FFT plan).
+    pub fn shared(nb: usize, n: usize) -> Arc<Trig> {
+        type Tables = Mutex<HashMap<(usize, usize), Arc<Trig>>>;
+        static CACHE: OnceLock<Tables> = OnceLock::new();
+        let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+        let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
+        if map.len() > 64 {
+            map.clear();
+        }
+        map.entry((nb, n))
+            .or_insert_with(|| Arc::new(Trig::build(nb, n)))
+            .clone()
+    }
+}
+
+/// The s-intervals (unwrapped, ball `j`'s own time line) during which ball `j` is inside the
+/// defect, for the two candidate passes that can touch `[lo, lo + 2π)`.
+fn defect_intervals(nb: usize, j: usize, def: &NdDefect) -> [(f64, f64); 3] {
+    let nbf = nb as f64;
+    let theta0 = TAU * j as f64 / nbf;
+    // Ball j's angle θ = θ0 + s/Nb reaches φ − Δθ/2 at s = a (+ 2π·Nb·m).
+    let a = nbf * (def.center - 0.5 * def.span - theta0).rem_euclid(TAU);
+    let len = nbf * def.span;
+    let per = TAU * nbf;
+    [
+        (a - per, a - per + len),
+        (a, a + len),
+        (a + per, a + per + len),
+    ]
+}
+
+/// The AFT samples a defect pass touches, with the covered fraction of each sample's interval.
+#[derive(Debug, Clone, Default)]
+pub struct Coverage {
+    /// `(sample, ball, fraction in (0, 1])`.
+    pub entries: Vec<(usize, usize, f64)>,
+}
+
+impl Coverage {
+    /// Exact fractional coverage of the sample intervals `[s_n − h/2, s_n + h/2)`, `h = 2π/N`.
+    pub fn new(nb: usize, n: usize, def: &NdDefect) -> Coverage {
+        let h = TAU / n as f64;
+        let lo = -0.5 * h;
+        let hi = TAU - 0.5 * h;
+        let mut entries = Vec::new();
+        for j in 0..nb {
+            for (p, q) in defect_intervals(nb, j, def) {
+                let (p, q) = (p.max(lo), q.min(hi));
+                if q <= p {
+                    continue;
+                }
+                let first = ((p - lo) / h).floor() as usize;
+                let last = (((q - lo) / h).ceil() as usize).min(n);
+                for s in first..last {
+                    let w0 = lo + s as f64 * h;
+                    let overlap = (q.min(w0 + h) - p.max(w0)).max(0.0) / h;
+                    if overlap > 0.0 {
+                        entries.push((s, j, overlap.min(1.0)));
+                    }
+                }
+            }
+        }
+        Coverage { entries }
+    }
+}
+
+/// Forces and stiffness at the AFT samples.
+#[derive(Debug, Clone)]
+pub struct Grid {
+    /// The trigonometric table.
+    pub trig: Arc<Trig>,
+    /// The defect's coverage (empty when healthy).
+    pub coverage: Coverage,
+    kappa: f64,
+    gap: f64,
+    depth: f64,
+}
+
+/// Per-sample outputs of [`Grid::eval`]; stiffness arrays are only filled when requested.
+#[derive(Debug, Clone, Default)]
+pub struct Samples {
+    /// `κ Σ Q_j cos θ_j` (the X force of E12).
+    pub fx: Vec<f64>,
+    /// `κ Σ Q_j sin θ_j`.
+    pub fy: Vec<f64>,
+    /// `∂f_x/∂X` (E19, nondimensional, without `k̄`).
+    pub kxx: Vec<f64>,
+    /// `∂f_x/∂Y = ∂f_y/∂X`.
+    pub kxy: Vec<f64>,
+    /// `∂f_y/∂Y`.
+    pub kyy: Vec<f64>,
+}
+
+impl Samples {
+    /// Buffers for `n` samples.
+    pub fn new(n: usize) -> Samples {
+        Samples {
+            fx: vec![0.0; n],
+            fy: vec![0.0; n],
+            kxx: vec![0.0; n],
+            kxy: vec![0.0; n],
+            kyy: vec![0.0; n],
+        }
+    }
+}
+
+impl Grid {
+    /// The evaluator for `nd` on `n` samples.
+    pub fn new(nd: &Nondim, n: usize) -> Grid {
+        let trig = Trig::shared(nd.balls, n);
+        let coverage = nd
+            .defect
+            .map(|d| Coverage::new(nd.balls, n, &d))
+            .unwrap_or_default();
+        Grid {
+            trig,
+            coverage,
+            kappa: nd.kappa,
+            gap: nd.gap,
+            depth: nd.defect.map_or(0.0, |d| d.depth),
+        }
+    }
+
+    /// Forces (and with `stiffness`, the local stiffness) at each sample of `(x, y)`.
+    pub fn eval(&self, x: &[f64], y: &[f64], out: &mut Samples, stiffness: bool) {
+        let t = &*self.trig;
+        let nb = t.nb;
+        for s in 0..t.n {
+            let (xs, ys) = (x[s], y[s]);
+            let cs = &t.cos[s * nb..(s + 1) * nb];
+            let sn = &t.sin[s * nb..(s + 1) * nb];
+            let (mut fx, mut fy, mut kxx, mut kxy, mut kyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for j in 0..nb {
+                let (c, si) = (cs[j], sn[j]);
+                let d = xs * c + ys * si - self.gap;
+                if d > 0.0 {
+                    let r = d.sqrt();
+                    let q = d * r;
+                    fx += q * c;
+                    fy += q * si;
+                    if stiffness {
+                        let k = 1.5 * r;
+                        kxx += k * c * c;
+                        kxy += k * c * si;
+                        kyy += k * si * si;
+                    }
+                }
+            }
+            out.fx[s] = fx;
+            out.fy[s] = fy;
+            if stiffness {
+                out.kxx[s] = kxx;
+                out.kxy[s] = kxy;
+                out.kyy[s] = kyy;
+            }
+        }
+        // The defect: replace the fraction f of the sample by the ball with its deflection
+        // reduced by the depth (E11).
+        for &(s, j, f) in &self.coverage.entries {
+            let idx = s * nb + j;
+            let (c, si) = (t.cos[idx], t.sin[idx]);
+            let d = x[s] * c + y[s] * si - self.gap;
+            let (q1, k1) = ball(d);
+            let (q2, k2) = ball(d - self.depth);
+            let dq = f * (q2 - q1);
+            out.fx[s] += dq * c;
+            out.fy[s] += dq * si;
+            if stiffness {
+                let dk = f * (k2 - k1);
+                out.kxx[s] += dk * c * c;
+                out.kxy[s] += dk * c * si;
+                out.kyy[s] += dk * si * si;
+            }
+        }
+        let k = self.kappa;
+        for v in out.fx.iter_mut().chain(out.fy.iter_mut()) {
+            *v *= k;
+        }
+        if stiffness {
+            for v in out
+                .kxx
+                .iter_mut()
+                .chain(out.kxy.iter_mut())
+                .chain(out.kyy.iter_mut())
+            {
+                *v *= k;
+            }
+        }
+    }
+}
+
+/// The contact force at an arbitrary time, for the time integrator.
+#[derive(Debug, Clone)]
+pub struct PointForce {
+    nb: usize,
+    kappa: f64,
+    gap: f64,
+    depth: f64,
+    cos0: Vec<f64>,
+    sin0: Vec<f64>,
+}
+
+/// Force and stiffness at one instant.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PointOut {
+    /// X force.
+    pub fx: f64,
+    /// Y force.
+    pub fy: f64,
+    /// ∂fx/∂X.
+    pub kxx: f64,
+    /// ∂fx/∂Y.
+    pub kxy: f64,
+    /// ∂fy/∂Y.
+    pub kyy: f64,
+}
+
+impl PointForce {
+    /// The evaluator for `nd`.
+    pub fn new(nd: &Nondim) -> PointForce {
+        let nb = nd.balls;
+        let (sin0, cos0): (Vec<f64>, Vec<f64>) = (0..nb)
+            .map(|j| (TAU * j as f64 / nb as f64).sin_cos())
+            .unzip();
+        PointForce {
+            nb,
+            kappa: nd.kappa,
+            gap: nd.gap,
+            depth: nd.defect.map_or(0.0, |d| d.depth),
+            cos0,
+            sin0,
+        }
+    }
+
+    /// Force at time `s` and position `(x, y)`; bit `j` of `in_defect` marks ball `j` inside the
+    /// pit for the current segment. With `stiffness`, also the local stiffness.
+    #[inline]
+    pub fn eval(&self, s: f64, x: f64, y: f64, in_defect: u64, stiffness: bool) -> PointOut {
+        let (sa, ca) = (s / self.nb as f64).sin_cos();
+        let mut o = PointOut::default();
+        for j in 0..self.nb {
+            let c = self.cos0[j] * ca - self.sin0[j] * sa;
+            let si = self.sin0[j] * ca + self.cos0[j] * sa;
+            let mut d = x * c + y * si - self.gap;
+            if in_defect >> j & 1 == 1 {
+                d -= self.depth;
+            }
+            if d > 0.0 {
+                let r = d.sqrt();
+                let q = d * r;
+                o.fx += q * c;
+                o.fy += q * si;
+                if stiffness {
+                    let k = 1.5 * r;
+                    o.kxx += k * c * c;
+                    o.kxy += k * c * si;
+                    o.kyy += k * si * si;
+                }
+            }
+        }
+        o.fx *= self.kappa;
+        o.fy *= self.kappa;
+        o.kxx *= self.kappa;
+        o.kxy *= self.kappa;
+        o.kyy *= self.kappa;
+        o
+    }
+}
+
+/// The times in `(0, 2π)` at which some ball enters or leaves the defect, sorted, with `0` and
+/// `2π` at the ends, and for each segment between consecutive boundaries the bit mask of the
+/// balls inside. The right-hand side of E12 is 2π-periodic in `s` (the balls shift by one
+/// place per period), so these segments serve every period.
+pub fn defect_edges(nd: &Nondim) -> (Vec<f64>, Vec<u64>) {
+    let mut b = vec![0.0, TAU];
+    if let Some(def) = nd.defect {
+        for j in 0..nd.balls {
+            for (p, q) in defect_intervals(nd.balls, j, &def) {
+                for e in [p, q] {
+                    if e > 0.0 && e < TAU {
+                        b.push(e);
+                    }
+                }
+            }
+        }
+    }
+    b.sort_by(|a, c| a.total_cmp(c));
+    b.dedup_by(|a, c| (*a - *c).abs() < 1e-13);
+    let masks = b
+        .windows(2)
+        .map(|w| defect_mask(nd, 0.5 * (w[0] + w[1])))
+        .collect();
+    (b, masks)
+}
+
+/// Bit mask of the balls inside the defect at time `s` (E11, with the wrapped distance).
+pub fn defect_mask(nd: &Nondim, s: f64) -> u64 {
+    let Some(def) = nd.defect else { return 0 };
+    let nbf = nd.balls as f64;
+    let mut m = 0u64;
+    for j in 0..nd.balls {
+        let theta = TAU * j as f64 / nbf + s / nbf;
+        let dist = (theta - def.center + PI).rem_euclid(TAU) - PI;
+        if dist.abs() < 0.5 * def.span {
+            m |= 1 << j;
+        }
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::model::Model;
+
+    #[test]
+    fn coverage_of_the_study_defect_is_one_sixteenth_of_the_period() {
+        // Δθ = π/64 at Nb = 8: a ball needs Nb·Δθ = π/8 of s, 1/16 of the period, i.e. exactly
+        // 64 sample intervals at N = 1024 — whatever the sample alignment.
+        let nd = Nondim::new(&Model::study_defective(), 4055.0);
+        for n in [1000usize, 1024, 1031] {
+            let c = Coverage::new(nd.balls, n, &nd.defect.unwrap());
+            let total: f64 = c.entries.iter().map(|e| e.2).sum();
+            assert!((total - n as f64 / 16.0).abs() < 1e-9, "{n}: {total}");
+        }
+    }
+
+    #[test]
+    fn the_wrapped_distance_fires_at_minus_half_pi() {
+        // MODEL.md §3: a literal mod(θ,2π) − φ test with φ = −π/2 never fires.
+        let mut m = Model::study_defective();
+        m.defect.as_mut().unwrap().center_rad = -0.5 * PI;
+        let nd = Nondim::new(&m, 1000.0);
+        let (b, masks) = defect_edges(&nd);
+        assert!(masks.iter().any(|&x| x != 0));
+        // Time in the defect over one period: π/8 (one pass of total length Nb·Δθ).
+        let inside: f64 = b
+            .windows(2)
+            .zip(&masks)
+            .map(|(w, &mk)| (w[1] - w[0]) * mk.count_ones() as f64)
+            .sum();
+        assert!((inside - PI / 8.0).abs() < 1e-12, "{inside}");
+    }
+
+    #[test]
+    fn grid_and_point_evaluators_agree_away_from_the_edges() {
+        let nd = Nondim::new(&Model::study_defective(), 3000.0);
+        let n = 256;
+        let g = Grid::new(&nd, n);
+        let p = PointForce::new(&nd);
+        let x: Vec<f64> = (0..n).map(|i| 0.3 * (i as f64 * 0.1).sin()).collect();
+        let y: Vec<f64> = (0..n)
+            .map(|i| -7.0 + 0.5 * (i as f64 * 0.07).cos())
+            .collect();
+        let mut out = Samples::new(n);
+        g.eval(&x, &y, &mut out, true);
+        let partial: std::collections::HashSet<usize> = g
+            .coverage
+            .entries
+            .iter()
+            .filter(|e| e.2 < 1.0)
+            .map(|e| e.0)
+            .collect();
+        for s in (0..n).filter(|s| !partial.contains(s)) {
+            let t = TAU * s as f64 / n as f64;
+            let o = p.eval(t, x[s], y[s], defect_mask(&nd, t), true);
+            for (a, b) in [
+                (o.fx, out.fx[s]),
+                (o.fy, out.fy[s]),
+                (o.kxx, out.kxx[s]),
+                (o.kyy, out.kyy[s]),
+            ] {
+                assert!(
+                    (a - b).abs() <= 1e-12 * (1.0 + a.abs()),
+                    "sample {s}: {a} vs {b}"
+                );
+            }
+        }
+    }
+}

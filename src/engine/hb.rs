@@ -1,0 +1,451 @@
+//! Harmonic balance with alternating frequency/time (HB-AFT), MODEL.md E12–E16, and its
+//! safeguarded Newton–Raphson.
+//!
+//! Unknowns: per direction (X then Y) `[a0, a1, b1, …, aK, bK]` in
+//! `X(s) = a0 + Σ_k (a_k cos ks + b_k sin ks)`, `s = Ωt` (E13; note the **plus** sign of the
+//! sine terms — the study prints `… − b sin`). The residual E15 is, for each direction and
+//! coefficient, `(X'' + ζX' + f_X + k̄X)` projected onto the basis, with the load `+w` on the
+//! Y mean. Forces come from the AFT (E14): one complex inverse FFT of `X + iY` gives both time
+//! signals, one forward FFT of `f_x + i f_y` both force spectra.
+//!
+//! The Jacobian (E16) is exact: the force block for stiffness `g(s)` between basis functions
+//! `φ_p` and `φ_q` is `P_p[g φ_q]`, and products of cosines and sines reduce to harmonics `k ± l`
+//! of `g` — so three FFTs of the stiffness (E19) up to harmonic `2K` assemble it in `O(K²)`.
+
+use super::contact::{Grid, Samples};
+use super::model::Nondim;
+use nalgebra::{DMatrix, DVector};
+use rustfft::num_complex::Complex;
+use rustfft::{Fft, FftPlanner};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+type C64 = Complex<f64>;
+
+/// Why Newton stopped (argmin-style explicit termination).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Termination {
+    /// The residual reached the tolerance.
+    Converged,
+    /// The iteration cap was reached first.
+    MaxIterations,
+    /// The Jacobian could not be factorised.
+    Singular,
+    /// The iterate became non-finite or grew without bound.
+    Diverged,
+    /// No step along the Newton direction reduced the residual.
+    Stagnated,
+}
+
+impl Termination {
+    /// Stable lower-case name for the API.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Termination::Converged => "converged",
+            Termination::MaxIterations => "max_iterations",
+            Termination::Singular => "singular",
+            Termination::Diverged => "diverged",
+            Termination::Stagnated => "stagnated",
+        }
+    }
+}
+
+/// Newton's stopping rule and cap.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonOptions {
+    /// Stop at `‖R‖₂ ≤ tolerance · max(1, w)`.
+    pub tolerance: f64,
+    /// Iteration cap.
+    pub max_iterations: usize,
+}
+
+/// The result of a Newton run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewtonOutcome {
+    /// Final iterate.
+    pub z: Vec<f64>,
+    /// Why it stopped.
+    pub termination: Termination,
+    /// Newton iterations taken (Jacobian factorisations).
+    pub iterations: usize,
+    /// `‖R(z)‖₂` at the final iterate.
+    pub residual_norm: f64,
+}
+
+impl NewtonOutcome {
+    /// Whether the tolerance was met.
+    pub fn converged(&self) -> bool {
+        self.termination == Termination::Converged
+    }
+}
+
+fn plans(n: usize) -> (Arc<dyn Fft<f64>>, Arc<dyn Fft<f64>>) {
+    type Plans = (Arc<dyn Fft<f64>>, Arc<dyn Fft<f64>>);
+    type Planner = Mutex<(FftPlanner<f64>, HashMap<usize, Plans>)>;
+    static CACHE: OnceLock<Planner> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new((FftPlanner::new(), HashMap::new())));
+    let mut guard = cache.lock().unwrap_or_else(|e| e.into_inner());
+    let (planner, map) = &mut *guard;
+    if let Some(p) = map.get(&n) {
+        return p.clone();
+    }
+    let p = (planner.plan_fft_forward(n), planner.plan_fft_inverse(n));
+    if map.len() > 64 {
+        map.clear();
+    }
+    map.insert(n, p.clone());
+    p
+}
+
+/// The HB-AFT problem at one speed: `2·(2K+1)` unknowns, `N` samples.
+pub struct Hb {
+    nd: Nondim,
+    k: usize,
+    n: usize,
+    grid: Grid,
+    fwd: Arc<dyn Fft<f64>>,
+    inv: Arc<dyn Fft<f64>>,
+    buf: Vec<C64>,
+    buf2: Vec<C64>,
+    scratch: Vec<C64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    out: Samples,
+}
+
+impl Hb {
+    /// Sets up the problem. `harmonics` may be 0 (the period-averaged static problem);
+    /// `samples` must exceed `4·harmonics + 1` (validated upstream for user input).
+    pub fn new(nd: &Nondim, harmonics: usize, samples: usize) -> Hb {
+        assert!(samples > 4 * harmonics + 1, "samples must exceed 4K+1");
+        let (fwd, inv) = plans(samples);
+        let scratch_len = fwd
+            .get_inplace_scratch_len()
+            .max(inv.get_inplace_scratch_len());
+        Hb {
+            nd: *nd,
+            k: harmonics,
+            n: samples,
+            grid: Grid::new(nd, samples),
+            fwd,
+            inv,
+            buf: vec![C64::default(); samples],
+            buf2: vec![C64::default(); samples],
+            scratch: vec![C64::default(); scratch_len],
+            x: vec![0.0; samples],
+            y: vec![0.0; samples],
+            out: Samples::new(samples),
+        }
+    }
+
+    /// Number of unknowns, `2·(2K+1)`.
+    pub fn dim(&self) -> usize {
+        2 * (2 * self.k + 1)
+    }
+
+    /// Harmonics `K`.
+    pub fn harmonics(&self) -> usize {
+        self.k
+    }
+
+    /// The nondimensional parameters.
+    pub fn nondim(&self) -> &Nondim {
+        &self.nd
+    }
+
+    /// X and Y at the `N` samples of the ansatz `z` (E13 by one inverse FFT).
+    pub fn synthesize(&mut self, z: &[f64]) -> (&[f64], &[f64]) {
+        let (k, n, per) = (self.k, self.n, 2 * self.k + 1);
+        self.buf.iter_mut().for_each(|c| *c = C64::default());
+        self.buf[0] = C64::new(z[0], z[per]);
+        for h in 1..=k {
+            let (ax, bx) = (z[2 * h - 1], z[2 * h]);
+            let (ay, by) = (z[per + 2 * h - 1], z[per + 2 * h]);
+            // X[k] = (a − ib)/2, Y[k] likewise; Z = X + iY.
+            self.buf[h] = C64::new(0.5 * (ax + by), 0.5 * (ay - bx));
+            self.buf[n - h] = C64::new(0.5 * (ax - by), 0.5 * (ay + bx));
+        }
+        self.inv
+            .process_with_scratch(&mut self.buf, &mut self.scratch);
+        for (i, c) in self.buf.iter().enumerate() {
+            self.x[i] = c.re;
+            self.y[i] = c.im;
+        }
+        (&self.x, &self.y)
+    }
+
+    /// The residual E15 at `z` into `r`; with `jac`, also the exact Jacobian.
+    pub fn evaluate(&mut self, z: &[f64], r: &mut [f64], jac: Option<&mut DMatrix<f64>>) {
+        let (k, n, per) = (self.k, self.n, 2 * self.k + 1);
+        let nf = n as f64;
+        self.synthesize(z);
+        let want_j = jac.is_some();
+        self.grid.eval(&self.x, &self.y, &mut self.out, want_j);
+        // Forces: FFT of fx + i fy.
+        for i in 0..n {
+            self.buf[i] = C64::new(self.out.fx[i], self.out.fy[i]);
+        }
+        self.fwd
+            .process_with_scratch(&mut self.buf, &mut self.scratch);
+        let (zeta, kbar) = (self.nd.zeta, self.nd.kbar);
+        for h in 0..=k {
+            let g = self.buf[h];
+            let gc = if h == 0 {
+                g.conj()
+            } else {
+                self.buf[n - h].conj()
+            };
+            let fxk = 0.5 * (g + gc);
+            let fyk = (g - gc) * C64::new(0.0, -0.5);
+            if h == 0 {
+                r[0] = fxk.re / nf + kbar * z[0];
+                r[per] = fyk.re / nf + self.nd.load;
+                continue;
+            }
+            let hf = h as f64;
+            let (ic, is) = (2 * h - 1, 2 * h);
+            for (d, f, kb) in [(0, fxk, kbar), (per, fyk, 0.0)] {
+                let (a, b) = (z[d + ic], z[d + is]);
+                r[d + ic] = 2.0 * f.re / nf + (kb - hf * hf) * a + zeta * hf * b;
+                r[d + is] = -2.0 * f.im / nf + (kb - hf * hf) * b - zeta * hf * a;
+            }
+        }
+        let Some(j) = jac else { return };
+        // Stiffness harmonics C_m = mean(g cos ms), S_m = mean(g sin ms), m = 0..=2K.
+        for i in 0..n {
+            self.buf[i] = C64::new(self.out.kxx[i], self.out.kyy[i]);
+            self.buf2[i] = C64::new(self.out.kxy[i], 0.0);
+        }
+        self.fwd
+            .process_with_scratch(&mut self.buf, &mut self.scratch);
+        self.fwd
+            .process_with_scratch(&mut self.buf2, &mut self.scratch);
+        let m_max = 2 * k;
+        let mut cxx = vec![0.0; m_max + 1];
+        let mut sxx = vec![0.0; m_max + 1];
+        let mut cyy = vec![0.0; m_max + 1];
+        let mut syy = vec![0.0; m_max + 1];
+        let mut cxy = vec![0.0; m_max + 1];
+        let mut sxy = vec![0.0; m_max + 1];
+        for m in 0..=m_max {
+            let g = self.buf[m];
+            let gc = if m == 0 {
+                g.conj()
+            } else {
+                self.buf[n - m].conj()
+            };
+            let a = 0.5 * (g + gc);
+            let b = (g - gc) * C64::new(0.0, -0.5);
+            cxx[m] = a.re / nf;
+            sxx[m] = -a.im / nf;
+            cyy[m] = b.re / nf;
+            syy[m] = -b.im / nf;
+            cxy[m] = self.buf2[m].re / nf;
+            sxy[m] = -self.buf2[m].im / nf;
+        }
+        j.fill(0.0);
+        let blocks: [(usize, usize, &[f64], &[f64]); 4] = [
+            (0, 0, &cxx, &sxx),
+            (0, per, &cxy, &sxy),
+            (per, 0, &cxy, &sxy),
+            (per, per, &cyy, &syy),
+        ];
+        for (ro, co, cc, ss) in blocks {
+            let c = |m: i64| cc[m.unsigned_abs() as usize];
+            let s = |m: i64| m.signum() as f64 * ss[m.unsigned_abs() as usize];
+            for p in 0..per {
+                let (pk, p_sin) = basis(p);
+                let w = if pk == 0 { 1.0 } else { 2.0 };
+                for q in 0..per {
+                    let (ql, q_sin) = basis(q);
+                    let (kk, ll) = (pk as i64, ql as i64);
+                    let v = match (p_sin, q_sin) {
+                        (false, false) => 0.5 * (c(kk - ll) + c(kk + ll)),
+                        (false, true) => 0.5 * (s(ll + kk) + s(ll - kk)),
+                        (true, false) => 0.5 * (s(kk + ll) + s(kk - ll)),
+                        (true, true) => 0.5 * (c(kk - ll) - c(kk + ll)),
+                    };
+                    j[(ro + p, co + q)] = w * v;
+                }
+            }
+        }
+        // Linear part: X'' + ζX' (+ k̄X on the X rows).
+        for d in [0, per] {
+            let kb = if d == 0 { kbar } else { 0.0 };
+            j[(d, d)] += kb;
+            for h in 1..=k {
+                let hf = h as f64;
+                let (ic, is) = (d + 2 * h - 1, d + 2 * h);
+                j[(ic, ic)] += kb - hf * hf;
+                j[(ic, is)] += zeta * hf;
+                j[(is, is)] += kb - hf * hf;
+                j[(is, ic)] -= zeta * hf;
+            }
+        }
+    }
+
+    /// `‖R(z)‖₂`.
+    pub fn residual_norm(&mut self, z: &[f64]) -> f64 {
+        let mut r = vec![0.0; self.dim()];
+        self.evaluate(z, &mut r, None);
+        norm(&r)
+    }
+
+    /// Safeguarded Newton–Raphson from `z0` (E16): exact Jacobian, backtracking line search on
+    /// `‖R‖₂` (Armijo, halving down to 2⁻²⁰), explicit termination reasons.
+    pub fn newton(&mut self, z0: &[f64], opts: &NewtonOptions) -> NewtonOutcome {
+        let dim = self.dim();
+        let scale = self.nd.residual_scale();
+        let tol = opts.tolerance * scale;
+        let mut z = z0.to_vec();
+        let mut r = vec![0.0; dim];
+        let mut r_try = vec![0.0; dim];
+        let mut z_try = vec![0.0; dim];
+        let mut jac = DMatrix::<f64>::zeros(dim, dim);
+        let mut jac_try = DMatrix::<f64>::zeros(dim, dim);
+        let done = |z: Vec<f64>, t, it, rn| NewtonOutcome {
+            z,
+            termination: t,
+            iterations: it,
+            residual_norm: rn,
+        };
+        if z.iter().any(|v| !v.is_finite()) {
+            return done(z, Termination::Diverged, 0, f64::INFINITY);
+        }
+        self.evaluate(&z, &mut r, Some(&mut jac));
+        let mut rn = norm(&r);
+        let bound = 1e6 * (1.0 + self.nd.gap + self.nd.load / self.nd.kappa.max(1e-300));
+        for it in 0..=opts.max_iterations {
+            if !rn.is_finite() {
+                return done(z, Termination::Diverged, it, rn);
+            }
+            if rn <= tol {
+                return done(z, Termination::Converged, it, rn);
+            }
+            if it == opts.max_iterations {
+                return done(z, Termination::MaxIterations, it, rn);
+            }
+            let Some(lu) = Some(jac.clone().lu()).filter(|lu| lu.is_invertible()) else {
+                return done(z, Termination::Singular, it, rn);
+            };
+            let mut step = DVector::from_column_slice(&r);
+            if !lu.solve_mut(&mut step) || step.iter().any(|v| !v.is_finite()) {
+                return done(z, Termination::Singular, it, rn);
+            }
+            let znorm = z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let snorm = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            // Cap wild steps (a trust radius in the max norm).
+            let cap = 10.0 * (1.0 + znorm + self.nd.gap);
+            let mut alpha = if snorm > cap { cap / snorm } else { 1.0 };
+            let mut accepted = false;
+            for _ in 0..21 {
+                for i in 0..dim {
+                    z_try[i] = z[i] - alpha * step[i];
+                }
+                // The trial point's Jacobian is computed with its residual: accepted trials
+                // (nearly all) then cost one force evaluation per iteration.
+                self.evaluate(&z_try, &mut r_try, Some(&mut jac_try));
+                let rt = norm(&r_try);
+                if rt.is_finite() && rt <= (1.0 - 1e-4 * alpha) * rn {
+                    accepted = true;
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            if !accepted {
+                // At the round-off floor a tiny residual cannot decrease further.
+                let t = if rn <= 1e3 * tol {
+                    Termination::Converged
+                } else {
+                    Termination::Stagnated
+                };
+                return done(z, t, it + 1, rn);
+            }
+            std::mem::swap(&mut z, &mut z_try);
+            std::mem::swap(&mut r, &mut r_try);
+            std::mem::swap(&mut jac, &mut jac_try);
+            rn = norm(&r);
+            if z.iter().any(|v| v.abs() > bound) {
+                return done(z, Termination::Diverged, it + 1, rn);
+            }
+        }
+        unreachable!("the loop returns at it == max_iterations")
+    }
+}
+
+/// Basis index → `(harmonic, is_sine)`: 0 → cos 0, `2k−1` → cos k, `2k` → sin k.
+#[inline]
+fn basis(p: usize) -> (usize, bool) {
+    if p == 0 {
+        (0, false)
+    } else {
+        (p.div_ceil(2), p.is_multiple_of(2))
+    }
+}
+
+/// Euclidean norm.
+pub fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Projects one period of `n` equally spaced samples onto `k` harmonics (E14):
+/// `[a0, a1, b1, …, ak, bk]` with `a0 = mean`, `a_h = (2/n)Σ x cos`, `b_h = (2/n)Σ x sin`.
+/// Needs `n > 2k`.
+pub fn project(x: &[f64], k: usize) -> Vec<f64> {
+    let n = x.len();
+    assert!(n > 2 * k, "project: need more samples than 2k");
+    let (fwd, _) = plans(n);
+    let mut buf: Vec<C64> = x.iter().map(|&v| C64::new(v, 0.0)).collect();
+    fwd.process(&mut buf);
+    let nf = n as f64;
+    let mut out = vec![0.0; 2 * k + 1];
+    out[0] = buf[0].re / nf;
+    for h in 1..=k {
+        out[2 * h - 1] = 2.0 * buf[h].re / nf;
+        out[2 * h] = -2.0 * buf[h].im / nf;
+    }
+    out
+}
+
+/// Embeds coefficients computed with `k_from` harmonics into a vector for `k_to` harmonics
+/// (truncating or padding with zeros).
+pub fn resize_coefficients(z: &[f64], k_from: usize, k_to: usize) -> Vec<f64> {
+    let (pf, pt) = (2 * k_from + 1, 2 * k_to + 1);
+    let mut out = vec![0.0; 2 * pt];
+    for d in 0..2 {
+        for i in 0..pf.min(pt) {
+            out[d * pt + i] = z[d * pf + i];
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::model::Model;
+
+    #[test]
+    fn synthesis_matches_the_series() {
+        let nd = Nondim::new(&Model::default(), 3000.0);
+        let mut hb = Hb::new(&nd, 3, 64);
+        let z = [
+            0.1, 0.2, -0.3, 0.0, 0.4, 0.05, -0.06, -7.0, 0.5, 0.6, -0.7, 0.8, 0.9, -1.0,
+        ];
+        let (x, y) = hb.synthesize(&z);
+        let (x, y) = (x.to_vec(), y.to_vec());
+        for i in 0..64 {
+            let s = 2.0 * std::f64::consts::PI * i as f64 / 64.0;
+            let series = |o: usize| {
+                let mut v = z[o];
+                for h in 1..=3 {
+                    let hf = h as f64;
+                    v += z[o + 2 * h - 1] * (hf * s).cos() + z[o + 2 * h] * (hf * s).sin();
+                }
+                v
+            };
+            assert!((x[i] - series(0)).abs() < 1e-13);
+            assert!((y[i] - series(7)).abs() < 1e-13);
+        }
+    }
+}

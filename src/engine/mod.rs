@@ -1,0 +1,22 @@
+//! The physics and numerics of the rotor–ball-bearing system (MODEL.md). Pure: no async, no
+//! network, no serialisation framework.
+//!
+//! # Layout
+//! - [`model`]: parameters, defaults (the study's 6312 case), validation, the nondimensional form (§4)
+//! - [`kinematics`]: characteristic frequencies E1–E5
+//! - [`contact`]: Hertzian forces and stiffness with the defect, E7–E11, E19
+//! - [`hb`]: HB-AFT residual, exact Jacobian and Newton, E12–E16
+//! - [`rk`]: Dormand–Prince reference, shooting, monodromy (§6)
+//! - [`solve`]: the cold/warm solve strategy, static equilibrium, stability
+//! - [`error`]: the one error type
+
+pub mod contact;
+pub mod error;
+pub mod hb;
+pub mod kinematics;
+pub mod model;
+pub mod rk;
+pub mod solve;
+
+pub use error::{EngineError, Result};
+pub use model::{Bearing, Defect, Model, Race, Rotor, SolverOptions};

@@ -1,0 +1,514 @@
+//! The physical model (MODEL.md §1–§4, §10): bearing geometry, rotor, optional local outer-race
+//! defect, solver options, their validation, and the nondimensional form E12 the solvers use.
+//!
+//! Every `Default` is the study's 6312 test case (MODEL.md §10). Validation names the field in
+//! the API's dotted JSON form and the limit it broke; it never panics.
+
+use super::error::{EngineError, Result};
+use std::f64::consts::PI;
+
+/// Standard gravity used for the study's load `W = M·g/2` (MODEL.md §10).
+pub const GRAVITY: f64 = 9.80665;
+
+/// Deep-groove ball bearing geometry and contact law (MODEL.md §1, E9).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bearing {
+    /// Number of balls `Nb` (3..=64).
+    pub balls: u32,
+    /// Ball diameter `d` [m].
+    pub ball_diameter_m: f64,
+    /// Pitch diameter `D` [m].
+    pub pitch_diameter_m: f64,
+    /// Inner raceway diameter `Di` [m]; with `Do` it gives the cage ratio E1 `Di/(Di+Do)`.
+    pub inner_race_diameter_m: Option<f64>,
+    /// Outer raceway diameter `Do` [m].
+    pub outer_race_diameter_m: Option<f64>,
+    /// Contact angle `α` [rad] (0 for a deep-groove bearing).
+    pub contact_angle_rad: f64,
+    /// Hertzian contact stiffness `K_c` [N/m^1.5] (E9).
+    pub contact_stiffness_n_per_m1_5: f64,
+    /// Radial clearance `2·δ0` [m].
+    pub radial_clearance_m: f64,
+}
+
+impl Default for Bearing {
+    fn default() -> Self {
+        Bearing {
+            balls: 8,
+            ball_diameter_m: 0.02202,
+            pitch_diameter_m: 0.09565,
+            inner_race_diameter_m: Some(0.07362),
+            outer_race_diameter_m: Some(0.11767),
+            contact_angle_rad: 0.0,
+            contact_stiffness_n_per_m1_5: 7.26e9,
+            radial_clearance_m: 2e-6,
+        }
+    }
+}
+
+/// The rotor as carried by the one modelled bearing (half the rotor, MODEL.md E6).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rotor {
+    /// Mass carried by the bearing `m` [kg].
+    pub mass_kg: f64,
+    /// Load carried by the bearing `W` [N], along −y.
+    pub load_n: f64,
+    /// Bearing damping `c` [N·s/m].
+    pub damping_n_s_per_m: f64,
+    /// Extra horizontal spring `k_bar` [N/m] (E19; a loading device's guide bar).
+    pub extra_horizontal_stiffness_n_per_m: f64,
+}
+
+impl Default for Rotor {
+    fn default() -> Self {
+        Rotor {
+            mass_kg: 22.0,
+            load_n: 44.0 * GRAVITY / 2.0,
+            damping_n_s_per_m: 200.0,
+            extra_horizontal_stiffness_n_per_m: 0.0,
+        }
+    }
+}
+
+/// Which race carries the defect. Only the fixed outer race is modelled (MODEL.md §3); the enum
+/// leaves room for the inner-race and ball defects named there as optional.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Race {
+    /// The fixed outer race.
+    Outer,
+}
+
+/// A rectangular pit on the outer race (MODEL.md §3, E11).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Defect {
+    /// The race it is on.
+    pub race: Race,
+    /// Centre angle `φ` [rad], measured from +x towards +y (3π/2 is the bottom).
+    pub center_rad: f64,
+    /// Angular span `Δθ` [rad], in (0, π).
+    pub span_rad: f64,
+    /// Depth `δ_d` [m].
+    pub depth_m: f64,
+}
+
+impl Default for Defect {
+    /// The study's defect: bottom of the load zone, span π/64, 100 µm deep.
+    fn default() -> Self {
+        Defect {
+            race: Race::Outer,
+            center_rad: 1.5 * PI,
+            span_rad: PI / 64.0,
+            depth_m: 1e-4,
+        }
+    }
+}
+
+/// Bearing, rotor and optional defect.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Model {
+    /// Geometry and contact.
+    pub bearing: Bearing,
+    /// Mass, load, damping.
+    pub rotor: Rotor,
+    /// `None`: a healthy bearing.
+    pub defect: Option<Defect>,
+}
+
+impl Model {
+    /// The study's case with its defect.
+    pub fn study_defective() -> Self {
+        Model {
+            defect: Some(Defect::default()),
+            ..Model::default()
+        }
+    }
+}
+
+/// Harmonic-balance options (MODEL.md §5 defaults: K = 8, N = 1024, residual ≤ 1e-12).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolverOptions {
+    /// Number of harmonics `K` (1..=128).
+    pub harmonics: usize,
+    /// AFT time samples per period `N` (4K+2..=65536).
+    pub samples: usize,
+    /// Newton stops when the residual norm, relative to `max(1, w)`, is at or below this.
+    pub tolerance: f64,
+    /// Newton iteration cap (1..=1000).
+    pub max_iterations: usize,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            harmonics: 8,
+            samples: 1024,
+            tolerance: 1e-12,
+            max_iterations: 50,
+        }
+    }
+}
+
+/// Limits on a shaft speed [rpm].
+pub const MAX_SPEED_RPM: f64 = 100_000.0;
+/// Upper bound on `K`.
+pub const MAX_HARMONICS: usize = 128;
+/// Upper bound on `N`.
+pub const MAX_SAMPLES: usize = 65_536;
+
+fn finite(field: &str, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(EngineError::invalid(
+            field,
+            format!("must be a finite number, got {v}"),
+        ))
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<f64> {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(EngineError::invalid(field, format!("must be > 0, got {v}")))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<f64> {
+    finite(field, v)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(EngineError::invalid(
+            field,
+            format!("must be >= 0, got {v}"),
+        ))
+    }
+}
+
+fn at_most(field: &str, v: f64, max: f64, unit: &str) -> Result<f64> {
+    if v <= max {
+        Ok(v)
+    } else {
+        Err(EngineError::invalid(
+            field,
+            format!("must be <= {max} {unit}, got {v}"),
+        ))
+    }
+}
+
+impl Bearing {
+    /// Checks every field; `prefix` is the JSON path of the bearing object.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        let f = |name: &str| format!("{prefix}.{name}");
+        if !(3..=64).contains(&self.balls) {
+            return Err(EngineError::invalid(
+                f("balls"),
+                format!("must be in 3..=64, got {}", self.balls),
+            ));
+        }
+        let d = positive(&f("ball_diameter_m"), self.ball_diameter_m)?;
+        at_most(&f("ball_diameter_m"), d, 1.0, "m")?;
+        let pd = positive(&f("pitch_diameter_m"), self.pitch_diameter_m)?;
+        at_most(&f("pitch_diameter_m"), pd, 10.0, "m")?;
+        if pd <= d {
+            return Err(EngineError::invalid(
+                f("pitch_diameter_m"),
+                format!("must exceed ball_diameter_m ({d}), got {pd}"),
+            ));
+        }
+        match (self.inner_race_diameter_m, self.outer_race_diameter_m) {
+            (None, None) => {}
+            (Some(di), Some(d_o)) => {
+                positive(&f("inner_race_diameter_m"), di)?;
+                positive(&f("outer_race_diameter_m"), d_o)?;
+                at_most(&f("outer_race_diameter_m"), d_o, 10.0, "m")?;
+                if d_o <= di {
+                    return Err(EngineError::invalid(
+                        f("outer_race_diameter_m"),
+                        format!("must exceed inner_race_diameter_m ({di}), got {d_o}"),
+                    ));
+                }
+            }
+            (Some(_), None) => {
+                return Err(EngineError::invalid(
+                    f("outer_race_diameter_m"),
+                    "must be given together with inner_race_diameter_m",
+                ))
+            }
+            (None, Some(_)) => {
+                return Err(EngineError::invalid(
+                    f("inner_race_diameter_m"),
+                    "must be given together with outer_race_diameter_m",
+                ))
+            }
+        }
+        let a = non_negative(&f("contact_angle_rad"), self.contact_angle_rad)?;
+        if a >= PI / 2.0 {
+            return Err(EngineError::invalid(
+                f("contact_angle_rad"),
+                format!("must be in [0, pi/2), got {a}"),
+            ));
+        }
+        let kc = positive(
+            &f("contact_stiffness_n_per_m1_5"),
+            self.contact_stiffness_n_per_m1_5,
+        )?;
+        at_most(&f("contact_stiffness_n_per_m1_5"), kc, 1e14, "N/m^1.5")?;
+        let cl = non_negative(&f("radial_clearance_m"), self.radial_clearance_m)?;
+        at_most(&f("radial_clearance_m"), cl, 1e-3, "m")?;
+        Ok(())
+    }
+}
+
+impl Rotor {
+    /// Checks every field; `prefix` is the JSON path of the rotor object.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        let f = |name: &str| format!("{prefix}.{name}");
+        let m = positive(&f("mass_kg"), self.mass_kg)?;
+        at_most(&f("mass_kg"), m, 1e6, "kg")?;
+        let w = non_negative(&f("load_n"), self.load_n)?;
+        at_most(&f("load_n"), w, 1e8, "N")?;
+        let c = non_negative(&f("damping_n_s_per_m"), self.damping_n_s_per_m)?;
+        at_most(&f("damping_n_s_per_m"), c, 1e8, "N s/m")?;
+        let kb = non_negative(
+            &f("extra_horizontal_stiffness_n_per_m"),
+            self.extra_horizontal_stiffness_n_per_m,
+        )?;
+        at_most(&f("extra_horizontal_stiffness_n_per_m"), kb, 1e12, "N/m")?;
+        Ok(())
+    }
+}
+
+impl Defect {
+    /// Checks every field; `prefix` is the JSON path of the defect object.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        let f = |name: &str| format!("{prefix}.{name}");
+        let c = finite(&f("center_rad"), self.center_rad)?;
+        if c.abs() > 100.0 {
+            return Err(EngineError::invalid(
+                f("center_rad"),
+                format!("must be in [-100, 100] rad, got {c}"),
+            ));
+        }
+        let s = positive(&f("span_rad"), self.span_rad)?;
+        if s >= PI {
+            return Err(EngineError::invalid(
+                f("span_rad"),
+                format!("must be in (0, pi), got {s}"),
+            ));
+        }
+        let d = positive(&f("depth_m"), self.depth_m)?;
+        at_most(&f("depth_m"), d, 0.1, "m")?;
+        Ok(())
+    }
+}
+
+impl Model {
+    /// Checks the whole model; field paths start with `model.`.
+    pub fn validate(&self) -> Result<()> {
+        self.bearing.validate("model.bearing")?;
+        self.rotor.validate("model.rotor")?;
+        if let Some(d) = &self.defect {
+            d.validate("model.defect")?;
+        }
+        Ok(())
+    }
+
+    /// Half the radial clearance `δ0` [m].
+    pub fn delta0(&self) -> f64 {
+        self.bearing.radial_clearance_m / 2.0
+    }
+}
+
+impl SolverOptions {
+    /// Checks the options; field names are the request's top-level names.
+    pub fn validate(&self) -> Result<()> {
+        if !(1..=MAX_HARMONICS).contains(&self.harmonics) {
+            return Err(EngineError::invalid(
+                "harmonics",
+                format!("must be in 1..={MAX_HARMONICS}, got {}", self.harmonics),
+            ));
+        }
+        let min_n = 4 * self.harmonics + 2;
+        if self.samples < min_n || self.samples > MAX_SAMPLES {
+            return Err(EngineError::invalid(
+                "samples",
+                format!(
+                    "must be in {min_n}..={MAX_SAMPLES} (at least 4*harmonics+2), got {}",
+                    self.samples
+                ),
+            ));
+        }
+        let t = positive("tolerance", self.tolerance)?;
+        if !(1e-15..=1e-2).contains(&t) {
+            return Err(EngineError::invalid(
+                "tolerance",
+                format!("must be in [1e-15, 1e-2], got {t}"),
+            ));
+        }
+        if !(1..=1000).contains(&self.max_iterations) {
+            return Err(EngineError::invalid(
+                "max_iterations",
+                format!("must be in 1..=1000, got {}", self.max_iterations),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Checks a shaft speed [rpm] for the field `field`.
+pub fn validate_speed(field: &str, rpm: f64) -> Result<f64> {
+    let v = positive(field, rpm)?;
+    at_most(field, v, MAX_SPEED_RPM, "rpm")
+}
+
+/// The defect in the solver's nondimensional terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NdDefect {
+    /// Centre angle `φ`, wrapped to [0, 2π).
+    pub center: f64,
+    /// Span `Δθ`.
+    pub span: f64,
+    /// Depth `δ_d / L`.
+    pub depth: f64,
+}
+
+/// The nondimensional system E12 at one speed.
+///
+/// Lengths are in units of `length_scale_m` (`L`): `L = δ0` when the clearance is positive, as in
+/// MODEL.md §4, so coefficients are "displacement / δ0"; at zero clearance (where δ0 cannot
+/// scale anything) `L = (W/K_c)^{2/3}`, or 1 µm when the load is zero too. Then
+/// `d_j = X cos θ_j + Y sin θ_j − gap`, `gap = δ0/L`, `κ = K_c L^{1/2}/(mΩ²)`,
+/// `w = W/(mΩ²L)`, `ζ = c/(mΩ)`, `k̄ = k_bar/(mΩ²)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Nondim {
+    /// Number of balls.
+    pub balls: usize,
+    /// `ζ = c/(mΩ)`.
+    pub zeta: f64,
+    /// `κ = K_c L^{1/2}/(mΩ²)`.
+    pub kappa: f64,
+    /// `w = W/(mΩ²L)`.
+    pub load: f64,
+    /// `δ0/L` (1 for a positive clearance).
+    pub gap: f64,
+    /// `k_bar/(mΩ²)`.
+    pub kbar: f64,
+    /// The defect, if any.
+    pub defect: Option<NdDefect>,
+    /// `L` [m].
+    pub length_scale_m: f64,
+    /// The fundamental `Ω = ω_vc` [rad/s].
+    pub omega: f64,
+}
+
+impl Nondim {
+    /// Builds E12's parameters for `model` at `rpm`. The model must be valid.
+    pub fn new(model: &Model, rpm: f64) -> Nondim {
+        let kin = super::kinematics::Frequencies::new(&model.bearing, rpm);
+        let omega = 2.0 * PI * kin.vc_hz;
+        let m = model.rotor.mass_kg;
+        let kc = model.bearing.contact_stiffness_n_per_m1_5;
+        let w = model.rotor.load_n;
+        let d0 = model.delta0();
+        let l = if d0 > 0.0 {
+            d0
+        } else if w > 0.0 {
+            (w / kc).powf(2.0 / 3.0)
+        } else {
+            1e-6
+        };
+        let mo2 = m * omega * omega;
+        Nondim {
+            balls: model.bearing.balls as usize,
+            zeta: model.rotor.damping_n_s_per_m / (m * omega),
+            kappa: kc * l.sqrt() / mo2,
+            load: w / (mo2 * l),
+            gap: d0 / l,
+            kbar: model.rotor.extra_horizontal_stiffness_n_per_m / mo2,
+            defect: model.defect.as_ref().map(|d| NdDefect {
+                center: d.center_rad.rem_euclid(2.0 * PI),
+                span: d.span_rad,
+                depth: d.depth_m / l,
+            }),
+            length_scale_m: l,
+            omega,
+        }
+    }
+
+    /// The scale residuals are measured against: `max(1, w)`.
+    pub fn residual_scale(&self) -> f64 {
+        self.load.max(1.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_the_study_case() {
+        let m = Model::study_defective();
+        m.validate().unwrap();
+        assert!((m.rotor.load_n - 215.7463).abs() < 1e-4);
+        SolverOptions::default().validate().unwrap();
+    }
+
+    #[test]
+    fn validation_names_field_and_limit() {
+        let mut m = Model::default();
+        m.bearing.balls = 2;
+        let e = m.validate().unwrap_err();
+        assert_eq!(e.field(), Some("model.bearing.balls"));
+        assert!(e.to_string().contains("3..=64"), "{e}");
+
+        let mut m = Model::default();
+        m.rotor.mass_kg = f64::NAN;
+        assert_eq!(
+            m.validate().unwrap_err().field(),
+            Some("model.rotor.mass_kg")
+        );
+
+        let mut m = Model::study_defective();
+        m.defect.as_mut().unwrap().span_rad = 4.0;
+        let e = m.validate().unwrap_err();
+        assert_eq!(e.field(), Some("model.defect.span_rad"));
+        assert!(e.to_string().contains("(0, pi)"));
+
+        let o = SolverOptions {
+            harmonics: 8,
+            samples: 33,
+            ..Default::default()
+        };
+        let e = o.validate().unwrap_err();
+        assert_eq!(e.field(), Some("samples"));
+        assert!(e.to_string().contains("34..=65536"), "{e}");
+        let o = SolverOptions {
+            harmonics: 129,
+            ..Default::default()
+        };
+        assert_eq!(o.validate().unwrap_err().field(), Some("harmonics"));
+        assert_eq!(
+            validate_speed("speed_rpm", -1.0).unwrap_err().field(),
+            Some("speed_rpm")
+        );
+        assert!(validate_speed("speed_rpm", f64::INFINITY).is_err());
+    }
+
+    #[test]
+    fn nondimensional_parameters_at_4055() {
+        let nd = Nondim::new(&Model::default(), 4055.0);
+        // Ω = 8·B·ω_s with B = Di/(Di+Do); API.md quotes 208.08 Hz.
+        assert!(
+            (nd.omega / (2.0 * PI) - 208.08).abs() < 0.01,
+            "{}",
+            nd.omega
+        );
+        // exp(-π ζ) ≈ 0.978 (MODEL.md §6).
+        assert!(((-PI * nd.zeta).exp() - 0.978).abs() < 1e-3);
+        assert_eq!(nd.gap, 1.0);
+    }
+}

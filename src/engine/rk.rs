@@ -1,0 +1,414 @@
+//! Time integration of E12, the reference for HB (MODEL.md §6): an adaptive Dormand–Prince 5(4)
+//! integrator whose step grid is split at the known times a ball enters or leaves the defect
+//! (the force is discontinuous in time there, continuous in the state everywhere else, so no
+//! saltation is needed). On it:
+//! - [`steady_state_brute_force`]: the transient from rest at the static equilibrium until the
+//!   once-per-period (Poincaré) map is stationary;
+//! - [`shooting`]: Newton on the period map, with the monodromy from the variational equations;
+//! - [`monodromy`]: the monodromy matrix along an orbit, whose eigenvalues are the Floquet
+//!   multipliers;
+//! - [`orbit_samples`] and the projection of one period onto the harmonics.
+
+use super::contact::{defect_edges, PointForce};
+use super::hb::project;
+use super::model::Nondim;
+use nalgebra::{Matrix4, Vector4};
+use std::f64::consts::PI;
+
+const TAU: f64 = 2.0 * PI;
+const MAXD: usize = 20;
+
+/// Integrator tolerances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RkOptions {
+    /// Relative tolerance per step.
+    pub rtol: f64,
+    /// Absolute tolerance per step (in units of `L`).
+    pub atol: f64,
+}
+
+impl Default for RkOptions {
+    fn default() -> Self {
+        RkOptions {
+            rtol: 1e-10,
+            atol: 1e-12,
+        }
+    }
+}
+
+/// The ODE E12 (with optional variational equations) on the defect-split grid.
+pub struct Integrator {
+    nd: Nondim,
+    pf: PointForce,
+    edges: Vec<f64>,
+    masks: Vec<u64>,
+    opts: RkOptions,
+    h: f64,
+    /// Right-hand-side evaluations so far.
+    pub evaluations: u64,
+}
+
+// Dormand–Prince 5(4) tableau.
+const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+const A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
+];
+const E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+
+impl Integrator {
+    /// The integrator for `nd`.
+    pub fn new(nd: &Nondim, opts: RkOptions) -> Integrator {
+        let (edges, masks) = defect_edges(nd);
+        Integrator {
+            nd: *nd,
+            pf: PointForce::new(nd),
+            edges,
+            masks,
+            opts,
+            h: 1e-2,
+            evaluations: 0,
+        }
+    }
+
+    fn rhs(&mut self, s: f64, y: &[f64; MAXD], dim: usize, mask: u64, dy: &mut [f64; MAXD]) {
+        self.evaluations += 1;
+        let var = dim > 4;
+        let o = self.pf.eval(s, y[0], y[1], mask, var);
+        let (z, kb) = (self.nd.zeta, self.nd.kbar);
+        dy[0] = y[2];
+        dy[1] = y[3];
+        dy[2] = -z * y[2] - o.fx - kb * y[0];
+        dy[3] = -z * y[3] - o.fy - self.nd.load;
+        if var {
+            // Φ' = A Φ, Φ column-major in y[4..20].
+            for c in 0..4 {
+                let p = &y[4 + 4 * c..8 + 4 * c];
+                let (px, py, pvx, pvy) = (p[0], p[1], p[2], p[3]);
+                dy[4 + 4 * c] = pvx;
+                dy[5 + 4 * c] = pvy;
+                dy[6 + 4 * c] = -(o.kxx + kb) * px - o.kxy * py - z * pvx;
+                dy[7 + 4 * c] = -o.kxy * px - o.kyy * py - z * pvy;
+            }
+        }
+    }
+
+    /// Integrates from `s0` to `s1` (both inside one defect segment with `mask`).
+    fn segment(&mut self, y: &mut [f64; MAXD], dim: usize, s0: f64, s1: f64, mask: u64) -> bool {
+        let mut s = s0;
+        let mut k = [[0.0; MAXD]; 7];
+        let mut tmp = [0.0; MAXD];
+        let mut need_k1 = true;
+        let mut guard = 0u32;
+        while s < s1 {
+            guard += 1;
+            if guard > 2_000_000 {
+                return false;
+            }
+            let last = self.h >= s1 - s;
+            let h = if last { s1 - s } else { self.h };
+            if need_k1 {
+                let (k0, _) = k.split_at_mut(1);
+                self.rhs(s, y, dim, mask, &mut k0[0]);
+                need_k1 = false;
+            }
+            for st in 1..7 {
+                for i in 0..dim {
+                    let mut acc = y[i];
+                    for (p, a) in A[st].iter().enumerate().take(st) {
+                        acc += h * a * k[p][i];
+                    }
+                    tmp[i] = acc;
+                }
+                let mut out = [0.0; MAXD];
+                self.rhs(s + C[st] * h, &tmp, dim, mask, &mut out);
+                k[st] = out;
+            }
+            // tmp now holds the 5th-order solution (stage 7 is evaluated at it: FSAL).
+            let mut err = 0.0;
+            for i in 0..dim {
+                let mut e = 0.0;
+                for (p, ep) in E.iter().enumerate() {
+                    e += ep * k[p][i];
+                }
+                let sc = self.opts.atol + self.opts.rtol * y[i].abs().max(tmp[i].abs());
+                let q = h * e / sc;
+                err += q * q;
+            }
+            let err = (err / dim as f64).sqrt();
+            if !err.is_finite() {
+                self.h = (0.1 * h).max(1e-12);
+                if h <= 1e-12 {
+                    return false;
+                }
+                continue;
+            }
+            let fac = if err == 0.0 {
+                5.0
+            } else {
+                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+            };
+            if err <= 1.0 {
+                s = if last { s1 } else { s + h };
+                y[..dim].copy_from_slice(&tmp[..dim]);
+                k[0] = k[6];
+                if !last || fac < 1.0 {
+                    self.h = h * fac;
+                }
+            } else {
+                self.h = h * fac.min(1.0);
+                if self.h < 1e-12 {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// One period `s ∈ [0, 2π)` from state `y` (4 or 20 components). With `outputs = Some(n)`,
+    /// also returns `(X, Y)` at `s = 2πi/n`, `i = 0..n`.
+    pub fn period(
+        &mut self,
+        y: &mut [f64; MAXD],
+        dim: usize,
+        outputs: Option<usize>,
+    ) -> Option<Vec<[f64; 2]>> {
+        let mut samples = Vec::new();
+        let mut bps: Vec<(f64, u64)> = Vec::new();
+        match outputs {
+            None => {
+                for (w, &m) in self.edges.windows(2).zip(&self.masks) {
+                    bps.push((w[0], m));
+                }
+            }
+            Some(n) => {
+                let mut times: Vec<f64> = (0..n).map(|i| TAU * i as f64 / n as f64).collect();
+                times.extend_from_slice(&self.edges[1..self.edges.len() - 1]);
+                times.sort_by(|a, b| a.total_cmp(b));
+                for t in times {
+                    let seg = self.edges.partition_point(|&e| e <= t).saturating_sub(1);
+                    bps.push((t, self.masks[seg.min(self.masks.len() - 1)]));
+                }
+            }
+        }
+        let n_out = outputs.unwrap_or(0);
+        let mut next_out = 0usize;
+        for i in 0..bps.len() {
+            let (s0, mask) = bps[i];
+            if n_out > 0
+                && next_out < n_out
+                && (s0 - TAU * next_out as f64 / n_out as f64).abs() < 1e-14
+            {
+                samples.push([y[0], y[1]]);
+                next_out += 1;
+            }
+            let s1 = if i + 1 < bps.len() { bps[i + 1].0 } else { TAU };
+            if s1 > s0 && !self.segment(y, dim, s0, s1, mask) {
+                return None;
+            }
+        }
+        if y[..dim].iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        Some(samples)
+    }
+}
+
+/// Why a time integration ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SteadyState {
+    /// Harmonic coefficients of the last period (the HB layout, `K` harmonics).
+    pub coefficients: Vec<f64>,
+    /// State `[X, Y, X', Y']` at `s = 0` of the last period.
+    pub state: [f64; 4],
+    /// Periods integrated (transient included).
+    pub periods: usize,
+    /// `‖P(z) − z‖∞` at the end.
+    pub poincare_change: f64,
+    /// Whether the change met the tolerance.
+    pub converged: bool,
+    /// Right-hand-side evaluations.
+    pub evaluations: u64,
+}
+
+fn project_orbit(x: &[[f64; 2]], k: usize) -> Vec<f64> {
+    let xs: Vec<f64> = x.iter().map(|p| p[0]).collect();
+    let ys: Vec<f64> = x.iter().map(|p| p[1]).collect();
+    let mut c = project(&xs, k);
+    c.extend(project(&ys, k));
+    c
+}
+
+/// The transient from `start` (`[X, Y, X', Y']` at `s = 0`) until the period map moves the
+/// state by at most `tol` (max norm), at most `max_periods`; then one period sampled at
+/// `n_out` points and projected onto `k` harmonics.
+pub fn steady_state_brute_force(
+    nd: &Nondim,
+    start: [f64; 4],
+    k: usize,
+    n_out: usize,
+    tol: f64,
+    max_periods: usize,
+    opts: RkOptions,
+) -> Option<SteadyState> {
+    let mut it = Integrator::new(nd, opts);
+    let mut y = [0.0; MAXD];
+    y[..4].copy_from_slice(&start);
+    let mut change = f64::INFINITY;
+    let mut periods = 0;
+    while periods < max_periods {
+        let prev = y;
+        it.period(&mut y, 4, None)?;
+        periods += 1;
+        change = (0..4).fold(0.0f64, |m, i| m.max((y[i] - prev[i]).abs()));
+        if change <= tol {
+            break;
+        }
+    }
+    let state = [y[0], y[1], y[2], y[3]];
+    let samples = it.period(&mut y, 4, Some(n_out))?;
+    Some(SteadyState {
+        coefficients: project_orbit(&samples, k),
+        state,
+        periods,
+        poincare_change: change,
+        converged: change <= tol,
+        evaluations: it.evaluations,
+    })
+}
+
+/// The period map and its monodromy matrix at `z`.
+pub fn period_map(it: &mut Integrator, z: [f64; 4]) -> Option<([f64; 4], Matrix4<f64>)> {
+    let mut y = [0.0; MAXD];
+    y[..4].copy_from_slice(&z);
+    for c in 0..4 {
+        y[4 + 5 * c] = 1.0;
+    }
+    it.period(&mut y, MAXD, None)?;
+    let m = Matrix4::from_column_slice(&y[4..20]);
+    Some(([y[0], y[1], y[2], y[3]], m))
+}
+
+/// The monodromy matrix along the orbit through `z` (one period, variational equations).
+pub fn monodromy(nd: &Nondim, z: [f64; 4], opts: RkOptions) -> Option<Matrix4<f64>> {
+    let mut it = Integrator::new(nd, opts);
+    period_map(&mut it, z).map(|p| p.1)
+}
+
+/// The result of [`shooting`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shooting {
+    /// The periodic state at `s = 0`.
+    pub state: [f64; 4],
+    /// Harmonic coefficients of the orbit.
+    pub coefficients: Vec<f64>,
+    /// The monodromy matrix at the solution.
+    pub monodromy: Matrix4<f64>,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// `‖P(z) − z‖∞` at the end.
+    pub residual: f64,
+    /// Whether `residual ≤ tol`.
+    pub converged: bool,
+}
+
+/// Newton on `P(z) − z = 0` with the monodromy from the variational equations, backtracking on
+/// the max-norm of the defect. Ends when the defect is at most `tol`.
+pub fn shooting(
+    nd: &Nondim,
+    start: [f64; 4],
+    k: usize,
+    n_out: usize,
+    tol: f64,
+    max_iterations: usize,
+    opts: RkOptions,
+) -> Option<Shooting> {
+    let mut it = Integrator::new(nd, opts);
+    let mut z = start;
+    let (mut pz, mut m) = period_map(&mut it, z)?;
+    let defect =
+        |a: &[f64; 4], b: &[f64; 4]| (0..4).fold(0.0f64, |mx, i| mx.max((a[i] - b[i]).abs()));
+    let mut res = defect(&pz, &z);
+    let mut iters = 0;
+    while res > tol && iters < max_iterations {
+        iters += 1;
+        let g = Vector4::new(pz[0] - z[0], pz[1] - z[1], pz[2] - z[2], pz[3] - z[3]);
+        let jm = m - Matrix4::identity();
+        let step = jm.lu().solve(&g)?;
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..12 {
+            let zt = [
+                z[0] - alpha * step[0],
+                z[1] - alpha * step[1],
+                z[2] - alpha * step[2],
+                z[3] - alpha * step[3],
+            ];
+            if let Some((pt, mt)) = period_map(&mut it, zt) {
+                let rt = defect(&pt, &zt);
+                if rt < res {
+                    accepted = Some((zt, pt, mt, rt));
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        let (zt, pt, mt, rt) = accepted?;
+        z = zt;
+        pz = pt;
+        m = mt;
+        res = rt;
+    }
+    let mut y = [0.0; MAXD];
+    y[..4].copy_from_slice(&z);
+    let samples = it.period(&mut y, 4, Some(n_out))?;
+    Some(Shooting {
+        state: z,
+        coefficients: project_orbit(&samples, k),
+        monodromy: m,
+        iterations: iters,
+        residual: res,
+        converged: res <= tol,
+    })
+}
+
+/// Floquet multipliers: the eigenvalues of the monodromy matrix, sorted by decreasing modulus.
+pub fn floquet_multipliers(m: &Matrix4<f64>) -> Vec<nalgebra::Complex<f64>> {
+    let mut ev: Vec<_> = m.complex_eigenvalues().iter().copied().collect();
+    ev.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
+    ev
+}

@@ -1,0 +1,536 @@
+//! One steady-state solve: validation, the starting point, the method (HB-AFT, brute-force RK or
+//! shooting), the cold-start strategy and the stability of the result.
+//!
+//! A cold HB solve starts from the period-averaged static equilibrium (E6 without dynamics;
+//! computed as HB with zero harmonics, the same code path). If Newton fails there, it continues
+//! to the requested point along a path where it succeeds: first in damping (heavily damped
+//! systems have no folds; the damping is lowered back to the model's value), then, for a
+//! defective bearing, in defect depth from the healthy solution. The route taken is reported,
+//! so a caller knows how the branch was reached (MODEL.md §5).
+
+use super::error::{EngineError, Result};
+use super::hb::{resize_coefficients, Hb, NewtonOptions, NewtonOutcome, Termination};
+use super::model::{validate_speed, Model, Nondim, SolverOptions};
+use super::rk::{self, RkOptions};
+use nalgebra::Complex;
+
+/// Steady-state test of the integrators: `‖P(z) − z‖∞` per period. With the slowest multiplier
+/// near 0.98 the distance to the fixed point is about `change/(1 − 0.98) ≈ 50·change`, so 1e-9
+/// leaves ~5e-8, well inside every HB comparison; tighter values stall on the adaptive step
+/// controller's own noise (rtol 1e-10 per step).
+pub const RK_STEADY_TOL: f64 = 1e-9;
+
+/// The solution method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Harmonic balance (the default).
+    Hb,
+    /// Brute-force Dormand–Prince transient to the steady state.
+    Rk,
+    /// Shooting: Newton on the period map.
+    Shooting,
+}
+
+/// How the solution was reached.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Route {
+    /// Newton from the caller's initial guess.
+    Guess,
+    /// Newton from the static equilibrium.
+    Static,
+    /// Continuation in damping from a heavily damped system.
+    DampingContinuation,
+    /// Continuation in defect depth from the healthy bearing.
+    DepthContinuation,
+    /// Time integration (RK or shooting) from the static equilibrium.
+    Integration,
+}
+
+impl Route {
+    /// Stable lower-case name for the API.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Route::Guess => "guess",
+            Route::Static => "static",
+            Route::DampingContinuation => "damping_continuation",
+            Route::DepthContinuation => "depth_continuation",
+            Route::Integration => "integration",
+        }
+    }
+}
+
+/// Floquet stability of a periodic solution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stability {
+    /// All multipliers inside the unit circle.
+    pub stable: bool,
+    /// Largest multiplier modulus.
+    pub max_floquet_multiplier: f64,
+    /// The multipliers `(re, im)`, by decreasing modulus.
+    pub multipliers: Vec<(f64, f64)>,
+}
+
+/// A steady-state solution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// Shaft speed [rpm].
+    pub speed_rpm: f64,
+    /// The nondimensional parameters it was solved with.
+    pub nondim: Nondim,
+    /// Harmonics `K` of `coefficients`.
+    pub harmonics: usize,
+    /// HB layout: per direction `[a0, a1, b1, …, aK, bK]`, X then Y, in units of `L`.
+    pub coefficients: Vec<f64>,
+    /// Whether the method met its tolerance.
+    pub converged: bool,
+    /// Why the (last) Newton run stopped; for RK, `Converged` or `MaxIterations`.
+    pub termination: Termination,
+    /// Iterations of the final run (Newton iterations, or periods for brute-force RK).
+    pub iterations: usize,
+    /// Newton iterations over the whole route (continuation steps included).
+    pub total_iterations: usize,
+    /// Final residual: `‖R‖₂` for HB, `‖P(z) − z‖∞` for RK and shooting.
+    pub residual_norm: f64,
+    /// How the solution was reached.
+    pub route: Route,
+    /// The method used.
+    pub method: Method,
+    /// Floquet stability, when requested.
+    pub stability: Option<Stability>,
+}
+
+impl Solution {
+    /// `(mean, cos[K], sin[K])` of direction 0 (X) or 1 (Y).
+    pub fn direction(&self, d: usize) -> (f64, Vec<f64>, Vec<f64>) {
+        let per = 2 * self.harmonics + 1;
+        let z = &self.coefficients[d * per..(d + 1) * per];
+        let cos = (1..=self.harmonics).map(|h| z[2 * h - 1]).collect();
+        let sin = (1..=self.harmonics).map(|h| z[2 * h]).collect();
+        (z[0], cos, sin)
+    }
+
+    /// Amplitude `√(a² + b²)` of each harmonic of direction `d`.
+    pub fn amplitudes(&self, d: usize) -> Vec<f64> {
+        let (_, c, s) = self.direction(d);
+        c.iter().zip(&s).map(|(a, b)| a.hypot(*b)).collect()
+    }
+
+    /// The state `[X, Y, X', Y']` at `s = 0`.
+    pub fn initial_state(&self) -> [f64; 4] {
+        state_at_zero(&self.coefficients, self.harmonics)
+    }
+}
+
+/// `[X, Y, X', Y']` at `s = 0` of an HB coefficient vector with `k` harmonics.
+pub fn state_at_zero(z: &[f64], k: usize) -> [f64; 4] {
+    let per = 2 * k + 1;
+    let mut st = [0.0; 4];
+    for d in 0..2 {
+        st[d] = z[d * per];
+        for h in 1..=k {
+            st[d] += z[d * per + 2 * h - 1];
+            st[2 + d] += h as f64 * z[d * per + 2 * h];
+        }
+    }
+    st
+}
+
+/// What to solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolveSpec {
+    /// The model.
+    pub model: Model,
+    /// Shaft speed [rpm].
+    pub speed_rpm: f64,
+    /// HB options (also the harmonics and samples of the RK projection).
+    pub options: SolverOptions,
+    /// The method.
+    pub method: Method,
+    /// Compute Floquet stability.
+    pub stability: bool,
+}
+
+impl SolveSpec {
+    /// HB at `rpm` with default options.
+    pub fn new(model: Model, rpm: f64) -> SolveSpec {
+        SolveSpec {
+            model,
+            speed_rpm: rpm,
+            options: SolverOptions::default(),
+            method: Method::Hb,
+            stability: false,
+        }
+    }
+
+    /// Validates every input.
+    pub fn validate(&self) -> Result<()> {
+        self.model.validate()?;
+        validate_speed("speed_rpm", self.speed_rpm)?;
+        self.options.validate()
+    }
+}
+
+/// An initial guess: HB coefficients with their number of harmonics.
+#[derive(Debug, Clone, Copy)]
+pub struct Guess<'a> {
+    /// Coefficients in the HB layout.
+    pub coefficients: &'a [f64],
+    /// Their harmonics.
+    pub harmonics: usize,
+}
+
+/// The period-averaged static equilibrium `(X0, Y0)` (HB with zero harmonics, the same residual
+/// and Newton as the dynamic problem), with its Newton outcome.
+pub fn static_equilibrium(nd: &Nondim, samples: usize) -> NewtonOutcome {
+    // The mean problem needs no fine grid: 16 samples per ball pass, at least 64.
+    let n = samples.min((16 * nd.balls).max(64)).max(16);
+    let mut hb = Hb::new(nd, 0, n);
+    // Deflection guess from roughly two loaded balls.
+    let defl = if nd.kappa > 0.0 {
+        (nd.load / (2.0 * nd.kappa)).powf(2.0 / 3.0)
+    } else {
+        0.0
+    };
+    let z0 = [0.0, -(nd.gap + defl.max(1e-3))];
+    hb.newton(
+        &z0,
+        &NewtonOptions {
+            tolerance: 1e-13,
+            max_iterations: 100,
+        },
+    )
+}
+
+/// The quasi-static equilibrium `(X, Y)` at one instant `s` (ball set frozen), by Newton on
+/// the 2×2 static problem with the integrator's force law. Used for closed-form checks.
+pub fn quasi_static_at(nd: &Nondim, s: f64) -> Option<(f64, f64)> {
+    let pf = super::contact::PointForce::new(nd);
+    let mask = super::contact::defect_mask(nd, s);
+    let defl = (nd.load / nd.kappa.max(1e-300)).powf(2.0 / 3.0);
+    let (mut x, mut y) = (0.0, -(nd.gap + defl.max(1e-3)));
+    for _ in 0..200 {
+        let o = pf.eval(s, x, y, mask, true);
+        let (rx, ry) = (o.fx + nd.kbar * x, o.fy + nd.load);
+        if rx.abs().max(ry.abs()) <= 1e-14 * nd.load.max(1.0) {
+            return Some((x, y));
+        }
+        let (a, b, c) = (o.kxx + nd.kbar, o.kxy, o.kyy);
+        let det = a * c - b * b;
+        let (dx, dy) = if det.abs() > 1e-300 {
+            ((c * rx - b * ry) / det, (a * ry - b * rx) / det)
+        } else if c > 0.0 {
+            (0.0, ry / c)
+        } else {
+            (0.0, -0.5 * nd.gap.max(1e-3))
+        };
+        x -= dx;
+        y -= dy;
+    }
+    None
+}
+
+fn newton_opts(o: &SolverOptions) -> NewtonOptions {
+    NewtonOptions {
+        tolerance: o.tolerance,
+        max_iterations: o.max_iterations,
+    }
+}
+
+struct Run {
+    out: NewtonOutcome,
+    total: usize,
+    route: Route,
+}
+
+/// Natural-parameter continuation of `hb` problems built by `at(t)` from `t = 0` (solution
+/// `z`) to `t = 1`, with secant prediction and step halving. Returns the outcome at `t = 1`.
+fn homotopy(
+    mut at: impl FnMut(f64) -> Hb,
+    mut z: Vec<f64>,
+    opts: &NewtonOptions,
+    total: &mut usize,
+) -> Option<NewtonOutcome> {
+    let (mut t, mut dt) = (0.0f64, 0.1f64);
+    let mut prev: Option<(f64, Vec<f64>)> = None;
+    let mut steps = 0;
+    let local = NewtonOptions {
+        tolerance: opts.tolerance.max(1e-10),
+        max_iterations: 30,
+    };
+    while t < 1.0 {
+        steps += 1;
+        if steps > 400 || dt < 1e-5 {
+            return None;
+        }
+        let t_new = (t + dt).min(1.0);
+        let guess: Vec<f64> = match &prev {
+            Some((tp, zp)) if t - tp > 0.0 => {
+                let r = (t_new - t) / (t - tp);
+                z.iter().zip(zp).map(|(a, b)| a + r * (a - b)).collect()
+            }
+            _ => z.clone(),
+        };
+        let mut hb = at(t_new);
+        let o = if t_new >= 1.0 {
+            hb.newton(&guess, opts)
+        } else {
+            hb.newton(&guess, &local)
+        };
+        *total += o.iterations;
+        if o.converged() {
+            prev = Some((t, std::mem::replace(&mut z, o.z.clone())));
+            t = t_new;
+            if t >= 1.0 {
+                return Some(o);
+            }
+            if o.iterations <= 4 {
+                dt *= 1.5;
+            }
+        } else {
+            dt *= 0.5;
+        }
+    }
+    None
+}
+
+fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
+    let (k, n) = (o.harmonics, o.samples);
+    let nopts = newton_opts(o);
+    let st = static_equilibrium(nd, n);
+    let mut total = st.iterations;
+    let z0 = resize_coefficients(&st.z, 0, k);
+    let mut hb = Hb::new(nd, k, n);
+    let first = hb.newton(&z0, &nopts);
+    total += first.iterations;
+    if first.converged() {
+        return Run {
+            out: first,
+            total,
+            route: Route::Static,
+        };
+    }
+    // Continuation in damping: ζ_hi has no folds to cross; lower it geometrically.
+    let zeta_hi = (30.0 * nd.zeta).max(0.5);
+    let mut hi = *nd;
+    hi.zeta = zeta_hi;
+    let mut hb_hi = Hb::new(&hi, k, n);
+    let start = hb_hi.newton(&z0, &nopts);
+    total += start.iterations;
+    if start.converged() && nd.zeta > 0.0 {
+        let ratio = nd.zeta / zeta_hi;
+        let base = *nd;
+        let res = homotopy(
+            |t| {
+                let mut p = base;
+                p.zeta = zeta_hi * ratio.powf(t);
+                Hb::new(&p, k, n)
+            },
+            start.z.clone(),
+            &nopts,
+            &mut total,
+        );
+        if let Some(out) = res {
+            return Run {
+                out,
+                total,
+                route: Route::DampingContinuation,
+            };
+        }
+    }
+    // Continuation in defect depth from the healthy bearing at the same speed.
+    if let Some(def) = nd.defect {
+        let mut healthy = *nd;
+        healthy.defect = None;
+        let h = hb_cold(&healthy, o);
+        total += h.total;
+        if h.out.converged() {
+            let base = *nd;
+            let res = homotopy(
+                |t| {
+                    let mut p = base;
+                    let mut d = def;
+                    d.depth = def.depth * t.powi(2).max(1e-6);
+                    p.defect = Some(d);
+                    Hb::new(&p, k, n)
+                },
+                h.out.z.clone(),
+                &nopts,
+                &mut total,
+            );
+            if let Some(out) = res {
+                return Run {
+                    out,
+                    total,
+                    route: Route::DepthContinuation,
+                };
+            }
+        }
+    }
+    Run {
+        out: first,
+        total,
+        route: Route::Static,
+    }
+}
+
+/// Solves the periodic steady state of `spec`, from `guess` if given (falling back to a cold
+/// start when Newton fails from it).
+pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
+    spec.validate()?;
+    let nd = Nondim::new(&spec.model, spec.speed_rpm);
+    let o = &spec.options;
+    let (k, n) = (o.harmonics, o.samples);
+    let mut sol = match spec.method {
+        Method::Hb => {
+            let run = solve_hb(&nd, o, guess);
+            Solution {
+                speed_rpm: spec.speed_rpm,
+                nondim: nd,
+                harmonics: k,
+                converged: run.out.converged(),
+                termination: run.out.termination,
+                iterations: run.out.iterations,
+                total_iterations: run.total,
+                residual_norm: run.out.residual_norm,
+                coefficients: run.out.z,
+                route: run.route,
+                method: Method::Hb,
+                stability: None,
+            }
+        }
+        Method::Rk | Method::Shooting => {
+            let st = static_equilibrium(&nd, n);
+            let start = match guess {
+                Some(g) => state_at_zero(g.coefficients, g.harmonics),
+                None => [st.z[0], st.z[1], 0.0, 0.0],
+            };
+            let n_out = n.max(4 * k + 2);
+            let rk_opts = RkOptions::default();
+            let (coefficients, converged, iterations, residual) = if spec.method == Method::Rk {
+                let ss = rk::steady_state_brute_force(
+                    &nd,
+                    start,
+                    k,
+                    n_out,
+                    RK_STEADY_TOL,
+                    20_000,
+                    rk_opts,
+                )
+                .ok_or_else(|| {
+                    EngineError::Numerical("time integration failed (state not finite)".into())
+                })?;
+                (
+                    ss.coefficients,
+                    ss.converged,
+                    ss.periods,
+                    ss.poincare_change,
+                )
+            } else {
+                let sh = rk::shooting(
+                    &nd,
+                    start,
+                    k,
+                    n_out,
+                    RK_STEADY_TOL,
+                    o.max_iterations,
+                    rk_opts,
+                )
+                .ok_or_else(|| {
+                    EngineError::Numerical(
+                        "shooting failed (singular period map or state not finite)".into(),
+                    )
+                })?;
+                (sh.coefficients, sh.converged, sh.iterations, sh.residual)
+            };
+            Solution {
+                speed_rpm: spec.speed_rpm,
+                nondim: nd,
+                harmonics: k,
+                coefficients,
+                converged,
+                termination: if converged {
+                    Termination::Converged
+                } else {
+                    Termination::MaxIterations
+                },
+                iterations,
+                total_iterations: iterations,
+                residual_norm: residual,
+                route: if guess.is_some() {
+                    Route::Guess
+                } else {
+                    Route::Integration
+                },
+                method: spec.method,
+                stability: None,
+            }
+        }
+    };
+    if spec.stability && sol.converged {
+        sol.stability = stability(&sol);
+    }
+    Ok(sol)
+}
+
+fn solve_hb(nd: &Nondim, o: &SolverOptions, guess: Option<Guess<'_>>) -> Run {
+    let (k, n) = (o.harmonics, o.samples);
+    if nd.load == 0.0 {
+        // No load: the centred rotor touches no ball (or, at zero clearance, touches them with
+        // zero force) — an exact solution of E12. Newton would see a singular mean block.
+        let z = vec![0.0; 2 * (2 * k + 1)];
+        let mut hb = Hb::new(nd, k, n);
+        let rn = hb.residual_norm(&z);
+        return Run {
+            out: NewtonOutcome {
+                z,
+                termination: Termination::Converged,
+                iterations: 0,
+                residual_norm: rn,
+            },
+            total: 0,
+            route: Route::Static,
+        };
+    }
+    if let Some(g) = guess {
+        let per = 2 * g.harmonics + 1;
+        if g.coefficients.len() == 2 * per && g.coefficients.iter().all(|v| v.is_finite()) {
+            let z0 = resize_coefficients(g.coefficients, g.harmonics, k);
+            let mut hb = Hb::new(nd, k, n);
+            let out = hb.newton(&z0, &newton_opts(o));
+            if out.converged() {
+                let total = out.iterations;
+                return Run {
+                    out,
+                    total,
+                    route: Route::Guess,
+                };
+            }
+        }
+    }
+    hb_cold(nd, o)
+}
+
+/// Floquet multipliers of a converged solution: the monodromy along the orbit through its
+/// state at `s = 0` (variational equations on the RK grid).
+pub fn stability(sol: &Solution) -> Option<Stability> {
+    let m = rk::monodromy(
+        &sol.nondim,
+        sol.initial_state(),
+        RkOptions {
+            rtol: 1e-9,
+            atol: 1e-11,
+        },
+    )?;
+    Some(stability_from_monodromy(&m))
+}
+
+/// Stability from a monodromy matrix.
+pub fn stability_from_monodromy(m: &nalgebra::Matrix4<f64>) -> Stability {
+    let ev: Vec<Complex<f64>> = rk::floquet_multipliers(m);
+    let max = ev.first().map_or(0.0, |c| c.norm());
+    Stability {
+        stable: max < 1.0,
+        max_floquet_multiplier: max,
+        multipliers: ev.iter().map(|c| (c.re, c.im)).collect(),
+    }
+}

@@ -1,0 +1,11 @@
+//! Nonlinear dynamics of a rotor on a deep-groove ball bearing (MODEL.md): harmonic balance
+//! with alternating frequency/time, a Runge–Kutta reference, characteristic frequencies.
+//!
+//! # Layout
+//! - [`engine`]: the physics and numerics, pure (no async, no I/O, no serialisation)
+//! - [`api`]: the JSON wire types of API.md and their conversions
+//! - [`service`]: one function per operation, shared by the CLI and the transports
+
+pub mod api;
+pub mod engine;
+pub mod service;

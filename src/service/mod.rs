@@ -1,0 +1,80 @@
+//! One function per operation: validate the wire request, call the engine, shape the answer.
+//! The CLI's `--local` mode and (later) both transports call only this layer.
+
+use crate::api::{
+    method_name, parse_method, Coefficients, FrequenciesJson, SolveRequest, SolveResponse,
+    StabilityJson,
+};
+use crate::engine::kinematics::Frequencies;
+use crate::engine::model::validate_speed;
+use crate::engine::solve::{self, Guess, Solution, SolveSpec};
+use crate::engine::{EngineError, Result};
+
+/// Builds the engine's spec from a solve request.
+pub fn solve_spec(req: &SolveRequest) -> Result<SolveSpec> {
+    let model = req.model.clone().unwrap_or_default().to_engine()?;
+    let rpm = req.speed_rpm.ok_or_else(|| {
+        EngineError::invalid("speed_rpm", "is required (shaft speed in rpm, > 0)")
+    })?;
+    validate_speed("speed_rpm", rpm)?;
+    let options = req.solver().to_engine()?;
+    let method = parse_method("method", req.method.as_deref())?;
+    Ok(SolveSpec {
+        model,
+        speed_rpm: rpm,
+        options,
+        method,
+        stability: req.stability.unwrap_or(false),
+    })
+}
+
+/// The response for an engine solution.
+pub fn solve_response(spec: &SolveSpec, s: &Solution, warm_start: &str) -> SolveResponse {
+    let f = Frequencies::new(&spec.model.bearing, spec.speed_rpm);
+    SolveResponse {
+        converged: s.converged,
+        termination: s.termination.as_str().into(),
+        iterations: s.iterations,
+        total_iterations: s.total_iterations,
+        residual_norm: s.residual_norm,
+        speed_rpm: s.speed_rpm,
+        fundamental_hz: f.vc_hz,
+        length_scale_m: s.nondim.length_scale_m,
+        harmonics: s.harmonics,
+        method: method_name(s.method).into(),
+        route: s.route.as_str().into(),
+        coefficients: Coefficients::from_solution(s),
+        frequencies: FrequenciesJson::from(&f),
+        stability: s.stability.as_ref().map(|st| StabilityJson {
+            stable: st.stable,
+            max_floquet_multiplier: st.max_floquet_multiplier,
+            multipliers: st.multipliers.iter().map(|&(a, b)| [a, b]).collect(),
+        }),
+        warm_start: warm_start.into(),
+    }
+}
+
+/// `Solve`: one steady state. A caller-supplied `initial_guess` is Newton's start
+/// (`warm_start: "request"`), with a cold start if Newton fails from it.
+pub fn solve(req: &SolveRequest) -> Result<SolveResponse> {
+    let spec = solve_spec(req)?;
+    let guess_vec;
+    let guess = match &req.initial_guess {
+        Some(g) => {
+            let k = g.harmonics("initial_guess")?;
+            guess_vec = g.to_vector();
+            Some(Guess {
+                coefficients: &guess_vec,
+                harmonics: k,
+            })
+        }
+        None => None,
+    };
+    let s = solve::solve(&spec, guess)?;
+    let warm = if guess.is_some() && s.route == solve::Route::Guess {
+        "request"
+    } else {
+        "none"
+    };
+    Ok(solve_response(&spec, &s, warm))
+}
