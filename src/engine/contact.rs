@@ -28,16 +28,17 @@ pub fn ball(d: f64) -> (f64, f64) {
 }
 
 /// cos/sin of every ball angle at every AFT sample, `θ_j(s_n) = 2π(j−1)/Nb + s_n/Nb` with
-/// `s_n = 2πn/N` (E7 in the variable `s = Ωt`). Row-major by sample.
+/// `s_n = 2πn/N` (E7 in the variable `s = Ωt`). Ball-major: one contiguous row of `N` samples
+/// per ball, so the force kernel runs down a row with vector instructions.
 #[derive(Debug)]
 pub struct Trig {
     /// Samples per period.
     pub n: usize,
     /// Balls.
     pub nb: usize,
-    /// `cos θ_j(s_n)` at `n·nb + j`.
+    /// `cos θ_j(s_n)` at `j·n + n`.
     pub cos: Vec<f64>,
-    /// `sin θ_j(s_n)` at `n·nb + j`.
+    /// `sin θ_j(s_n)` at `j·n + n`.
     pub sin: Vec<f64>,
 }
 
@@ -52,8 +53,8 @@ impl Trig {
                 let m = j * n + s;
                 let a = TAU * (m as f64) / (total as f64);
                 let (sn, cs) = a.sin_cos();
-                cos[s * nb + j] = cs;
-                sin[s * nb + j] = sn;
+                cos[m] = cs;
+                sin[m] = sn;
             }
         }
         Trig { n, nb, cos, sin }
@@ -185,49 +186,93 @@ impl Grid {
 
     /// Forces (and with `stiffness`, the local stiffness) at each sample of `(x, y)`.
     pub fn eval(&self, x: &[f64], y: &[f64], out: &mut Samples, stiffness: bool) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU supports the features the function is compiled for.
+                unsafe { self.eval_avx2(x, y, out, stiffness) };
+                return;
+            }
+        }
+        self.eval_generic(x, y, out, stiffness);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn eval_avx2(&self, x: &[f64], y: &[f64], out: &mut Samples, stiffness: bool) {
+        self.eval_generic(x, y, out, stiffness);
+    }
+
+    #[inline(always)]
+    fn eval_generic(&self, x: &[f64], y: &[f64], out: &mut Samples, stiffness: bool) {
+        if stiffness {
+            self.kernel::<true>(x, y, out);
+        } else {
+            self.kernel::<false>(x, y, out);
+        }
+    }
+
+    #[inline(always)]
+    fn kernel<const STIFF: bool>(&self, x: &[f64], y: &[f64], out: &mut Samples) {
         let t = &*self.trig;
-        let nb = t.nb;
-        for s in 0..t.n {
-            let (xs, ys) = (x[s], y[s]);
-            let cs = &t.cos[s * nb..(s + 1) * nb];
-            let sn = &t.sin[s * nb..(s + 1) * nb];
-            let (mut fx, mut fy, mut kxx, mut kxy, mut kyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-            for j in 0..nb {
-                let (c, si) = (cs[j], sn[j]);
-                let d = xs * c + ys * si - self.gap;
-                if d > 0.0 {
+        let n = t.n;
+        let (x, y) = (&x[..n], &y[..n]);
+        let gap = self.gap;
+        out.fx[..n].fill(0.0);
+        out.fy[..n].fill(0.0);
+        if STIFF {
+            out.kxx[..n].fill(0.0);
+            out.kxy[..n].fill(0.0);
+            out.kyy[..n].fill(0.0);
+        }
+        for j in 0..t.nb {
+            let cs = &t.cos[j * n..(j + 1) * n];
+            let sn = &t.sin[j * n..(j + 1) * n];
+            // A ball that touches nowhere in the period costs one cheap pass, no roots.
+            let mut dmax = f64::NEG_INFINITY;
+            for i in 0..n {
+                dmax = dmax.max(x[i] * cs[i] + y[i] * sn[i]);
+            }
+            if dmax <= gap {
+                continue;
+            }
+            let (fx, fy) = (&mut out.fx[..n], &mut out.fy[..n]);
+            if STIFF {
+                let (kxx, kxy, kyy) = (&mut out.kxx[..n], &mut out.kxy[..n], &mut out.kyy[..n]);
+                for i in 0..n {
+                    let (c, s) = (cs[i], sn[i]);
+                    let d = (x[i] * c + y[i] * s - gap).max(0.0);
                     let r = d.sqrt();
                     let q = d * r;
-                    fx += q * c;
-                    fy += q * si;
-                    if stiffness {
-                        let k = 1.5 * r;
-                        kxx += k * c * c;
-                        kxy += k * c * si;
-                        kyy += k * si * si;
-                    }
+                    fx[i] += q * c;
+                    fy[i] += q * s;
+                    let k = 1.5 * r;
+                    kxx[i] += k * c * c;
+                    kxy[i] += k * c * s;
+                    kyy[i] += k * s * s;
                 }
-            }
-            out.fx[s] = fx;
-            out.fy[s] = fy;
-            if stiffness {
-                out.kxx[s] = kxx;
-                out.kxy[s] = kxy;
-                out.kyy[s] = kyy;
+            } else {
+                for i in 0..n {
+                    let (c, s) = (cs[i], sn[i]);
+                    let d = (x[i] * c + y[i] * s - gap).max(0.0);
+                    let q = d * d.sqrt();
+                    fx[i] += q * c;
+                    fy[i] += q * s;
+                }
             }
         }
         // The defect: replace the fraction f of the sample by the ball with its deflection
         // reduced by the depth (E11).
         for &(s, j, f) in &self.coverage.entries {
-            let idx = s * nb + j;
+            let idx = j * n + s;
             let (c, si) = (t.cos[idx], t.sin[idx]);
-            let d = x[s] * c + y[s] * si - self.gap;
+            let d = x[s] * c + y[s] * si - gap;
             let (q1, k1) = ball(d);
             let (q2, k2) = ball(d - self.depth);
             let dq = f * (q2 - q1);
             out.fx[s] += dq * c;
             out.fy[s] += dq * si;
-            if stiffness {
+            if STIFF {
                 let dk = f * (k2 - k1);
                 out.kxx[s] += dk * c * c;
                 out.kxy[s] += dk * c * si;
@@ -235,15 +280,14 @@ impl Grid {
             }
         }
         let k = self.kappa;
-        for v in out.fx.iter_mut().chain(out.fy.iter_mut()) {
+        for v in out.fx[..n].iter_mut().chain(out.fy[..n].iter_mut()) {
             *v *= k;
         }
-        if stiffness {
-            for v in out
-                .kxx
+        if STIFF {
+            for v in out.kxx[..n]
                 .iter_mut()
-                .chain(out.kxy.iter_mut())
-                .chain(out.kyy.iter_mut())
+                .chain(out.kxy[..n].iter_mut())
+                .chain(out.kyy[..n].iter_mut())
             {
                 *v *= k;
             }

@@ -176,11 +176,19 @@ impl Hb {
 
     /// The residual E15 at `z` into `r`; with `jac`, also the exact Jacobian.
     pub fn evaluate(&mut self, z: &[f64], r: &mut [f64], jac: Option<&mut DMatrix<f64>>) {
+        self.residual(z, r, jac.is_some());
+        if let Some(j) = jac {
+            self.assemble_jacobian(j);
+        }
+    }
+
+    /// The residual at `z`; with `stiffness`, also keeps the local stiffness samples for a
+    /// following [`Hb::assemble_jacobian`].
+    fn residual(&mut self, z: &[f64], r: &mut [f64], stiffness: bool) {
         let (k, n, per) = (self.k, self.n, 2 * self.k + 1);
         let nf = n as f64;
         self.synthesize(z);
-        let want_j = jac.is_some();
-        self.grid.eval(&self.x, &self.y, &mut self.out, want_j);
+        self.grid.eval(&self.x, &self.y, &mut self.out, stiffness);
         // Forces: FFT of fx + i fy.
         for i in 0..n {
             self.buf[i] = C64::new(self.out.fx[i], self.out.fy[i]);
@@ -210,7 +218,13 @@ impl Hb {
                 r[d + is] = -2.0 * f.im / nf + (kb - hf * hf) * b - zeta * hf * a;
             }
         }
-        let Some(j) = jac else { return };
+    }
+
+    /// The exact Jacobian from the stiffness samples of the last `residual(.., true)`.
+    fn assemble_jacobian(&mut self, j: &mut DMatrix<f64>) {
+        let (k, n, per) = (self.k, self.n, 2 * self.k + 1);
+        let nf = n as f64;
+        let (zeta, kbar) = (self.nd.zeta, self.nd.kbar);
         // Stiffness harmonics C_m = mean(g cos ms), S_m = mean(g sin ms), m = 0..=2K.
         for i in 0..n {
             self.buf[i] = C64::new(self.out.kxx[i], self.out.kyy[i]);
@@ -302,7 +316,6 @@ impl Hb {
         let mut r_try = vec![0.0; dim];
         let mut z_try = vec![0.0; dim];
         let mut jac = DMatrix::<f64>::zeros(dim, dim);
-        let mut jac_try = DMatrix::<f64>::zeros(dim, dim);
         let done = |z: Vec<f64>, t, it, rn| NewtonOutcome {
             z,
             termination: t,
@@ -312,10 +325,19 @@ impl Hb {
         if z.iter().any(|v| !v.is_finite()) {
             return done(z, Termination::Diverged, 0, f64::INFINITY);
         }
-        self.evaluate(&z, &mut r, Some(&mut jac));
+        self.residual(&z, &mut r, true);
         let mut rn = norm(&r);
+        if rn > tol {
+            self.assemble_jacobian(&mut jac);
+        }
         let bound = 1e6 * (1.0 + self.nd.gap + self.nd.load / self.nd.kappa.max(1e-300));
-        for it in 0..=opts.max_iterations {
+        // Shamanskii-style reuse: after a step that cut the residual a thousandfold the
+        // factorised Jacobian is kept for the next step (a back-substitution instead of an
+        // assembly and an LU); a reused step that fails the line search refreshes it.
+        let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
+        let mut reused = false;
+        let mut it = 0;
+        loop {
             if !rn.is_finite() {
                 return done(z, Termination::Diverged, it, rn);
             }
@@ -325,11 +347,17 @@ impl Hb {
             if it == opts.max_iterations {
                 return done(z, Termination::MaxIterations, it, rn);
             }
-            let Some(lu) = Some(jac.clone().lu()).filter(|lu| lu.is_invertible()) else {
-                return done(z, Termination::Singular, it, rn);
-            };
+            if lu.is_none() {
+                let f = jac.clone().lu();
+                if !f.is_invertible() {
+                    return done(z, Termination::Singular, it, rn);
+                }
+                lu = Some(f);
+                reused = false;
+            }
             let mut step = DVector::from_column_slice(&r);
-            if !lu.solve_mut(&mut step) || step.iter().any(|v| !v.is_finite()) {
+            let solved = lu.as_ref().is_some_and(|f| f.solve_mut(&mut step));
+            if !solved || step.iter().any(|v| !v.is_finite()) {
                 return done(z, Termination::Singular, it, rn);
             }
             let znorm = z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -338,20 +366,31 @@ impl Hb {
             let cap = 10.0 * (1.0 + znorm + self.nd.gap);
             let mut alpha = if snorm > cap { cap / snorm } else { 1.0 };
             let mut accepted = false;
-            for _ in 0..21 {
+            let tries = if reused { 1 } else { 21 };
+            for _ in 0..tries {
                 for i in 0..dim {
                     z_try[i] = z[i] - alpha * step[i];
                 }
-                // The trial point's Jacobian is computed with its residual: accepted trials
-                // (nearly all) then cost one force evaluation per iteration.
-                self.evaluate(&z_try, &mut r_try, Some(&mut jac_try));
+                // The trial keeps its stiffness samples: an accepted trial (nearly all) then
+                // costs one force evaluation per iteration, and the Jacobian is only
+                // assembled when another iteration follows.
+                self.residual(&z_try, &mut r_try, true);
                 let rt = norm(&r_try);
-                if rt.is_finite() && rt <= (1.0 - 1e-4 * alpha) * rn {
+                let need = if reused { 0.5 } else { 1.0 - 1e-4 * alpha };
+                if rt.is_finite() && rt <= need * rn {
                     accepted = true;
                     break;
                 }
                 alpha *= 0.5;
             }
+            if !accepted && reused {
+                // The kept factorisation is stale: refresh it at z and retry.
+                self.residual(&z, &mut r, true);
+                self.assemble_jacobian(&mut jac);
+                lu = None;
+                continue;
+            }
+            it += 1;
             if !accepted {
                 // At the round-off floor a tiny residual cannot decrease further.
                 let t = if rn <= 1e3 * tol {
@@ -359,17 +398,24 @@ impl Hb {
                 } else {
                     Termination::Stagnated
                 };
-                return done(z, t, it + 1, rn);
+                return done(z, t, it, rn);
             }
             std::mem::swap(&mut z, &mut z_try);
             std::mem::swap(&mut r, &mut r_try);
-            std::mem::swap(&mut jac, &mut jac_try);
+            let old = rn;
             rn = norm(&r);
             if z.iter().any(|v| v.abs() > bound) {
-                return done(z, Termination::Diverged, it + 1, rn);
+                return done(z, Termination::Diverged, it, rn);
+            }
+            if rn > tol && it < opts.max_iterations {
+                if rn <= 1e-3 * old {
+                    reused = true;
+                } else {
+                    self.assemble_jacobian(&mut jac);
+                    lu = None;
+                }
             }
         }
-        unreachable!("the loop returns at it == max_iterations")
     }
 }
 
