@@ -184,6 +184,11 @@ impl Grid {
         }
     }
 
+    /// Changes the contact scale `κ` (it varies with speed as `1/Ω²`; the tables do not).
+    pub fn set_kappa(&mut self, kappa: f64) {
+        self.kappa = kappa;
+    }
+
     /// Forces (and with `stiffness`, the local stiffness) at each sample of `(x, y)`.
     pub fn eval(&self, x: &[f64], y: &[f64], out: &mut Samples, stiffness: bool) {
         #[cfg(target_arch = "x86_64")]

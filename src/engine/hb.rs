@@ -153,6 +153,91 @@ impl Hb {
         &self.nd
     }
 
+    /// Moves the problem to another speed of the same model (`nd` must differ from the
+    /// current parameters only in the speed-dependent `ζ, κ, w, k̄, Ω`).
+    pub fn set_speed(&mut self, nd: &Nondim) {
+        self.nd = *nd;
+        self.grid.set_kappa(nd.kappa);
+    }
+
+    /// `∂R/∂rpm` at `z` from `z` and its residual `r` at shaft speed `rpm`. With `Ω ∝ rpm`:
+    /// `ζ ∝ 1/rpm` and `κ, w, k̄ ∝ 1/rpm²`, so the damping part scales as `−1/rpm` and the
+    /// force, load and guide-bar parts as `−2/rpm`; the inertia part does not move.
+    pub fn residual_speed_derivative(&self, z: &[f64], r: &[f64], rpm: f64, out: &mut [f64]) {
+        let (k, per) = (self.k, 2 * self.k + 1);
+        let zeta = self.nd.zeta;
+        for d in [0, per] {
+            out[d] = -2.0 / rpm * r[d];
+            for h in 1..=k {
+                let hf = h as f64;
+                let (ic, is) = (d + 2 * h - 1, d + 2 * h);
+                let (a, b) = (z[ic], z[is]);
+                let (mass_c, mass_s) = (-hf * hf * a, -hf * hf * b);
+                let (damp_c, damp_s) = (zeta * hf * b, -zeta * hf * a);
+                out[ic] = -damp_c / rpm - 2.0 / rpm * (r[ic] - mass_c - damp_c);
+                out[is] = -damp_s / rpm - 2.0 / rpm * (r[is] - mass_s - damp_s);
+            }
+        }
+    }
+
+    /// A posteriori truncation estimate of the solution `z`: the amplitude the harmonics
+    /// `K+1..=2K` that the ansatz drops would have, from the force harmonics the AFT sees there
+    /// and each direction's linear response `1/|k̄_d − h² + iζh|` with its mean contact
+    /// stiffness `k̄_d`. Small (≲ 1e-3) where K resolves the orbit; large where a natural
+    /// frequency sits above harmonic K (low speeds with a defect) — then raise `harmonics`.
+    pub fn truncation_estimate(&mut self, z: &[f64]) -> f64 {
+        let (k, n) = (self.k, self.n);
+        let mut r = vec![0.0; self.dim()];
+        self.residual(z, &mut r, true);
+        let nf = n as f64;
+        let kx = self.out.kxx.iter().sum::<f64>() / nf + self.nd.kbar;
+        let ky = self.out.kyy.iter().sum::<f64>() / nf;
+        // self.buf holds the FFT of fx + i fy from the residual evaluation.
+        let mut worst = 0.0f64;
+        for h in (k + 1)..=(2 * k).min(n / 2 - 1) {
+            let g = self.buf[h];
+            let gc = self.buf[n - h].conj();
+            let fx = 0.5 * (g + gc);
+            let fy = (g - gc) * C64::new(0.0, -0.5);
+            let hf = h as f64;
+            for (f, kd) in [(fx, kx), (fy, ky)] {
+                let amp = 2.0 * f.norm() / nf;
+                let den = (kd - hf * hf).hypot(self.nd.zeta * hf);
+                worst = worst.max(amp / den.max(1e-12));
+            }
+        }
+        worst
+    }
+
+    /// The monodromy matrix of the orbit `z` from its own AFT stiffness samples: each sample
+    /// holds the local stiffness (E19) over its interval, the variational equation
+    /// `Φ' = A(s)Φ`, `A = [[0, I], [−K(s) − k̄e_x e_xᵀ, −ζI]]`, is integrated exactly piece by
+    /// piece with a 4th-order Taylor exponential (local error `(h‖A‖)⁵/120 ≈ 1e-12` at
+    /// N = 1024). Cheap (no time integration); checked against the RK variational equations in
+    /// the tests.
+    pub fn monodromy(&mut self, z: &[f64]) -> nalgebra::Matrix4<f64> {
+        use nalgebra::Matrix4;
+        let mut r = vec![0.0; self.dim()];
+        self.residual(z, &mut r, true);
+        let h = 2.0 * std::f64::consts::PI / self.n as f64;
+        let (zeta, kb) = (self.nd.zeta, self.nd.kbar);
+        let mut phi = Matrix4::<f64>::identity();
+        let id = Matrix4::<f64>::identity();
+        for i in 0..self.n {
+            let (kxx, kxy, kyy) = (self.out.kxx[i] + kb, self.out.kxy[i], self.out.kyy[i]);
+            #[rustfmt::skip]
+            let b = Matrix4::new(
+                0.0, 0.0, h, 0.0,
+                0.0, 0.0, 0.0, h,
+                -h * kxx, -h * kxy, -h * zeta, 0.0,
+                -h * kxy, -h * kyy, 0.0, -h * zeta,
+            );
+            let m = id + b * (id + b * (id + b * (id + b * 0.25) * (1.0 / 3.0)) * 0.5);
+            phi = m * phi;
+        }
+        phi
+    }
+
     /// X and Y at the `N` samples of the ansatz `z` (E13 by one inverse FFT).
     pub fn synthesize(&mut self, z: &[f64]) -> (&[f64], &[f64]) {
         let (k, n, per) = (self.k, self.n, 2 * self.k + 1);

@@ -8,15 +8,20 @@
 //! - [`hb`]: HB-AFT residual, exact Jacobian and Newton, E12–E16
 //! - [`rk`]: Dormand–Prince reference, shooting, monodromy (§6)
 //! - [`solve`]: the cold/warm solve strategy, static equilibrium, stability
+//! - [`spectrum`]: line and FFT spectra, peak labels, healthy-vs-defective comparison (§7)
+//! - [`identify`]: contact stiffness, clearance and damping from measurements, E21–E23 (§9)
 //! - [`error`]: the one error type
 
 pub mod contact;
 pub mod error;
 pub mod hb;
+pub mod identify;
 pub mod kinematics;
 pub mod model;
 pub mod rk;
 pub mod solve;
+pub mod sweep;
+pub mod spectrum;
 
 pub use error::{EngineError, Result};
 pub use model::{Bearing, Defect, Model, Race, Rotor, SolverOptions};

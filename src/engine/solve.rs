@@ -97,6 +97,9 @@ pub struct Solution {
     pub method: Method,
     /// Floquet stability, when requested.
     pub stability: Option<Stability>,
+    /// HB only: the a posteriori truncation estimate ([`Hb::truncation_estimate`]), the
+    /// amplitude the dropped harmonics `K+1..2K` would have (units of `L`).
+    pub truncation_estimate: Option<f64>,
 }
 
 impl Solution {
@@ -396,6 +399,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 route: run.route,
                 method: Method::Hb,
                 stability: None,
+                truncation_estimate: None,
             }
         }
         Method::Rk | Method::Shooting => {
@@ -463,9 +467,14 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 },
                 method: spec.method,
                 stability: None,
+                truncation_estimate: None,
             }
         }
     };
+    if sol.method == Method::Hb && sol.converged {
+        let mut hb = Hb::new(&nd, k, n);
+        sol.truncation_estimate = Some(hb.truncation_estimate(&sol.coefficients));
+    }
     if spec.stability && sol.converged {
         sol.stability = stability(&sol);
     }

@@ -1,0 +1,1143 @@
+//! Run-up / run-down sweeps by pseudo-arclength continuation in speed (MODEL.md §5, §8),
+//! with fold detection, jumps found by time integration, Floquet stability along the branch,
+//! resonance peaks refined between grid speeds, and the linearised estimate E17–E20.
+//!
+//! A pass (up or down) follows the branch it starts on with a tangent predictor and a Newton
+//! corrector on the extended system `[R(z, p) = 0, tᵀ(u − u_pred) = 0]`, `u = (z, p/ρ)`; the
+//! step adapts to the corrector's effort. Every requested speed the branch crosses is solved
+//! exactly (Newton at fixed speed from the interpolated path) and handed to the observer at
+//! once. When `dp/ds` changes sign the branch has folded: a real run-up or run-down cannot
+//! follow it back, so the pass integrates E12 in time from the state at the fold, just past
+//! the fold speed, and continues on the branch the transient lands on, reporting the jump.
+//! A point whose orbit is unstable without a fold (a multiplier leaving through −1: period
+//! doubling; a complex pair: a torus) is reported as such, after a time integration from it
+//! confirms that the transient leaves the orbit.
+
+use super::contact::Grid;
+use super::error::{EngineError, Result};
+use super::hb::{norm, Hb, NewtonOptions};
+use super::model::{validate_speed, Model, Nondim, SolverOptions};
+use super::rk::{self, RkOptions};
+use super::solve::{self, stability_from_monodromy, state_at_zero, SolveSpec, Stability};
+use nalgebra::{DMatrix, DVector};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Sweep direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Direction {
+    /// Run-up: increasing speed.
+    Up,
+    /// Run-down.
+    Down,
+    /// Run-up then run-down from where the run-up ended.
+    UpDown,
+}
+
+/// One pass's direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pass {
+    /// Increasing speed.
+    Up,
+    /// Decreasing speed.
+    Down,
+}
+
+impl Pass {
+    /// `"up"` / `"down"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Pass::Up => "up",
+            Pass::Down => "down",
+        }
+    }
+    fn sign(self) -> f64 {
+        match self {
+            Pass::Up => 1.0,
+            Pass::Down => -1.0,
+        }
+    }
+}
+
+/// What to sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepSpec {
+    /// The model.
+    pub model: Model,
+    /// HB options.
+    pub options: SolverOptions,
+    /// First speed [rpm].
+    pub from_rpm: f64,
+    /// Last speed [rpm].
+    pub to_rpm: f64,
+    /// Grid step [rpm] (> 0).
+    pub step_rpm: f64,
+    /// Direction.
+    pub direction: Direction,
+}
+
+/// Why a point's orbit is not a stable VC-periodic response.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Instability {
+    /// A real multiplier beyond +1 (the middle branch between two folds).
+    Fold,
+    /// A real multiplier beyond −1: period doubling.
+    PeriodDoubling,
+    /// A complex pair outside the unit circle: a torus (quasi-periodic response).
+    Torus,
+}
+
+impl Instability {
+    /// Stable lower-case name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Instability::Fold => "fold",
+            Instability::PeriodDoubling => "period_doubling",
+            Instability::Torus => "torus",
+        }
+    }
+}
+
+/// One answered speed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepPoint {
+    /// Speed [rpm].
+    pub speed_rpm: f64,
+    /// The pass it belongs to.
+    pub pass: Pass,
+    /// Newton met the tolerance.
+    pub converged: bool,
+    /// Floquet stability of the orbit (None when not converged).
+    pub stability: Option<Stability>,
+    /// Why the orbit is unstable, when it is.
+    pub instability: Option<Instability>,
+    /// For an unstable orbit: whether a time integration from it left it (confirmation).
+    pub confirmed_by_integration: Option<bool>,
+    /// The branch number within the pass (0, then +1 after each jump).
+    pub branch: usize,
+    /// HB coefficients (K harmonics, HB layout).
+    pub coefficients: Vec<f64>,
+    /// Harmonics K.
+    pub harmonics: usize,
+    /// Newton iterations at this speed.
+    pub iterations: usize,
+    /// Residual norm.
+    pub residual_norm: f64,
+    /// An explanation when not converged.
+    pub reason: Option<String>,
+    /// HB truncation estimate of the orbit (see `Hb::truncation_estimate`); above 1e-2 the
+    /// point deserves more harmonics.
+    pub truncation_estimate: Option<f64>,
+}
+
+impl SweepPoint {
+    /// Stable and converged.
+    pub fn stable(&self) -> bool {
+        self.converged && self.stability.as_ref().is_some_and(|s| s.stable)
+    }
+    /// Amplitude of harmonic `k` (1-based) of direction `d`.
+    pub fn amplitude(&self, d: usize, k: usize) -> f64 {
+        amplitude(&self.coefficients, self.harmonics, d, k)
+    }
+}
+
+fn max_amplitude(z: &[f64], k: usize) -> f64 {
+    (0..2)
+        .flat_map(|d| (1..=k).map(move |h| (d, h)))
+        .fold(0.0f64, |m, (d, h)| m.max(amplitude(z, k, d, h)))
+}
+
+fn amplitude(z: &[f64], kk: usize, d: usize, k: usize) -> f64 {
+    let per = 2 * kk + 1;
+    z[d * per + 2 * k - 1].hypot(z[d * per + 2 * k])
+}
+
+/// A fold (saddle-node) of the branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fold {
+    /// Speed of the turning point [rpm].
+    pub speed_rpm: f64,
+    /// The pass that met it.
+    pub pass: Pass,
+}
+
+/// A jump at a fold to the branch the transient lands on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Jump {
+    /// The pass.
+    pub pass: Pass,
+    /// Fold speed where the branch ended [rpm].
+    pub from_rpm: f64,
+    /// Speed where the new branch was picked up [rpm].
+    pub to_rpm: f64,
+    /// Largest harmonic amplitude (either direction) before the jump.
+    pub amplitude_before: f64,
+    /// Largest harmonic amplitude after.
+    pub amplitude_after: f64,
+    /// Periods of the time integration that found the new branch.
+    pub periods_integrated: usize,
+}
+
+/// The kind of a resonance peak.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ResonanceKind {
+    /// Harmonic 1 of VC meets a natural frequency.
+    Primary,
+    /// Harmonic k ≥ 2 of VC meets a natural frequency (k-times super-harmonic).
+    Superharmonic,
+}
+
+/// A resonance peak on the stable branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Resonance {
+    /// Refined speed of the peak [rpm].
+    pub speed_rpm: f64,
+    /// 0 = x, 1 = y.
+    pub direction: usize,
+    /// The harmonic of VC (1-based).
+    pub harmonic: usize,
+    /// Primary or super-harmonic.
+    pub kind: ResonanceKind,
+    /// Peak amplitude of that harmonic (units of `L`).
+    pub amplitude: f64,
+    /// The pass it was seen on.
+    pub pass: Pass,
+    /// Whether the peak is the end of a branch at a fold (a leaning resonance).
+    pub at_fold: bool,
+    /// The mode (0 = x, 1 = y) whose linearised resonance (E20) it was matched to.
+    pub mode: usize,
+    /// That linearised estimate [rpm]: `primary_rpm / harmonic`.
+    pub linear_rpm: f64,
+}
+
+/// The linearised estimate E17–E20 for one direction.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearEstimate {
+    /// 0 = x, 1 = y.
+    pub direction: usize,
+    /// Mean stiffness over a period [N/m] (E17, with k̄ on x).
+    pub mean_stiffness_n_per_m: f64,
+    /// Period-averaged natural frequency `⟨√(k(t)/m)⟩/2π` [Hz] (E18).
+    pub natural_hz: f64,
+    /// Shaft speed where VC meets it [rpm] (E20).
+    pub primary_rpm: f64,
+    /// Where 2·VC, 3·VC, … meet it: `primary_rpm / k`, k = 2..=4.
+    pub superharmonic_rpm: Vec<f64>,
+}
+
+/// The summary of a sweep.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SweepSummary {
+    /// Points handed to the observer.
+    pub points: usize,
+    /// Peaks along the stable branch, per pass.
+    pub resonances: Vec<Resonance>,
+    /// Jumps at folds.
+    pub jumps: Vec<Jump>,
+    /// All folds met.
+    pub folds: Vec<Fold>,
+    /// E17–E20 beside the nonlinear peaks.
+    pub linear_estimates: Vec<LinearEstimate>,
+    /// Continuation steps taken (all passes).
+    pub continuation_steps: usize,
+    /// Points not answered with a converged orbit.
+    pub failed_points: usize,
+}
+
+impl SweepSpec {
+    /// Validates the sweep: speeds, step, point count (≤ 20 001), model, options.
+    pub fn validate(&self) -> Result<()> {
+        self.model.validate()?;
+        self.options.validate()?;
+        validate_speed("from_rpm", self.from_rpm)?;
+        validate_speed("to_rpm", self.to_rpm)?;
+        let st = self.step_rpm;
+        if !st.is_finite() || st <= 0.0 {
+            return Err(EngineError::invalid(
+                "step_rpm",
+                format!("must be > 0, got {st}"),
+            ));
+        }
+        if self.from_rpm >= self.to_rpm {
+            return Err(EngineError::invalid(
+                "to_rpm",
+                format!(
+                    "must exceed from_rpm ({}), got {}",
+                    self.from_rpm, self.to_rpm
+                ),
+            ));
+        }
+        let n = ((self.to_rpm - self.from_rpm) / st).floor() + 1.0;
+        if n > 20_001.0 {
+            return Err(EngineError::invalid(
+                "step_rpm",
+                format!("gives {n} points; at most 20001 per sweep"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The requested speeds, ascending: `from, from + step, …` up to `to` (included).
+    pub fn grid(&self) -> Vec<f64> {
+        let n = ((self.to_rpm - self.from_rpm) / self.step_rpm + 1e-9).floor() as usize;
+        let mut g: Vec<f64> = (0..=n)
+            .map(|i| self.from_rpm + i as f64 * self.step_rpm)
+            .collect();
+        if (g[g.len() - 1] - self.to_rpm).abs() > 1e-9 * self.to_rpm {
+            g.push(self.to_rpm);
+        }
+        g
+    }
+}
+
+/// Parameter scale: continuation runs in `p/ρ` so a speed step weighs like a coefficient.
+const RHO: f64 = 100.0;
+
+struct Cont<'a> {
+    model: &'a Model,
+    k: usize,
+    hb: Hb,
+    dim: usize,
+    tol: f64,
+    opts: NewtonOptions,
+    steps: usize,
+}
+
+/// One converged point of the continuation path.
+#[derive(Clone)]
+struct PathPoint {
+    z: Vec<f64>,
+    p: f64,
+    stable: bool,
+    /// The branch's turning point (the end of the branch for this pass).
+    fold: bool,
+    /// Branch number within the pass.
+    branch: usize,
+}
+
+impl<'a> Cont<'a> {
+    fn nd(&self, p: f64) -> Nondim {
+        Nondim::new(self.model, p)
+    }
+
+    fn at(&mut self, p: f64) {
+        let nd = self.nd(p);
+        self.hb.set_speed(&nd);
+    }
+
+    /// Newton at fixed speed.
+    fn fixed(&mut self, p: f64, z0: &[f64]) -> super::hb::NewtonOutcome {
+        self.at(p);
+        self.hb.newton(z0, &self.opts)
+    }
+
+    /// Residual, Jacobian and ∂R/∂(p/ρ) at (z, p).
+    fn linearise(&mut self, z: &[f64], p: f64) -> (Vec<f64>, DMatrix<f64>, Vec<f64>) {
+        self.at(p);
+        let mut r = vec![0.0; self.dim];
+        let mut j = DMatrix::zeros(self.dim, self.dim);
+        self.hb.evaluate(z, &mut r, Some(&mut j));
+        let mut rp = vec![0.0; self.dim];
+        self.hb.residual_speed_derivative(z, &r, p, &mut rp);
+        rp.iter_mut().for_each(|v| *v *= RHO);
+        (r, j, rp)
+    }
+
+    /// The unit tangent at a converged (z, p), oriented along `prev` (or with dp > 0).
+    fn tangent(&mut self, z: &[f64], p: f64, prev: Option<&[f64]>) -> Option<Vec<f64>> {
+        let (_, j, rp) = self.linearise(z, p);
+        let n = self.dim;
+        let mut a = DMatrix::zeros(n + 1, n + 1);
+        a.view_mut((0, 0), (n, n)).copy_from(&j);
+        for i in 0..n {
+            a[(i, n)] = rp[i];
+        }
+        match prev {
+            Some(t) => {
+                for i in 0..=n {
+                    a[(n, i)] = t[i];
+                }
+            }
+            None => a[(n, n)] = 1.0,
+        }
+        let mut b = DVector::zeros(n + 1);
+        b[n] = 1.0;
+        let x = a.lu().solve(&b)?;
+        let nx = x.norm();
+        if !nx.is_finite() || nx == 0.0 {
+            return None;
+        }
+        let mut t: Vec<f64> = x.iter().map(|v| v / nx).collect();
+        let dot = match prev {
+            Some(pt) => pt.iter().zip(&t).map(|(a, b)| a * b).sum::<f64>(),
+            None => t[n],
+        };
+        if dot < 0.0 {
+            t.iter_mut().for_each(|v| *v = -*v);
+        }
+        Some(t)
+    }
+
+    /// Corrector on the extended system from the predictor `(zp, pp)` with tangent `t`.
+    fn correct(&mut self, zp: &[f64], pp: f64, t: &[f64]) -> Option<(Vec<f64>, f64, usize)> {
+        let n = self.dim;
+        let (mut z, mut p) = (zp.to_vec(), pp);
+        // Path points need not be exact (every requested speed is re-solved at fixed speed to
+        // the full tolerance): 1e-10 relative is plenty for the tangent and the fold test.
+        let tol = self.tol.max(1e-10);
+        let mut last_step = f64::INFINITY;
+        for it in 0..10 {
+            let (r, j, rp) = self.linearise(&z, p);
+            let rn = norm(&r);
+            let scale = self.nd(p).residual_scale();
+            if !rn.is_finite() {
+                return None;
+            }
+            let zmax = z.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            if rn <= tol * scale || (last_step <= 1e-13 * zmax && rn <= 1e3 * tol * scale) {
+                return Some((z, p, it));
+            }
+            let mut a = DMatrix::zeros(n + 1, n + 1);
+            a.view_mut((0, 0), (n, n)).copy_from(&j);
+            for i in 0..n {
+                a[(i, n)] = rp[i];
+                a[(n, i)] = t[i];
+            }
+            a[(n, n)] = t[n];
+            let mut b = DVector::zeros(n + 1);
+            for i in 0..n {
+                b[i] = -r[i];
+            }
+            let g: f64 = (0..n).map(|i| t[i] * (z[i] - zp[i])).sum::<f64>() + t[n] * (p - pp) / RHO;
+            b[n] = -g;
+            let dx = a.lu().solve(&b)?;
+            last_step = dx.amax();
+            for i in 0..n {
+                z[i] += dx[i];
+            }
+            p += dx[n] * RHO;
+            if !(p > 0.0) || z.iter().any(|v| !v.is_finite()) {
+                return None;
+            }
+        }
+        None
+    }
+
+    fn stability(&mut self, z: &[f64], p: f64) -> Stability {
+        self.at(p);
+        stability_from_monodromy(&self.hb.monodromy(z))
+    }
+}
+
+fn classify(st: &Stability) -> Option<Instability> {
+    if st.stable {
+        return None;
+    }
+    let (re, im) = st.multipliers[0];
+    if im.abs() > 1e-9 * re.hypot(im) {
+        Some(Instability::Torus)
+    } else if re < 0.0 {
+        Some(Instability::PeriodDoubling)
+    } else {
+        Some(Instability::Fold)
+    }
+}
+
+/// Whether a time integration started on the orbit leaves it: 200 periods from the HB state
+/// at s = 0 perturbed by 1e-6; an unstable orbit's perturbation grows (multiplier > 1), a
+/// numerically-marginal one's does not.
+fn integration_leaves(nd: &Nondim, z: &[f64], k: usize) -> bool {
+    let mut st = state_at_zero(z, k);
+    st[0] += 1e-6;
+    st[1] += 1e-6;
+    let mut it = rk::Integrator::new(
+        nd,
+        RkOptions {
+            rtol: 1e-9,
+            atol: 1e-11,
+        },
+    );
+    let mut y = [0.0; 20];
+    y[..4].copy_from_slice(&st);
+    let z0 = state_at_zero(z, k);
+    for _ in 0..200 {
+        if it.period(&mut y, 4, None).is_none() {
+            return true;
+        }
+        let d = (0..4).fold(0.0f64, |m, i| m.max((y[i] - z0[i]).abs()));
+        if d > 1e-3 {
+            return true;
+        }
+    }
+    false
+}
+
+/// The linearised estimate E17–E20 from the static equilibrium (speed-independent).
+pub fn linear_estimates(model: &Model, samples: usize) -> Vec<LinearEstimate> {
+    let rpm_ref = 1000.0;
+    let nd = Nondim::new(model, rpm_ref);
+    let st = solve::static_equilibrium(&nd, samples);
+    let n = samples.max(64);
+    let grid = Grid::new(&nd, n);
+    let x = vec![st.z[0]; n];
+    let y = vec![st.z[1]; n];
+    let mut out = super::contact::Samples::new(n);
+    grid.eval(&x, &y, &mut out, true);
+    // Nondimensional stiffness k·L/(mΩ²)... back to N/m: k = k_nd · mΩ².
+    let m = model.rotor.mass_kg;
+    let mo2 = m * nd.omega * nd.omega;
+    let kin = super::kinematics::Frequencies::new(&model.bearing, rpm_ref);
+    let vc_per_rpm = kin.vc_hz / rpm_ref;
+    let kbar = model.rotor.extra_horizontal_stiffness_n_per_m;
+    [(0usize, &out.kxx, kbar), (1usize, &out.kyy, 0.0)]
+        .into_iter()
+        .map(|(d, ks, extra)| {
+            let kd: Vec<f64> = ks.iter().map(|k| k * mo2 + extra).collect();
+            let mean = kd.iter().sum::<f64>() / n as f64;
+            let wn = kd.iter().map(|k| (k.max(0.0) / m).sqrt()).sum::<f64>() / n as f64;
+            let fn_hz = wn / (2.0 * std::f64::consts::PI);
+            let primary = fn_hz / vc_per_rpm;
+            LinearEstimate {
+                direction: d,
+                mean_stiffness_n_per_m: mean,
+                natural_hz: fn_hz,
+                primary_rpm: primary,
+                superharmonic_rpm: (2..=4).map(|k| primary / k as f64).collect(),
+            }
+        })
+        .collect()
+}
+
+/// Runs the sweep, handing each point to `observer` as soon as it is solved; stops with
+/// [`EngineError::Cancelled`] between points when `cancel` is raised.
+pub fn sweep(
+    spec: &SweepSpec,
+    observer: &mut dyn FnMut(&SweepPoint),
+    cancel: &AtomicBool,
+) -> Result<SweepSummary> {
+    spec.validate()?;
+    let grid = spec.grid();
+    let o = &spec.options;
+    let mut summary = SweepSummary {
+        linear_estimates: linear_estimates(&spec.model, o.samples),
+        ..Default::default()
+    };
+    let nd0 = Nondim::new(&spec.model, grid[0]);
+    let mut c = Cont {
+        model: &spec.model,
+        k: o.harmonics,
+        hb: Hb::new(&nd0, o.harmonics, o.samples),
+        dim: 2 * (2 * o.harmonics + 1),
+        tol: o.tolerance,
+        opts: NewtonOptions {
+            tolerance: o.tolerance,
+            max_iterations: o.max_iterations,
+        },
+        steps: 0,
+    };
+    let passes: Vec<Pass> = match spec.direction {
+        Direction::Up => vec![Pass::Up],
+        Direction::Down => vec![Pass::Down],
+        Direction::UpDown => vec![Pass::Up, Pass::Down],
+    };
+    let mut carry: Option<(Vec<f64>, f64)> = None;
+    for pass in passes {
+        let speeds: Vec<f64> = match pass {
+            Pass::Up => grid.clone(),
+            Pass::Down => grid.iter().rev().copied().collect(),
+        };
+        let (path, end) = run_pass(
+            &mut c,
+            spec,
+            pass,
+            &speeds,
+            carry.take(),
+            observer,
+            cancel,
+            &mut summary,
+        )?;
+        let lin = summary.linear_estimates.clone();
+        summary
+            .resonances
+            .extend(find_resonances(&mut c, &path, pass, &lin));
+        carry = end;
+    }
+    summary.continuation_steps = c.steps;
+    Ok(summary)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_pass(
+    c: &mut Cont<'_>,
+    spec: &SweepSpec,
+    pass: Pass,
+    speeds: &[f64],
+    start: Option<(Vec<f64>, f64)>,
+    observer: &mut dyn FnMut(&SweepPoint),
+    cancel: &AtomicBool,
+    summary: &mut SweepSummary,
+) -> Result<(Vec<PathPoint>, Option<(Vec<f64>, f64)>)> {
+    let sigma = pass.sign();
+    let k = c.k;
+    let step = spec.step_rpm;
+    let mut branch = 0usize;
+    let mut path: Vec<PathPoint> = Vec::new();
+    // Start: from the previous pass's end (same speed) or a cold solve.
+    let p0 = speeds[0];
+    let z0 = match start {
+        Some((z, p)) if (p - p0).abs() < 1e-9 * p0 => {
+            let o = c.fixed(p0, &z);
+            if o.converged() {
+                Some(o.z)
+            } else {
+                None
+            }
+        }
+        _ => None,
+    };
+    let z0 = match z0 {
+        Some(z) => z,
+        None => {
+            let mut s = SolveSpec::new(spec.model.clone(), p0);
+            s.options = spec.options.clone();
+            let sol = solve::solve(&s, None)?;
+            if !sol.converged {
+                // Report every point: the pass cannot start.
+                for &p in speeds {
+                    emit_failure(observer, summary, pass, p, k, &sol.coefficients, sol.iterations, sol.residual_norm,
+                        format!("the cold solve at the first speed did not converge ({}); the pass could not start", sol.termination.as_str()));
+                }
+                return Ok((path, None));
+            }
+            sol.coefficients
+        }
+    };
+    let emit = |c: &mut Cont<'_>,
+                summary: &mut SweepSummary,
+                observer: &mut dyn FnMut(&SweepPoint),
+                p: f64,
+                z: Vec<f64>,
+                it: usize,
+                rn: f64,
+                branch: usize| {
+        let st = c.stability(&z, p);
+        let instability = classify(&st);
+        let confirmed = instability.map(|_| integration_leaves(&c.nd(p), &z, k));
+        let z_copy = z.clone();
+        let pt = SweepPoint {
+            speed_rpm: p,
+            pass,
+            converged: true,
+            stability: Some(st),
+            instability,
+            confirmed_by_integration: confirmed,
+            branch,
+            coefficients: z,
+            harmonics: k,
+            iterations: it,
+            residual_norm: rn,
+            reason: None,
+            truncation_estimate: Some(c.hb.truncation_estimate(&z_copy)),
+        };
+        summary.points += 1;
+        observer(&pt);
+    };
+    let r0 = c.hb.residual_norm(&z0);
+    emit(c, summary, observer, p0, z0.clone(), 0, r0, branch);
+    let st0 = c.stability(&z0, p0).stable;
+    path.push(PathPoint {
+        z: z0.clone(),
+        p: p0,
+        stable: st0,
+        fold: false,
+        branch,
+    });
+    let mut next = 1usize;
+    let mut u_z = z0;
+    let mut u_p = p0;
+    let Some(mut t) = c.tangent(&u_z, u_p, None).map(|mut t| {
+        if t[c.dim] * sigma < 0.0 {
+            t.iter_mut().for_each(|v| *v = -*v);
+        }
+        t
+    }) else {
+        return Err(EngineError::Numerical(
+            "singular tangent at the first point".into(),
+        ));
+    };
+    let ds_max = 2.0 * step / RHO;
+    let ds_min = 1e-6;
+    let mut ds = 0.5 * step / RHO;
+    let max_steps = 200 * speeds.len() + 2000;
+    let mut local_steps = 0usize;
+    let passed = |p: f64, target: f64| (p - target) * sigma >= -1e-9 * target;
+    while next < speeds.len() {
+        if cancel.load(Ordering::Relaxed) {
+            return Err(EngineError::Cancelled);
+        }
+        local_steps += 1;
+        c.steps += 1;
+        if local_steps > max_steps {
+            while next < speeds.len() {
+                emit_failure(
+                    observer,
+                    summary,
+                    pass,
+                    speeds[next],
+                    k,
+                    &u_z,
+                    0,
+                    f64::NAN,
+                    format!("continuation step budget ({max_steps}) exhausted before this speed"),
+                );
+                next += 1;
+            }
+            break;
+        }
+        if ds < ds_min {
+            // The continuation stalled (a corner of the non-smooth branch, or its end). A real
+            // run-up or run-down goes on from the last state: Newton at the next requested
+            // speed from the last point, else a time integration from the last state.
+            let p = speeds[next];
+            let n = c.dim;
+            let o = c.fixed(p, &u_z);
+            let landing = if o.converged() {
+                Some((o.z, o.iterations, o.residual_norm, None))
+            } else {
+                jump(c, &u_z, p).map(|(z, periods)| {
+                    let rn = c.hb.residual_norm(&z);
+                    (z, 0, rn, Some(periods))
+                })
+            };
+            match landing {
+                Some((z, its, rn, periods)) => {
+                    if let Some(periods) = periods {
+                        summary.jumps.push(Jump {
+                            pass,
+                            from_rpm: u_p,
+                            to_rpm: p,
+                            amplitude_before: max_amplitude(&u_z, k),
+                            amplitude_after: max_amplitude(&z, k),
+                            periods_integrated: periods,
+                        });
+                        branch += 1;
+                    }
+                    emit(c, summary, observer, p, z.clone(), its, rn, branch);
+                    let st = c.stability(&z, p).stable;
+                    path.push(PathPoint {
+                        z: z.clone(),
+                        p,
+                        stable: st,
+                        fold: false,
+                        branch,
+                    });
+                    u_z = z;
+                    u_p = p;
+                    if let Some(mut tt) = c.tangent(&u_z, u_p, None) {
+                        if tt[n] * sigma < 0.0 {
+                            tt.iter_mut().for_each(|v| *v = -*v);
+                        }
+                        t = tt;
+                    }
+                }
+                None => {
+                    emit_failure(observer, summary, pass, p, k, &u_z, o.iterations, o.residual_norm, format!(
+                        "no VC-periodic steady state: the continuation stalled at {u_p:.1} rpm, Newton from the last point stopped ({}), and a time integration from the last state did not settle within {JUMP_PERIODS} periods (quasi-periodic, subharmonic or chaotic response)",
+                        o.termination.as_str()));
+                }
+            }
+            next += 1;
+            ds = 0.25 * step / RHO;
+            continue;
+        }
+        let n = c.dim;
+        let zp: Vec<f64> = (0..n).map(|i| u_z[i] + ds * t[i]).collect();
+        let pp = u_p + ds * t[n] * RHO;
+        let Some((z_new, p_new, its)) = c.correct(&zp, pp, &t) else {
+            ds *= 0.5;
+            continue;
+        };
+        let Some(t_new) = c.tangent(&z_new, p_new, Some(&t)) else {
+            ds *= 0.5;
+            continue;
+        };
+        let stable_new = c.stability(&z_new, p_new).stable;
+        if t_new[n] * sigma <= 0.0 {
+            // Fold: the branch turns back. Locate it on the parabola through the last three
+            // path speeds (in arclength), then jump.
+            let p_fold = if (p_new - u_p) * sigma > 0.0 {
+                p_new
+            } else {
+                u_p
+            };
+            let z_fold = if (p_new - u_p) * sigma > 0.0 {
+                z_new.clone()
+            } else {
+                u_z.clone()
+            };
+            // A stalled retry can meet the same turning point again: record it once.
+            if !summary
+                .folds
+                .iter()
+                .any(|f| f.pass == pass && (f.speed_rpm - p_fold).abs() <= 1e-6 * p_fold)
+            {
+                summary.folds.push(Fold {
+                    speed_rpm: p_fold,
+                    pass,
+                });
+            }
+            path.push(PathPoint {
+                z: z_fold.clone(),
+                p: p_fold,
+                stable: true,
+                fold: true,
+                branch,
+            });
+            // Requested speeds up to the fold belong to this branch.
+            while next < speeds.len() && passed(p_fold, speeds[next]) {
+                let p = speeds[next];
+                let guess = interpolate(&u_z, u_p, &z_fold, p_fold, p);
+                let o = c.fixed(p, &guess);
+                if o.converged() {
+                    emit(
+                        c,
+                        summary,
+                        observer,
+                        p,
+                        o.z,
+                        o.iterations,
+                        o.residual_norm,
+                        branch,
+                    );
+                } else {
+                    emit_failure(
+                        observer,
+                        summary,
+                        pass,
+                        p,
+                        k,
+                        &o.z,
+                        o.iterations,
+                        o.residual_norm,
+                        "Newton at the fold did not converge".into(),
+                    );
+                }
+                next += 1;
+            }
+            if next >= speeds.len() {
+                break;
+            }
+            let dp = (0.25 * step)
+                .min(0.5 * (speeds[next] - p_fold).abs())
+                .max(1e-3 * step);
+            let p_j = p_fold + sigma * dp;
+            match jump(c, &z_fold, p_j) {
+                Some((z_j, periods)) => {
+                    summary.jumps.push(Jump {
+                        pass,
+                        from_rpm: p_fold,
+                        to_rpm: p_j,
+                        amplitude_before: max_amplitude(&z_fold, k),
+                        amplitude_after: max_amplitude(&z_j, k),
+                        periods_integrated: periods,
+                    });
+                    branch += 1;
+                    let st = c.stability(&z_j, p_j).stable;
+                    path.push(PathPoint {
+                        z: z_j.clone(),
+                        p: p_j,
+                        stable: st,
+                        fold: false,
+                        branch,
+                    });
+                    u_z = z_j;
+                    u_p = p_j;
+                    t = match c.tangent(&u_z, u_p, None) {
+                        Some(mut tt) => {
+                            if tt[n] * sigma < 0.0 {
+                                tt.iter_mut().for_each(|v| *v = -*v);
+                            }
+                            tt
+                        }
+                        None => {
+                            ds = 0.0;
+                            continue;
+                        }
+                    };
+                    ds = 0.25 * step / RHO;
+                }
+                None => {
+                    ds = 0.0; // falls to the stalled branch above with the last point
+                    u_z = z_fold;
+                    u_p = p_fold;
+                }
+            }
+            continue;
+        }
+        // Requested speeds crossed by this step.
+        while next < speeds.len() && passed(p_new, speeds[next]) {
+            let p = speeds[next];
+            let guess = interpolate(&u_z, u_p, &z_new, p_new, p);
+            let o = c.fixed(p, &guess);
+            if o.converged() {
+                emit(
+                    c,
+                    summary,
+                    observer,
+                    p,
+                    o.z,
+                    o.iterations,
+                    o.residual_norm,
+                    branch,
+                );
+            } else {
+                emit_failure(
+                    observer,
+                    summary,
+                    pass,
+                    p,
+                    k,
+                    &o.z,
+                    o.iterations,
+                    o.residual_norm,
+                    format!(
+                        "Newton at fixed speed from the continuation path: {}",
+                        o.termination.as_str()
+                    ),
+                );
+            }
+            next += 1;
+            if cancel.load(Ordering::Relaxed) {
+                return Err(EngineError::Cancelled);
+            }
+        }
+        path.push(PathPoint {
+            z: z_new.clone(),
+            p: p_new,
+            stable: stable_new,
+            fold: false,
+            branch,
+        });
+        u_z = z_new;
+        u_p = p_new;
+        t = t_new;
+        if its <= 2 {
+            ds = (ds * 1.6).min(ds_max);
+        } else if its >= 5 {
+            ds *= 0.6;
+        }
+    }
+    let end = Some((u_z, u_p));
+    Ok((path, end))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn emit_failure(
+    observer: &mut dyn FnMut(&SweepPoint),
+    summary: &mut SweepSummary,
+    pass: Pass,
+    p: f64,
+    k: usize,
+    z: &[f64],
+    it: usize,
+    rn: f64,
+    reason: String,
+) {
+    summary.points += 1;
+    summary.failed_points += 1;
+    observer(&SweepPoint {
+        speed_rpm: p,
+        pass,
+        converged: false,
+        stability: None,
+        instability: None,
+        confirmed_by_integration: None,
+        branch: 0,
+        coefficients: z.to_vec(),
+        harmonics: k,
+        iterations: it,
+        residual_norm: rn,
+        reason: Some(reason),
+        truncation_estimate: None,
+    });
+}
+
+fn interpolate(z0: &[f64], p0: f64, z1: &[f64], p1: f64, p: f64) -> Vec<f64> {
+    let l = if (p1 - p0).abs() > 0.0 {
+        (p - p0) / (p1 - p0)
+    } else {
+        0.0
+    };
+    z0.iter().zip(z1).map(|(a, b)| a + l * (b - a)).collect()
+}
+
+/// Periods a jump's time integration may take to settle (the slowest multiplier ≈ 0.98 needs
+/// ~700 periods from an O(1) distance to 1e-6; slow passage just past a fold takes longer).
+const JUMP_PERIODS: usize = 2500;
+
+/// Integrates E12 at `p` from the orbit `z` (the state at the fold) until the period map
+/// settles, then polishes the landing orbit by HB Newton. Returns it and the periods used.
+fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> Option<(Vec<f64>, usize)> {
+    let nd = c.nd(p);
+    let st = state_at_zero(z, c.k);
+    let n_out = (4 * c.k + 2).max(256);
+    let ss = rk::steady_state_brute_force(
+        &nd,
+        st,
+        c.k,
+        n_out,
+        1e-6,
+        JUMP_PERIODS,
+        RkOptions {
+            rtol: 1e-8,
+            atol: 1e-10,
+        },
+    )?;
+    if !ss.converged {
+        // The transient did not settle on a VC-periodic orbit (quasi-periodic, subharmonic or
+        // chaotic response): there is no periodic branch to land on here.
+        return None;
+    }
+    let o = c.fixed(p, &ss.coefficients);
+    if o.converged() {
+        Some((o.z, ss.periods))
+    } else {
+        None
+    }
+}
+
+/// Local maxima of each harmonic's amplitude along the stable part of the path (per branch),
+/// refined by golden-section search in speed between the neighbouring path points (Newton at
+/// fixed speed from the path, so the refinement stays on the branch). A maximum at a branch
+/// end — the fold before a jump down, or the landing after a jump up — is the peak a run-up or
+/// run-down really shows, and is reported there (`at_fold`). Each peak is matched to the
+/// nearest linearised resonance `primary_rpm(mode)/m` (E20); only peaks of the harmonic that
+/// is resonant there (`h = m`, within 15 % of the estimate: the contact softens it) are kept,
+/// which drops the bumps other harmonics show through the coupling.
+fn find_resonances(
+    c: &mut Cont<'_>,
+    path: &[PathPoint],
+    pass: Pass,
+    lin: &[LinearEstimate],
+) -> Vec<Resonance> {
+    let k = c.k;
+    let mut out = Vec::new();
+    let len = path.len();
+    if len < 3 {
+        return out;
+    }
+    for d in 0..2 {
+        for h in 1..=k.min(4) {
+            let amps: Vec<f64> = path.iter().map(|q| amplitude(&q.z, k, d, h)).collect();
+            for i in 0..len {
+                let q = &path[i];
+                if !q.stable || amps[i] < 1e-3 {
+                    continue;
+                }
+                let prev = (i > 0 && path[i - 1].branch == q.branch).then(|| amps[i - 1]);
+                let next =
+                    (i + 1 < len && path[i + 1].branch == q.branch && !q.fold).then(|| amps[i + 1]);
+                // Across a jump only the higher side is a peak: the fold before a jump down,
+                // the landing after a jump up.
+                let across = |j: usize| amps.get(j).copied().unwrap_or(0.0);
+                let (peak, at_fold) = match (prev, next) {
+                    (Some(a0), Some(a2)) => (amps[i] > a0 && amps[i] >= a2, false),
+                    (Some(a0), None) => (q.fold && amps[i] > a0 && amps[i] > across(i + 1), true),
+                    (None, Some(a2)) => (
+                        q.branch > 0 && amps[i] > a2 && amps[i] > across(i - 1),
+                        true,
+                    ),
+                    (None, None) => (false, false),
+                };
+                if !peak {
+                    continue;
+                }
+                let Some((mode, m, lin_rpm)) = nearest_linear(lin, q.p) else {
+                    continue;
+                };
+                if m != h {
+                    continue;
+                }
+                let (sp, amp) = if at_fold {
+                    (q.p, amps[i])
+                } else {
+                    refine_peak(c, &path[i - 1], q, &path[i + 1], d, h).unwrap_or((q.p, amps[i]))
+                };
+                out.push(Resonance {
+                    speed_rpm: sp,
+                    direction: d,
+                    harmonic: h,
+                    kind: if h == 1 {
+                        ResonanceKind::Primary
+                    } else {
+                        ResonanceKind::Superharmonic
+                    },
+                    amplitude: amp,
+                    pass,
+                    at_fold,
+                    mode,
+                    linear_rpm: lin_rpm,
+                });
+            }
+        }
+    }
+    out.sort_by(|a, b| a.speed_rpm.total_cmp(&b.speed_rpm));
+    out
+}
+
+/// The linearised resonance `(mode, order m, speed)` nearest to `p` (within 15 %).
+fn nearest_linear(lin: &[LinearEstimate], p: f64) -> Option<(usize, usize, f64)> {
+    let mut best: Option<(usize, usize, f64, f64)> = None;
+    for l in lin {
+        for m in 1..=4usize {
+            let r = l.primary_rpm / m as f64;
+            let dist = (p - r).abs() / r;
+            if best.is_none_or(|b| dist < b.3) {
+                best = Some((l.direction, m, r, dist));
+            }
+        }
+    }
+    best.filter(|b| b.3 <= 0.15).map(|b| (b.0, b.1, b.2))
+}
+
+fn refine_peak(
+    c: &mut Cont<'_>,
+    q0: &PathPoint,
+    q1: &PathPoint,
+    q2: &PathPoint,
+    d: usize,
+    h: usize,
+) -> Option<(f64, f64)> {
+    let k = c.k;
+    let (mut lo, mut hi) = (q0.p.min(q2.p), q0.p.max(q2.p));
+    let eval = |c: &mut Cont<'_>, p: f64| -> Option<f64> {
+        let guess = if (p - q1.p) * (q2.p - q1.p) >= 0.0 {
+            interpolate(&q1.z, q1.p, &q2.z, q2.p, p)
+        } else {
+            interpolate(&q0.z, q0.p, &q1.z, q1.p, p)
+        };
+        let o = c.fixed(p, &guess);
+        o.converged().then(|| amplitude(&o.z, k, d, h))
+    };
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut x1 = hi - g * (hi - lo);
+    let mut x2 = lo + g * (hi - lo);
+    let mut f1 = eval(c, x1)?;
+    let mut f2 = eval(c, x2)?;
+    while hi - lo > 0.05 {
+        if f1 > f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - g * (hi - lo);
+            f1 = eval(c, x1)?;
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + g * (hi - lo);
+            f2 = eval(c, x2)?;
+        }
+    }
+    let p = 0.5 * (lo + hi);
+    Some((p, eval(c, p)?))
+}
