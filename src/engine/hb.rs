@@ -216,26 +216,38 @@ impl Hb {
     /// N = 1024). Cheap (no time integration); checked against the RK variational equations in
     /// the tests.
     pub fn monodromy(&mut self, z: &[f64]) -> nalgebra::Matrix4<f64> {
-        use nalgebra::Matrix4;
         let mut r = vec![0.0; self.dim()];
         self.residual(z, &mut r, true);
         let h = 2.0 * std::f64::consts::PI / self.n as f64;
         let (zeta, kb) = (self.nd.zeta, self.nd.kbar);
-        let mut phi = Matrix4::<f64>::identity();
-        let id = Matrix4::<f64>::identity();
+        // Φ ← exp(hA)Φ by Horner applied to Φ itself, Φ + B(Φ + B/2(Φ + B/3(Φ + B/4·Φ))),
+        // with B = hA's structure (rows 0–1 are h·rows 2–3 of the operand): 4 cheap products
+        // per sample instead of 4×4 matrix exponentials.
+        let mut phi = IDENTITY4;
         for i in 0..self.n {
             let (kxx, kxy, kyy) = (self.out.kxx[i] + kb, self.out.kxy[i], self.out.kyy[i]);
-            #[rustfmt::skip]
-            let b = Matrix4::new(
-                0.0, 0.0, h, 0.0,
-                0.0, 0.0, 0.0, h,
-                -h * kxx, -h * kxy, -h * zeta, 0.0,
-                -h * kxy, -h * kyy, 0.0, -h * zeta,
-            );
-            let m = id + b * (id + b * (id + b * (id + b * 0.25) * (1.0 / 3.0)) * 0.5);
-            phi = m * phi;
+            let bmul = |m: &[f64; 16], f: f64| -> [f64; 16] {
+                let hf = h * f;
+                let mut o = [0.0; 16];
+                for j in 0..4 {
+                    let (m0, m1, m2, m3) = (m[j], m[4 + j], m[8 + j], m[12 + j]);
+                    o[j] = hf * m2;
+                    o[4 + j] = hf * m3;
+                    o[8 + j] = -hf * (kxx * m0 + kxy * m1 + zeta * m2);
+                    o[12 + j] = -hf * (kxy * m0 + kyy * m1 + zeta * m3);
+                }
+                o
+            };
+            let mut acc = phi;
+            for q in [4.0, 3.0, 2.0, 1.0] {
+                let b = bmul(&acc, 1.0 / q);
+                for j in 0..16 {
+                    acc[j] = phi[j] + b[j];
+                }
+            }
+            phi = acc;
         }
-        phi
+        nalgebra::Matrix4::from_row_slice(&phi)
     }
 
     /// X and Y at the `N` samples of the ansatz `z` (E13 by one inverse FFT).
@@ -503,6 +515,10 @@ impl Hb {
         }
     }
 }
+
+const IDENTITY4: [f64; 16] = [
+    1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+];
 
 /// Basis index → `(harmonic, is_sine)`: 0 → cos 0, `2k−1` → cos k, `2k` → sin k.
 #[inline]

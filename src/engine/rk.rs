@@ -207,34 +207,36 @@ impl Integrator {
         dim: usize,
         outputs: Option<usize>,
     ) -> Option<Vec<[f64; 2]>> {
-        let mut samples = Vec::new();
-        let mut bps: Vec<(f64, u64)> = Vec::new();
-        match outputs {
-            None => {
-                for (w, &m) in self.edges.windows(2).zip(&self.masks) {
-                    bps.push((w[0], m));
-                }
-            }
-            Some(n) => {
-                let mut times: Vec<f64> = (0..n).map(|i| TAU * i as f64 / n as f64).collect();
-                times.extend_from_slice(&self.edges[1..self.edges.len() - 1]);
-                times.sort_by(|a, b| a.total_cmp(b));
-                for t in times {
-                    let seg = self.edges.partition_point(|&e| e <= t).saturating_sub(1);
-                    bps.push((t, self.masks[seg.min(self.masks.len() - 1)]));
-                }
-            }
+        let times: Vec<f64> = match outputs {
+            Some(n) => (0..n).map(|i| TAU * i as f64 / n as f64).collect(),
+            None => Vec::new(),
+        };
+        self.period_at(y, dim, &times)
+    }
+
+    /// One period from state `y`, returning `(X, Y)` at each of the sorted local times
+    /// `times ⊂ [0, 2π)`; the step grid is split at the defect edges and at those times.
+    pub fn period_at(
+        &mut self,
+        y: &mut [f64; MAXD],
+        dim: usize,
+        times: &[f64],
+    ) -> Option<Vec<[f64; 2]>> {
+        let mut samples = Vec::with_capacity(times.len());
+        let mut bps: Vec<(f64, u64, bool)> = Vec::with_capacity(self.edges.len() + times.len());
+        for (w, &m) in self.edges.windows(2).zip(&self.masks) {
+            bps.push((w[0], m, false));
         }
-        let n_out = outputs.unwrap_or(0);
-        let mut next_out = 0usize;
+        for &t in times {
+            let seg = self.edges.partition_point(|&e| e <= t).saturating_sub(1);
+            bps.push((t, self.masks[seg.min(self.masks.len() - 1)], true));
+        }
+        // Output points sort before an edge at the same time (both see the same state).
+        bps.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.2.cmp(&a.2)));
         for i in 0..bps.len() {
-            let (s0, mask) = bps[i];
-            if n_out > 0
-                && next_out < n_out
-                && (s0 - TAU * next_out as f64 / n_out as f64).abs() < 1e-14
-            {
+            let (s0, mask, out) = bps[i];
+            if out {
                 samples.push([y[0], y[1]]);
-                next_out += 1;
             }
             let s1 = if i + 1 < bps.len() { bps[i + 1].0 } else { TAU };
             if s1 > s0 && !self.segment(y, dim, s0, s1, mask) {
@@ -246,6 +248,49 @@ impl Integrator {
         }
         Some(samples)
     }
+}
+
+/// A simulated time response: `(t [s], X, Y)` samples at `sample_rate_hz` after
+/// `transient_periods` VC periods from `start`, for `duration_s`. Lengths in units of `L`.
+pub fn simulate(
+    nd: &Nondim,
+    start: [f64; 4],
+    transient_periods: usize,
+    duration_s: f64,
+    sample_rate_hz: f64,
+    opts: RkOptions,
+) -> Option<Vec<[f64; 3]>> {
+    let mut it = Integrator::new(nd, opts);
+    let mut y = [0.0; MAXD];
+    y[..4].copy_from_slice(&start);
+    for _ in 0..transient_periods {
+        it.period(&mut y, 4, None)?;
+    }
+    // Output k at t_k = k/fs, i.e. s_k = Ω t_k; period p covers s ∈ [2πp, 2π(p+1)).
+    let n_out = (duration_s * sample_rate_hz).floor() as usize;
+    let ds = nd.omega / sample_rate_hz;
+    let mut out = Vec::with_capacity(n_out);
+    let mut k = 0usize;
+    let mut p = 0usize;
+    while k < n_out {
+        let base = TAU * p as f64;
+        let mut local = Vec::new();
+        while k < n_out {
+            let s = k as f64 * ds - base;
+            if s >= TAU {
+                break;
+            }
+            local.push(s.max(0.0));
+            k += 1;
+        }
+        let first = k - local.len();
+        let pts = it.period_at(&mut y, 4, &local)?;
+        for (i, q) in pts.iter().enumerate() {
+            out.push([(first + i) as f64 / sample_rate_hz, q[0], q[1]]);
+        }
+        p += 1;
+    }
+    Some(out)
 }
 
 /// Why a time integration ended.

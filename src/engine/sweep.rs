@@ -978,31 +978,51 @@ const JUMP_PERIODS: usize = 2500;
 /// settles, then polishes the landing orbit by HB Newton. Returns it and the periods used.
 fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> Option<(Vec<f64>, usize)> {
     let nd = c.nd(p);
-    let st = state_at_zero(z, c.k);
-    let n_out = (4 * c.k + 2).max(256);
-    let ss = rk::steady_state_brute_force(
+    let k = c.k;
+    let n_out = (4 * k + 2).max(256);
+    let mut it = rk::Integrator::new(
         &nd,
-        st,
-        c.k,
-        n_out,
-        1e-6,
-        JUMP_PERIODS,
         RkOptions {
             rtol: 1e-8,
             atol: 1e-10,
         },
-    )?;
-    if !ss.converged {
-        // The transient did not settle on a VC-periodic orbit (quasi-periodic, subharmonic or
-        // chaotic response): there is no periodic branch to land on here.
-        return None;
+    );
+    let mut y = [0.0; 20];
+    y[..4].copy_from_slice(&state_at_zero(z, k));
+    let mut periods = 0;
+    // Integrate in chunks; after each, try to polish the transient's last period into an
+    // HB orbit. Accept it when Newton converges close to where the transient is and the orbit
+    // is stable — the transient is then inside its basin and would only creep closer.
+    const CHUNK: usize = 100;
+    while periods < JUMP_PERIODS {
+        let mut change = f64::INFINITY;
+        for _ in 0..CHUNK {
+            let prev = y;
+            it.period(&mut y, 4, None)?;
+            change = (0..4).fold(0.0f64, |m, i| m.max((y[i] - prev[i]).abs()));
+        }
+        periods += CHUNK;
+        let mut probe = y;
+        let samples = it.period(&mut probe, 4, Some(n_out))?;
+        let xs: Vec<f64> = samples.iter().map(|q| q[0]).collect();
+        let ys: Vec<f64> = samples.iter().map(|q| q[1]).collect();
+        let mut proj = super::hb::project(&xs, k);
+        proj.extend(super::hb::project(&ys, k));
+        let o = c.fixed(p, &proj);
+        if o.converged() {
+            let dist =
+                o.z.iter()
+                    .zip(&proj)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            let size = proj.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            if (dist <= 0.05 * size || change <= 1e-6) && c.stability(&o.z, p).stable {
+                return Some((o.z, periods));
+            }
+        }
     }
-    let o = c.fixed(p, &ss.coefficients);
-    if o.converged() {
-        Some((o.z, ss.periods))
-    } else {
-        None
-    }
+    // The transient did not settle on a stable VC-periodic orbit (quasi-periodic,
+    // subharmonic or chaotic response): there is no periodic branch to land on here.
+    None
 }
 
 /// Local maxima of each harmonic's amplitude along the stable part of the path (per branch),
