@@ -5,7 +5,9 @@
 //! - [`engine`]: the physics and numerics, pure (no async, no I/O, no serialisation)
 //! - [`api`]: the JSON wire types of API.md and their conversions
 //! - [`service`]: one function per operation, shared by the CLI and the transports
+//! - [`server`]: the gRPC + REST server (`bearing-server`): transports, pool, cache, metrics
 
 pub mod api;
 pub mod engine;
+pub mod server;
 pub mod service;

@@ -3,3 +3,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release --locked
+# The Python gRPC client (a venv under target/, packages from PyPI, stubs from proto/).
+bash tests/python/run.sh

@@ -11,8 +11,11 @@ use crate::engine::solve::{Method, Solution};
 use crate::engine::{EngineError, Result};
 use serde::{Deserialize, Serialize};
 
+pub mod csv;
+pub mod ops;
+
 /// Bearing overrides (API.md "The model").
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BearingJson {
     /// Number of balls (3..=64).
@@ -34,7 +37,7 @@ pub struct BearingJson {
 }
 
 /// Rotor overrides.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RotorJson {
     /// Mass carried by the bearing [kg].
@@ -48,7 +51,7 @@ pub struct RotorJson {
 }
 
 /// A local defect; absent fields take the study's defect.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DefectJson {
     /// `"outer"` (the only race modelled).
@@ -62,7 +65,7 @@ pub struct DefectJson {
 }
 
 /// The model; omitted parts are the study's 6312 case without defect.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModelJson {
     /// Geometry overrides.
@@ -157,7 +160,7 @@ impl ModelJson {
 }
 
 /// Solver options shared by solve and sweep requests.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct SolverJson {
     /// Harmonics K (default 8, 1..=128).
     pub harmonics: Option<usize>,
@@ -185,7 +188,7 @@ impl SolverJson {
 }
 
 /// `POST /v1/solve`.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SolveRequest {
     /// The model (default: the study's healthy 6312).
@@ -246,7 +249,7 @@ pub fn method_name(m: Method) -> &'static str {
 }
 
 /// One direction's coefficients: `X(t) = mean + Σ_k (cos[k−1]·cos(kΩt) + sin[k−1]·sin(kΩt))`.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Series {
     /// Mean.
@@ -258,7 +261,7 @@ pub struct Series {
 }
 
 /// Both directions' coefficients, in units of `length_scale_m` (δ0).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Coefficients {
     /// Horizontal.
@@ -324,7 +327,7 @@ impl Coefficients {
 }
 
 /// Characteristic frequencies [Hz] (E1–E5).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct FrequenciesJson {
     /// 1X.
     pub shaft_hz: f64,
@@ -363,7 +366,7 @@ impl From<&Frequencies> for FrequenciesJson {
 }
 
 /// Floquet stability.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct StabilityJson {
     /// All multipliers inside the unit circle.
     pub stable: bool,
@@ -374,7 +377,7 @@ pub struct StabilityJson {
 }
 
 /// `POST /v1/solve` response.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct SolveResponse {
     /// Whether the method met its tolerance.
     pub converged: bool,

@@ -20,8 +20,8 @@ pub mod kinematics;
 pub mod model;
 pub mod rk;
 pub mod solve;
-pub mod sweep;
 pub mod spectrum;
+pub mod sweep;
 
 pub use error::{EngineError, Result};
 pub use model::{Bearing, Defect, Model, Race, Rotor, SolverOptions};

@@ -289,6 +289,9 @@ impl SweepSpec {
     }
 }
 
+/// Where a pass ended: the orbit and its speed (the next pass starts there).
+type PassEnd = (Vec<f64>, f64);
+
 /// Parameter scale: continuation runs in `p/ρ` so a speed step weighs like a coefficient.
 const RHO: f64 = 100.0;
 
@@ -415,7 +418,7 @@ impl<'a> Cont<'a> {
                 z[i] += dx[i];
             }
             p += dx[n] * RHO;
-            if !(p > 0.0) || z.iter().any(|v| !v.is_finite()) {
+            if p.is_nan() || p <= 0.0 || z.iter().any(|v| !v.is_finite()) {
                 return None;
             }
         }
@@ -539,7 +542,7 @@ pub fn sweep(
         Direction::Down => vec![Pass::Down],
         Direction::UpDown => vec![Pass::Up, Pass::Down],
     };
-    let mut carry: Option<(Vec<f64>, f64)> = None;
+    let mut carry: Option<PassEnd> = None;
     for pass in passes {
         let speeds: Vec<f64> = match pass {
             Pass::Up => grid.clone(),
@@ -571,11 +574,11 @@ fn run_pass(
     spec: &SweepSpec,
     pass: Pass,
     speeds: &[f64],
-    start: Option<(Vec<f64>, f64)>,
+    start: Option<PassEnd>,
     observer: &mut dyn FnMut(&SweepPoint),
     cancel: &AtomicBool,
     summary: &mut SweepSummary,
-) -> Result<(Vec<PathPoint>, Option<(Vec<f64>, f64)>)> {
+) -> Result<(Vec<PathPoint>, Option<PassEnd>)> {
     let sigma = pass.sign();
     let k = c.k;
     let step = spec.step_rpm;

@@ -2,13 +2,16 @@
 //! The CLI's `--local` mode and (later) both transports call only this layer.
 
 use crate::api::{
-    method_name, parse_method, Coefficients, FrequenciesJson, SolveRequest, SolveResponse,
-    StabilityJson,
+    method_name, parse_method, Coefficients, FrequenciesJson, ModelJson, SolveRequest,
+    SolveResponse, StabilityJson,
 };
 use crate::engine::kinematics::Frequencies;
 use crate::engine::model::validate_speed;
 use crate::engine::solve::{self, Guess, Solution, SolveSpec};
 use crate::engine::{EngineError, Result};
+
+pub mod cache;
+pub mod ops;
 
 /// Builds the engine's spec from a solve request.
 pub fn solve_spec(req: &SolveRequest) -> Result<SolveSpec> {
@@ -77,4 +80,20 @@ pub fn solve(req: &SolveRequest) -> Result<SolveResponse> {
         "none"
     };
     Ok(solve_response(&spec, &s, warm))
+}
+
+/// `Frequencies`: the characteristic frequencies (E1–E5) of a model's bearing at a shaft speed.
+pub fn frequencies(model: Option<&ModelJson>, speed_rpm: Option<f64>) -> Result<FrequenciesJson> {
+    let model = match model {
+        Some(m) => m.to_engine()?,
+        None => ModelJson::default().to_engine()?,
+    };
+    let rpm = speed_rpm.ok_or_else(|| {
+        EngineError::invalid("speed_rpm", "is required (shaft speed in rpm, > 0)")
+    })?;
+    validate_speed("speed_rpm", rpm)?;
+    Ok(FrequenciesJson::from(&Frequencies::new(
+        &model.bearing,
+        rpm,
+    )))
 }

@@ -1,0 +1,441 @@
+//! Wire types of the operations beyond `solve` (API.md `/v1/sweep`, `/v1/spectrum`,
+//! `/v1/stiffness/fit`, and the additions: compare, resonance, damping fit, simulate).
+
+use super::{Coefficients, FrequenciesJson, ModelJson};
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+/// `POST /v1/sweep`: a run-up, run-down or both, streamed point by point.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepRequest {
+    /// The model (default: the study's healthy 6312).
+    pub model: Option<ModelJson>,
+    /// First speed [rpm].
+    pub from_rpm: Option<f64>,
+    /// Last speed [rpm].
+    pub to_rpm: Option<f64>,
+    /// Grid step [rpm].
+    pub step_rpm: Option<f64>,
+    /// `up` (default), `down` or `up_down`.
+    pub direction: Option<String>,
+    /// Harmonics K.
+    pub harmonics: Option<usize>,
+    /// AFT samples N.
+    pub samples: Option<usize>,
+    /// Newton tolerance.
+    pub tolerance: Option<f64>,
+    /// Newton iteration cap.
+    pub max_iterations: Option<usize>,
+    /// Per-request deadline [ms] (server only).
+    pub timeout_ms: Option<u64>,
+}
+
+/// `amplitude.x[k−1] = √(cos² + sin²)` of harmonic k.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Amplitudes {
+    /// Horizontal.
+    pub x: Vec<f64>,
+    /// Vertical.
+    pub y: Vec<f64>,
+}
+
+/// One line of the sweep stream: an answered speed.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepPointJson {
+    /// Speed [rpm].
+    pub speed_rpm: f64,
+    /// The pass: `up` or `down`.
+    pub direction: String,
+    /// Newton met the tolerance.
+    pub converged: bool,
+    /// Floquet-stable (null when not converged).
+    pub stable: Option<bool>,
+    /// Largest Floquet multiplier modulus.
+    pub max_floquet_multiplier: Option<f64>,
+    /// Why the orbit is unstable: `fold`, `period_doubling`, `torus`.
+    pub instability: Option<String>,
+    /// For an unstable orbit: a time integration started on it left it.
+    pub confirmed_by_integration: Option<bool>,
+    /// Branch number within the pass (+1 after each jump).
+    pub branch: usize,
+    /// Harmonic amplitudes.
+    pub amplitude: Amplitudes,
+    /// Coefficients as in solve.
+    pub coefficients: Coefficients,
+    /// Newton iterations at this speed.
+    pub iterations: usize,
+    /// Residual norm (null if not computed).
+    pub residual_norm: Option<f64>,
+    /// HB truncation estimate (amplitude of the dropped harmonics; > 1e-2: raise harmonics).
+    pub truncation_estimate: Option<f64>,
+    /// Why the point is not a converged orbit.
+    pub reason: Option<String>,
+}
+
+/// A resonance peak on the stable branch.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ResonanceJson {
+    /// Refined peak speed [rpm].
+    pub speed_rpm: f64,
+    /// Response direction `x` or `y`.
+    pub direction: String,
+    /// Harmonic of VC (1-based).
+    pub harmonic: usize,
+    /// `primary` (harmonic 1) or `superharmonic`.
+    pub kind: String,
+    /// Peak amplitude of that harmonic (units of δ0).
+    pub amplitude: f64,
+    /// The pass: `up` or `down`.
+    pub pass: String,
+    /// The peak is a branch end at a fold (leaning resonance; the run jumps there).
+    pub at_fold: bool,
+    /// The mode (`x` or `y`) whose linearised resonance it matches.
+    pub mode: String,
+    /// That linearised estimate (E20) [rpm].
+    pub linear_rpm: f64,
+}
+
+/// A jump at a fold.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct JumpJson {
+    /// The pass: `up` or `down`.
+    pub direction: String,
+    /// Where the branch ended [rpm].
+    pub from_rpm: f64,
+    /// Where the new branch was picked up [rpm].
+    pub to_rpm: f64,
+    /// Largest harmonic amplitude before.
+    pub amplitude_before: f64,
+    /// Largest harmonic amplitude after.
+    pub amplitude_after: f64,
+    /// Periods of the time integration that found the landing.
+    pub periods_integrated: usize,
+}
+
+/// A fold (turning point).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FoldJson {
+    /// Speed [rpm].
+    pub speed_rpm: f64,
+    /// The pass.
+    pub direction: String,
+}
+
+/// The linearised estimate E17–E20 of one direction.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct LinearEstimateJson {
+    /// `x` or `y`.
+    pub direction: String,
+    /// Mean stiffness [N/m].
+    pub mean_stiffness_n_per_m: f64,
+    /// Period-averaged natural frequency [Hz].
+    pub natural_hz: f64,
+    /// Primary resonance speed (VC meets it) [rpm].
+    pub primary_rpm: f64,
+    /// 2×, 3×, 4× super-harmonic resonance speeds [rpm].
+    pub superharmonic_rpm: Vec<f64>,
+}
+
+/// The sweep's last line.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepSummaryJson {
+    /// Points streamed.
+    pub points: usize,
+    /// Resonance peaks per pass.
+    pub resonances: Vec<ResonanceJson>,
+    /// Jumps at folds.
+    pub jumps: Vec<JumpJson>,
+    /// Folds met.
+    pub folds: Vec<FoldJson>,
+    /// E17–E20 beside the peaks.
+    pub linear_estimates: Vec<LinearEstimateJson>,
+    /// Continuation steps taken.
+    pub continuation_steps: usize,
+    /// Points without a converged orbit.
+    pub failed_points: usize,
+}
+
+/// The summary line wrapper `{"summary": {...}}`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepSummaryLine {
+    /// The summary.
+    pub summary: SweepSummaryJson,
+}
+
+/// A measured or simulated signal.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SignalJson {
+    /// Sample rate [Hz].
+    pub sample_rate_hz: f64,
+    /// Horizontal samples.
+    pub x: Vec<f64>,
+    /// Vertical samples (same length).
+    pub y: Vec<f64>,
+}
+
+/// `POST /v1/spectrum`: of the computed steady state (a line spectrum), or of a `signal`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SpectrumRequest {
+    /// The model (its bearing geometry labels the peaks).
+    pub model: Option<ModelJson>,
+    /// Shaft speed [rpm], required.
+    pub speed_rpm: Option<f64>,
+    /// A measured signal; absent: the HB steady state's line spectrum.
+    pub signal: Option<SignalJson>,
+    /// `hann` (default), `flat_top` or `rectangular` (signals only).
+    pub window: Option<String>,
+    /// Harmonics K (steady state only).
+    pub harmonics: Option<usize>,
+    /// AFT samples N (steady state only).
+    pub samples: Option<usize>,
+    /// Per-request deadline [ms] (server only).
+    pub timeout_ms: Option<u64>,
+}
+
+/// A labelled spectral peak.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PeakJson {
+    /// Frequency [Hz].
+    pub frequency_hz: f64,
+    /// Amplitude (units of δ0 for a line spectrum; the signal's units otherwise).
+    pub amplitude: f64,
+    /// `x` or `y`.
+    pub direction: String,
+    /// Characteristic frequency it sits on (`VC/BPFO`, `2VC/2BPFO`, `1X`, …) or null.
+    pub label: Option<String>,
+}
+
+/// `POST /v1/spectrum` response.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SpectrumResponse {
+    /// `line` (from HB coefficients) or `signal` (windowed FFT).
+    pub source: String,
+    /// Labelled peaks.
+    pub peaks: Vec<PeakJson>,
+    /// Frequencies of the spectrum arrays [Hz].
+    pub frequency_hz: Vec<f64>,
+    /// Horizontal amplitude spectrum.
+    pub x: Vec<f64>,
+    /// Vertical amplitude spectrum.
+    pub y: Vec<f64>,
+    /// Bin spacing / labelling resolution [Hz].
+    pub resolution_hz: f64,
+    /// `delta0` (nondimensional) or `signal`.
+    pub units: String,
+    /// Characteristic frequencies at the speed.
+    pub frequencies: FrequenciesJson,
+}
+
+/// `POST /v1/compare`: healthy vs defective at one speed (MODEL.md §7).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CompareRequest {
+    /// The model; its `defect` (default: the study's) is the defective case, the same model
+    /// without it the healthy one.
+    pub model: Option<ModelJson>,
+    /// Shaft speed [rpm], required.
+    pub speed_rpm: Option<f64>,
+    /// Harmonics K.
+    pub harmonics: Option<usize>,
+    /// AFT samples N.
+    pub samples: Option<usize>,
+    /// Per-request deadline [ms] (server only).
+    pub timeout_ms: Option<u64>,
+}
+
+/// One harmonic, healthy vs defective.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct HarmonicComparisonJson {
+    /// Harmonic of VC.
+    pub harmonic: usize,
+    /// Its frequency [Hz].
+    pub frequency_hz: f64,
+    /// Label (`VC/BPFO`, `2VC/2BPFO`, …).
+    pub label: String,
+    /// Healthy amplitude [m].
+    pub healthy_m: f64,
+    /// Defective amplitude [m].
+    pub defective_m: f64,
+    /// defective / healthy (null when healthy is 0).
+    pub ratio: Option<f64>,
+}
+
+/// One direction of the comparison.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct DirectionComparisonJson {
+    /// At VC = BPFO.
+    pub basic: Option<HarmonicComparisonJson>,
+    /// At 2VC = 2BPFO: the indicator that tells a defect.
+    pub second: Option<HarmonicComparisonJson>,
+    /// Every harmonic.
+    pub harmonics: Vec<HarmonicComparisonJson>,
+}
+
+/// `POST /v1/compare` response.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CompareResponse {
+    /// Speed [rpm].
+    pub speed_rpm: f64,
+    /// VC = BPFO [Hz].
+    pub fundamental_hz: f64,
+    /// Harmonics compared.
+    pub harmonics: usize,
+    /// Both solves converged.
+    pub converged: bool,
+    /// Horizontal.
+    pub x: DirectionComparisonJson,
+    /// Vertical.
+    pub y: DirectionComparisonJson,
+}
+
+/// `POST /v1/resonance`: the linearised estimate, and the nonlinear peaks of a sweep.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ResonanceRequest {
+    /// The model.
+    pub model: Option<ModelJson>,
+    /// Sweep start [rpm] (default 1000).
+    pub from_rpm: Option<f64>,
+    /// Sweep end [rpm] (default 6000).
+    pub to_rpm: Option<f64>,
+    /// Sweep step [rpm] (default 25).
+    pub step_rpm: Option<f64>,
+    /// `up`, `down` or `up_down` (default).
+    pub direction: Option<String>,
+    /// Per-request deadline [ms] (server only).
+    pub timeout_ms: Option<u64>,
+}
+
+/// `POST /v1/resonance` response.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ResonanceResponse {
+    /// E17–E20.
+    pub linear_estimates: Vec<LinearEstimateJson>,
+    /// Nonlinear peaks along the stable branch.
+    pub resonances: Vec<ResonanceJson>,
+    /// Jumps at folds.
+    pub jumps: Vec<JumpJson>,
+}
+
+/// One static load-test point.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LoadPointJson {
+    /// Applied load F_r [N].
+    pub load_n: f64,
+    /// Measured vertical rotor displacement δ_r [m].
+    pub displacement_m: f64,
+}
+
+/// `POST /v1/stiffness/fit` (MODEL.md E21, E22).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct StiffnessFitRequest {
+    /// (load, displacement) pairs.
+    pub measurements: Vec<LoadPointJson>,
+    /// Radial clearance [m] (default 2e-6).
+    pub radial_clearance_m: Option<f64>,
+    /// Whole rotor weight W_r [N] (default 44 kg · g).
+    pub rotor_weight_n: Option<f64>,
+    /// Space angle θ_s [rad] (default π/4).
+    pub space_angle_rad: Option<f64>,
+    /// Fit δ0 too (default false).
+    pub fit_clearance: Option<bool>,
+    /// Balls in contact Z for E22 (default 3).
+    pub balls_in_contact: Option<u32>,
+    /// Ball diameter for E22 [m] (default 0.02202).
+    pub ball_diameter_m: Option<f64>,
+    /// Contact angle for E22 [rad] (default 0).
+    pub contact_angle_rad: Option<f64>,
+}
+
+/// `POST /v1/stiffness/fit` response.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct StiffnessFitResponse {
+    /// Fitted K_c [N/m^1.5].
+    pub contact_stiffness_n_per_m1_5: f64,
+    /// 95 % interval of K_c.
+    pub ci95: [f64; 2],
+    /// Residual per point [N].
+    pub residuals: Vec<f64>,
+    /// RMS residual [N].
+    pub rms_residual_n: f64,
+    /// Clearance (fitted or given) [m].
+    pub radial_clearance_m: f64,
+    /// 95 % interval of the fitted clearance [m].
+    pub clearance_ci95: Option<[f64; 2]>,
+    /// Empirical radial stiffness E22 [N/m].
+    pub radial_stiffness_n_per_m: f64,
+    /// The load E22 is evaluated at [N].
+    pub radial_stiffness_load_n: f64,
+    /// Points fitted.
+    pub points: usize,
+}
+
+/// `POST /v1/damping/fit` (MODEL.md E23).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DampingFitRequest {
+    /// Sample times [s], strictly increasing.
+    pub time_s: Vec<f64>,
+    /// Displacement [m] of the free decay.
+    pub displacement_m: Vec<f64>,
+    /// Mass M [kg] (default 22).
+    pub mass_kg: Option<f64>,
+}
+
+/// `POST /v1/damping/fit` response.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct DampingFitResponse {
+    /// Damping c [N·s/m].
+    pub damping_n_s_per_m: f64,
+    /// 95 % interval of c.
+    pub ci95: [f64; 2],
+    /// Decay rate σ = c/(2M) [1/s].
+    pub decay_rate_per_s: f64,
+    /// Damped frequency [Hz].
+    pub damped_frequency_hz: f64,
+    /// Damping ratio.
+    pub damping_ratio: f64,
+    /// Peaks used.
+    pub peaks: usize,
+    /// RMS residual of ln A.
+    pub rms_log_residual: f64,
+}
+
+/// `POST /v1/simulate`: an RK time series at a requested sample rate.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SimulateRequest {
+    /// The model.
+    pub model: Option<ModelJson>,
+    /// Shaft speed [rpm], required.
+    pub speed_rpm: Option<f64>,
+    /// Output sample rate [Hz] (default 16384, the study's probes).
+    pub sample_rate_hz: Option<f64>,
+    /// Duration of the output [s] (default 0.25, at most 20).
+    pub duration_s: Option<f64>,
+    /// `steady` (default: start on the HB steady state) or `rest` (from the static
+    /// equilibrium at rest, so the transient is part of the output).
+    pub start: Option<String>,
+    /// Per-request deadline [ms] (server only).
+    pub timeout_ms: Option<u64>,
+}
+
+/// `POST /v1/simulate` response.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SimulateResponse {
+    /// Sample rate [Hz].
+    pub sample_rate_hz: f64,
+    /// Times [s].
+    pub time_s: Vec<f64>,
+    /// Horizontal displacement [m].
+    pub x_m: Vec<f64>,
+    /// Vertical displacement [m].
+    pub y_m: Vec<f64>,
+    /// VC = BPFO [Hz].
+    pub fundamental_hz: f64,
+}

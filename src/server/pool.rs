@@ -1,0 +1,594 @@
+//! The bounded solve pool: `workers` dedicated OS threads run the CPU work, taking jobs from
+//! one queue; at most `queue_depth` jobs wait beyond the running ones, and past that a request is
+//! shed at once ([`ServerError::Overloaded`], 503 + `Retry-After` / `RESOURCE_EXHAUSTED`).
+//! (Dedicated threads rather than `spawn_blocking` behind a semaphore: a worker that finishes a
+//! job takes the next queued one without a round trip through the async runtime, which on two
+//! cores was worth twice the throughput.)
+//!
+//! Every job gets a [`JobCtx`] whose cancellation flag (an `Arc<AtomicBool>`, the form the
+//! engine's long operations take) is raised when the deadline passes or when the caller stops
+//! waiting (its future or stream is dropped: the client disconnected). A unary job is
+//! [`Pool::run`]; a job that streams results as it goes (a sweep) is [`Pool::stream`], whose
+//! [`Emitter::send`] returns `false` once the client has left, so the work stops within one
+//! item.
+//!
+//! A job that has not started when its caller gives up frees its queue place at once and is
+//! skipped. A running job keeps its worker until its closure returns (the engine checks the flag
+//! where it can): the bound on CPU use holds, and a shed answer tells the truth about the load.
+use super::error::ServerError;
+use crate::engine::EngineError;
+use prometheus::IntGauge;
+use std::future::Future;
+use std::pin::Pin;
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::sync::{Arc, Mutex};
+use std::task::{Context, Poll};
+use std::time::{Duration, Instant};
+use tokio::sync::{mpsc, oneshot, OwnedSemaphorePermit, Semaphore};
+
+/// What a running job can see: its cancellation flag and its deadline.
+#[derive(Debug, Clone)]
+pub struct JobCtx {
+    cancel: Arc<AtomicBool>,
+    deadline: Instant,
+}
+
+impl JobCtx {
+    /// The flag to hand to engine code that checks it between steps (`EngineError::Cancelled`).
+    pub fn cancel_flag(&self) -> Arc<AtomicBool> {
+        self.cancel.clone()
+    }
+
+    /// Whether the job should stop: the flag is raised or the deadline has passed.
+    pub fn is_cancelled(&self) -> bool {
+        if self.cancel.load(Ordering::Relaxed) {
+            return true;
+        }
+        if Instant::now() >= self.deadline {
+            self.cancel.store(true, Ordering::Relaxed);
+            return true;
+        }
+        false
+    }
+
+    /// The deadline.
+    pub fn deadline(&self) -> Instant {
+        self.deadline
+    }
+}
+
+const QUEUED: u8 = 0;
+const RUNNING: u8 = 1;
+const ABANDONED: u8 = 2;
+
+type Task = Box<dyn FnOnce() + Send>;
+
+/// The shared state of one job: started or abandoned, its queue place, its flag.
+struct JobState {
+    state: AtomicU8,
+    permit: Mutex<Option<OwnedSemaphorePermit>>,
+    cancel: Arc<AtomicBool>,
+    queued: IntGauge,
+}
+
+impl JobState {
+    fn release_permit(&self) {
+        drop(self.permit.lock().unwrap_or_else(|e| e.into_inner()).take());
+    }
+
+    /// The caller stopped waiting: raise the flag; a job not yet started is skipped and its
+    /// queue place freed now.
+    fn abandon(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
+        if self
+            .state
+            .compare_exchange(QUEUED, ABANDONED, Ordering::AcqRel, Ordering::Acquire)
+            .is_ok()
+        {
+            self.queued.dec();
+            self.release_permit();
+        }
+    }
+}
+
+/// Abandons the job when the caller's future or stream is dropped (a no-op once it ran).
+struct Waiting(Arc<JobState>);
+
+impl Drop for Waiting {
+    fn drop(&mut self) {
+        self.0.abandon();
+    }
+}
+
+/// The pool. Cheap to clone (shared state); the worker threads stop when the last clone is
+/// dropped (after their current job).
+#[derive(Clone)]
+pub struct Pool {
+    inner: Arc<Inner>,
+}
+
+struct Inner {
+    workers: usize,
+    queue_depth: usize,
+    /// `workers + queue_depth` permits: one per admitted job, running or waiting.
+    admission: Arc<Semaphore>,
+    tx: crossbeam_channel::Sender<Task>,
+    in_flight: IntGauge,
+    queued: IntGauge,
+}
+
+impl std::fmt::Debug for Pool {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Pool")
+            .field("workers", &self.inner.workers)
+            .field("queue_depth", &self.inner.queue_depth)
+            .field("in_flight", &self.inner.in_flight.get())
+            .field("queued", &self.inner.queued.get())
+            .finish()
+    }
+}
+
+/// When a request's answer is due, and the budget it was given (for the error message).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Deadline {
+    at: Instant,
+    budget: Duration,
+}
+
+impl Deadline {
+    /// `budget` from now (saturating far in the future).
+    pub fn after(budget: Duration) -> Deadline {
+        let now = Instant::now();
+        let at = now
+            .checked_add(budget)
+            .unwrap_or_else(|| now + Duration::from_secs(86_400 * 365));
+        Deadline { at, budget }
+    }
+
+    /// The instant.
+    pub fn at(&self) -> Instant {
+        self.at
+    }
+
+    /// The budget [ms].
+    pub fn budget_ms(&self) -> u64 {
+        u64::try_from(self.budget.as_millis()).unwrap_or(u64::MAX)
+    }
+}
+
+/// A job that stopped on its flag because the deadline passed reports the deadline.
+fn settle(e: ServerError, deadline: Deadline) -> ServerError {
+    match e {
+        ServerError::Engine(EngineError::Cancelled) if Instant::now() >= deadline.at() => {
+            ServerError::DeadlineExceeded(deadline.budget_ms())
+        }
+        e => e,
+    }
+}
+
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "panic".into())
+}
+
+impl Pool {
+    /// A pool of `workers` (≥ 1) threads and `queue_depth` waiting places; `in_flight` and
+    /// `queued` are the gauges it keeps up to date.
+    pub fn new(
+        workers: usize,
+        queue_depth: usize,
+        in_flight: IntGauge,
+        queued: IntGauge,
+    ) -> std::io::Result<Pool> {
+        let workers = workers.max(1);
+        let (tx, rx) = crossbeam_channel::unbounded::<Task>();
+        for i in 0..workers {
+            let rx = rx.clone();
+            std::thread::Builder::new()
+                .name(format!("bearing-solve-{i}"))
+                .spawn(move || {
+                    while let Ok(task) = rx.recv() {
+                        task();
+                    }
+                })?;
+        }
+        Ok(Pool {
+            inner: Arc::new(Inner {
+                workers,
+                queue_depth,
+                admission: Arc::new(Semaphore::new(workers + queue_depth)),
+                tx,
+                in_flight,
+                queued,
+            }),
+        })
+    }
+
+    /// Number of workers.
+    pub fn workers(&self) -> usize {
+        self.inner.workers
+    }
+
+    /// Admits `body` (or sheds), queues it, and returns its state. `body` runs on a worker
+    /// with the context (or `Cancelled` when the flag was raised before it started) unless the
+    /// job was abandoned first; it returns the delivery of its result, which runs after the
+    /// job's place is released (so a client that sends its next request on the answer finds
+    /// the place free).
+    fn submit<B, D>(
+        &self,
+        deadline: Deadline,
+        body: B,
+    ) -> Result<(Arc<JobState>, JobCtx), ServerError>
+    where
+        B: FnOnce(Result<&JobCtx, ServerError>) -> D + Send + 'static,
+        D: FnOnce(),
+    {
+        let inner = &self.inner;
+        let permit =
+            inner
+                .admission
+                .clone()
+                .try_acquire_owned()
+                .map_err(|_| ServerError::Overloaded {
+                    workers: inner.workers,
+                    queued: inner.queue_depth,
+                })?;
+        let ctx = JobCtx {
+            cancel: Arc::new(AtomicBool::new(false)),
+            deadline: deadline.at(),
+        };
+        let st = Arc::new(JobState {
+            state: AtomicU8::new(QUEUED),
+            permit: Mutex::new(Some(permit)),
+            cancel: ctx.cancel.clone(),
+            queued: inner.queued.clone(),
+        });
+        inner.queued.inc();
+        let (job, job_ctx, in_flight) = (st.clone(), ctx.clone(), inner.in_flight.clone());
+        let task: Task = Box::new(move || {
+            if job
+                .state
+                .compare_exchange(QUEUED, RUNNING, Ordering::AcqRel, Ordering::Acquire)
+                .is_err()
+            {
+                return; // abandoned while queued: its place is already free
+            }
+            job.queued.dec();
+            in_flight.inc();
+            let deliver = if job_ctx.is_cancelled() {
+                body(Err(ServerError::Engine(
+                    crate::engine::EngineError::Cancelled,
+                )))
+            } else {
+                body(Ok(&job_ctx))
+            };
+            in_flight.dec();
+            job.release_permit();
+            deliver();
+        });
+        inner
+            .tx
+            .send(task)
+            .map_err(|_| ServerError::Internal("solve pool stopped".into()))?;
+        Ok((st, ctx))
+    }
+
+    /// Runs `f` on the pool and waits for its result. Sheds at once when the queue is full;
+    /// `DeadlineExceeded` at `deadline`; dropping the returned future (the client left) raises
+    /// the job's cancellation flag (and skips it if it has not started).
+    pub async fn run<T, F>(&self, deadline: Deadline, f: F) -> Result<T, ServerError>
+    where
+        F: FnOnce(&JobCtx) -> Result<T, ServerError> + Send + 'static,
+        T: Send + 'static,
+    {
+        let (tx, rx) = oneshot::channel::<Result<T, ServerError>>();
+        let (st, _) = self.submit(deadline, move |ctx| {
+            let r = match ctx {
+                Ok(ctx) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(ctx)))
+                    .unwrap_or_else(|p| {
+                        Err(ServerError::Internal(format!(
+                            "solve worker panicked: {}",
+                            panic_message(p.as_ref())
+                        )))
+                    }),
+                Err(e) => Err(e),
+            };
+            move || {
+                let _ = tx.send(r);
+            }
+        })?;
+        let _waiting = Waiting(st);
+        match tokio::time::timeout_at(tokio::time::Instant::from_std(deadline.at()), rx).await {
+            Ok(Ok(r)) => r.map_err(|e| settle(e, deadline)),
+            Ok(Err(_)) => Err(ServerError::Internal("solve worker stopped".into())),
+            Err(_) => Err(ServerError::DeadlineExceeded(deadline.budget_ms())),
+        }
+    }
+
+    /// Starts `f` on the pool and returns the stream of what it emits (at most `buffer` items
+    /// ahead of the client). Sheds at once when the queue is full. The stream ends after the
+    /// job returns; if the job fails or the deadline passes, its last item is the error.
+    /// Dropping the stream (the client disconnected) raises the job's flag and makes every
+    /// further [`Emitter::send`] return `false`.
+    pub fn stream<T, F>(
+        &self,
+        deadline: Deadline,
+        buffer: usize,
+        f: F,
+    ) -> Result<JobStream<T>, ServerError>
+    where
+        F: FnOnce(&JobCtx, &Emitter<T>) -> Result<(), ServerError> + Send + 'static,
+        T: Send + 'static,
+    {
+        let (tx, rx) = mpsc::channel(buffer.max(1));
+        let (st, _) = self.submit(deadline, move |ctx| {
+            let r = match ctx {
+                Ok(ctx) => {
+                    let out = Emitter {
+                        tx: tx.clone(),
+                        cancel: ctx.cancel.clone(),
+                    };
+                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(ctx, &out)))
+                        .unwrap_or_else(|p| {
+                            Err(ServerError::Internal(format!(
+                                "solve worker panicked: {}",
+                                panic_message(p.as_ref())
+                            )))
+                        })
+                }
+                Err(e) => Err(e),
+            };
+            move || {
+                if let Err(e) = r {
+                    // The client may be gone already; nothing more to do then.
+                    let _ = tx.blocking_send(Err(e));
+                }
+            }
+        })?;
+        Ok(JobStream {
+            rx,
+            waiting: Waiting(st),
+            deadline: Box::pin(tokio::time::sleep_until(tokio::time::Instant::from_std(
+                deadline.at(),
+            ))),
+            budget_ms: deadline.budget_ms(),
+            done: false,
+        })
+    }
+}
+
+/// The sending side of a streaming job (used on its worker thread).
+#[derive(Debug)]
+pub struct Emitter<T> {
+    tx: mpsc::Sender<Result<T, ServerError>>,
+    cancel: Arc<AtomicBool>,
+}
+
+impl<T> Emitter<T> {
+    /// Sends one item, waiting while the client is slow (back-pressure). Returns `false` when
+    /// the client has gone or the deadline passed (the flag is then raised): stop the work.
+    pub fn send(&self, item: T) -> bool {
+        if self.cancel.load(Ordering::Relaxed) {
+            return false;
+        }
+        match self.tx.blocking_send(Ok(item)) {
+            Ok(()) => true,
+            Err(_) => {
+                self.cancel.store(true, Ordering::Relaxed);
+                false
+            }
+        }
+    }
+}
+
+/// What a streaming job emits, as a [`futures_core::Stream`] of `Result<T, ServerError>`; at
+/// the deadline it yields `DeadlineExceeded` and ends. Dropping it cancels the job.
+pub struct JobStream<T> {
+    rx: mpsc::Receiver<Result<T, ServerError>>,
+    waiting: Waiting,
+    deadline: Pin<Box<tokio::time::Sleep>>,
+    budget_ms: u64,
+    done: bool,
+}
+
+impl<T> std::fmt::Debug for JobStream<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("JobStream")
+            .field("done", &self.done)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<T> futures_core::Stream for JobStream<T> {
+    type Item = Result<T, ServerError>;
+
+    fn poll_next(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<Option<Self::Item>> {
+        if self.done {
+            return Poll::Ready(None);
+        }
+        match self.rx.poll_recv(cx) {
+            Poll::Ready(Some(Ok(item))) => return Poll::Ready(Some(Ok(item))),
+            Poll::Ready(Some(Err(e))) => {
+                self.done = true;
+                let e = match e {
+                    ServerError::Engine(EngineError::Cancelled) if self.deadline.is_elapsed() => {
+                        ServerError::DeadlineExceeded(self.budget_ms)
+                    }
+                    e => e,
+                };
+                return Poll::Ready(Some(Err(e)));
+            }
+            Poll::Ready(None) => {
+                self.done = true;
+                return Poll::Ready(None);
+            }
+            Poll::Pending => {}
+        }
+        if self.deadline.as_mut().poll(cx).is_ready() {
+            self.done = true;
+            self.waiting.0.abandon();
+            return Poll::Ready(Some(Err(ServerError::DeadlineExceeded(self.budget_ms))));
+        }
+        Poll::Pending
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use futures_core::Stream;
+    use std::sync::atomic::AtomicUsize;
+
+    fn pool(workers: usize, queue: usize) -> Pool {
+        let g = || IntGauge::new("g", "g").unwrap();
+        Pool::new(workers, queue, g(), g()).unwrap()
+    }
+
+    async fn next<T>(s: &mut JobStream<T>) -> Option<Result<T, ServerError>> {
+        std::future::poll_fn(|cx| Pin::new(&mut *s).poll_next(cx)).await
+    }
+
+    #[tokio::test]
+    async fn run_returns_the_result_and_sheds_when_full() {
+        let p = pool(1, 0);
+        let far = Deadline::after(Duration::from_secs(10));
+        let slow = {
+            let p = p.clone();
+            tokio::spawn(async move {
+                p.run(far, |_| {
+                    std::thread::sleep(Duration::from_millis(300));
+                    Ok(7)
+                })
+                .await
+            })
+        };
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        let shed = p.run(far, |_| Ok(1)).await;
+        assert!(
+            matches!(shed, Err(ServerError::Overloaded { .. })),
+            "{shed:?}"
+        );
+        assert_eq!(slow.await.unwrap(), Ok(7));
+        assert_eq!(p.run(far, |_| Ok(2)).await, Ok(2));
+    }
+
+    #[tokio::test]
+    async fn a_queued_job_whose_caller_left_frees_its_place() {
+        let p = pool(1, 1);
+        let far = Deadline::after(Duration::from_secs(10));
+        let ran = Arc::new(AtomicBool::new(false));
+        let busy = {
+            let p = p.clone();
+            tokio::spawn(async move {
+                p.run(far, |_| {
+                    std::thread::sleep(Duration::from_millis(200));
+                    Ok(())
+                })
+                .await
+            })
+        };
+        tokio::time::sleep(Duration::from_millis(30)).await;
+        let queued = {
+            let (p, ran) = (p.clone(), ran.clone());
+            tokio::spawn(async move {
+                p.run(far, move |_| {
+                    ran.store(true, Ordering::SeqCst);
+                    Ok(())
+                })
+                .await
+            })
+        };
+        tokio::time::sleep(Duration::from_millis(30)).await;
+        queued.abort();
+        let _ = queued.await;
+        // Its place is free at once: this one is admitted (queued), not shed.
+        let again = p.run(far, |_| Ok(5)).await;
+        assert_eq!(again, Ok(5));
+        assert!(busy.await.unwrap().is_ok());
+        assert!(!ran.load(Ordering::SeqCst), "the abandoned job ran");
+    }
+
+    #[tokio::test]
+    async fn a_panicking_job_is_an_internal_error_and_the_worker_survives() {
+        let p = pool(1, 0);
+        let far = Deadline::after(Duration::from_secs(10));
+        let r: Result<(), _> = p.run(far, |_| panic!("boom")).await;
+        assert!(
+            matches!(r, Err(ServerError::Internal(ref m)) if m.contains("boom")),
+            "{r:?}"
+        );
+        assert_eq!(p.run(far, |_| Ok(1)).await, Ok(1));
+    }
+
+    #[tokio::test]
+    async fn deadline_raises_the_flag() {
+        let p = pool(1, 1);
+        let seen = Arc::new(AtomicBool::new(false));
+        let s2 = seen.clone();
+        let r = p
+            .run(Deadline::after(Duration::from_millis(20)), move |ctx| {
+                // Only the flag (not the clock): the waiting side must raise it.
+                let flag = ctx.cancel_flag();
+                while !flag.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                s2.store(true, Ordering::SeqCst);
+                Ok(())
+            })
+            .await;
+        assert!(matches!(r, Err(ServerError::DeadlineExceeded(_))), "{r:?}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        assert!(seen.load(Ordering::SeqCst));
+    }
+
+    #[tokio::test]
+    async fn dropping_a_stream_stops_the_job_within_one_item() {
+        let p = pool(1, 0);
+        let sent = Arc::new(AtomicUsize::new(0));
+        let s2 = sent.clone();
+        let mut s = p
+            .stream(
+                Deadline::after(Duration::from_secs(10)),
+                1,
+                move |_, out| {
+                    for i in 0..1000 {
+                        if !out.send(i) {
+                            return Ok(());
+                        }
+                        s2.fetch_add(1, Ordering::SeqCst);
+                        std::thread::sleep(Duration::from_millis(2));
+                    }
+                    Ok(())
+                },
+            )
+            .unwrap();
+        assert_eq!(next(&mut s).await.unwrap().unwrap(), 0);
+        assert_eq!(next(&mut s).await.unwrap().unwrap(), 1);
+        drop(s);
+        tokio::time::sleep(Duration::from_millis(100)).await;
+        let n = sent.load(Ordering::SeqCst);
+        assert!(n <= 4, "job went on after the client left: {n} items");
+        // The worker is free again.
+        assert_eq!(
+            p.run(Deadline::after(Duration::from_secs(1)), |_| Ok(3))
+                .await,
+            Ok(3)
+        );
+    }
+
+    #[tokio::test]
+    async fn a_failing_stream_job_ends_with_its_error() {
+        let p = pool(1, 0);
+        let mut s = p
+            .stream(Deadline::after(Duration::from_secs(10)), 4, |_, out| {
+                out.send(1);
+                Err(ServerError::Internal("boom".into()))
+            })
+            .unwrap();
+        assert_eq!(next(&mut s).await.unwrap().unwrap(), 1);
+        assert!(next(&mut s).await.unwrap().is_err());
+        assert!(next(&mut s).await.is_none());
+    }
+}

@@ -1,0 +1,343 @@
+//! REST (axum): one handler per operation, each `JsonBody<Req>` in, `Json<Resp>` out, through
+//! [`ops`]. Also the JSON extractor that turns every decoding failure into a 4xx naming the
+//! field, the JSON 404 / 405, health, readiness, metrics, `/openapi.json` and `/docs`.
+
+use super::convert::FrequenciesRequest;
+use super::error::{ErrorBody, ServerError};
+use super::metrics::Transport;
+use super::ops::{self, names};
+use super::pool::JobStream;
+use super::AppState;
+use crate::api::{FrequenciesJson, SolveRequest, SolveResponse};
+use axum::body::Bytes;
+use axum::extract::{DefaultBodyLimit, FromRequest, Query, Request, State};
+use axum::http::{header, HeaderMap, Method, StatusCode, Uri};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use serde::de::DeserializeOwned;
+use std::collections::HashMap;
+use std::sync::atomic::Ordering;
+
+/// A JSON request body: `Content-Type: application/json` (else 415), at most the body limit
+/// (else 413), valid JSON of `T` (else 400 with serde's message and, when serde names one, the
+/// dotted path of the field).
+#[derive(Debug, Clone)]
+pub struct JsonBody<T>(pub T);
+
+fn is_json(headers: &HeaderMap) -> bool {
+    let Some(ct) = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+    else {
+        return false;
+    };
+    let mime = ct
+        .split(';')
+        .next()
+        .unwrap_or("")
+        .trim()
+        .to_ascii_lowercase();
+    mime == "application/json" || (mime.starts_with("application/") && mime.ends_with("+json"))
+}
+
+/// Decodes JSON, naming the field of the first error (`model.bearing.balls`).
+pub fn decode_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ServerError> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let field = (!matches!(path.as_str(), "" | "." | "?")).then_some(path);
+        let inner = e.into_inner();
+        let kind = if inner.is_syntax() || inner.is_eof() {
+            "malformed JSON"
+        } else {
+            "invalid request"
+        };
+        ServerError::bad_request(field, format!("{kind}: {inner}"))
+    })?;
+    de.end()
+        .map_err(|e| ServerError::bad_request(None, format!("malformed JSON: {e}")))?;
+    Ok(value)
+}
+
+impl<T: DeserializeOwned> FromRequest<AppState> for JsonBody<T> {
+    type Rejection = ServerError;
+
+    async fn from_request(req: Request, state: &AppState) -> Result<Self, ServerError> {
+        if !is_json(req.headers()) {
+            return Err(ServerError::UnsupportedMediaType(
+                "expected `Content-Type: application/json`".into(),
+            ));
+        }
+        let bytes = Bytes::from_request(req, state).await.map_err(|e| {
+            if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                ServerError::PayloadTooLarge {
+                    limit: state.config.body_limit_bytes,
+                }
+            } else {
+                ServerError::bad_request(
+                    None,
+                    format!("could not read the body: {}", e.body_text()),
+                )
+            }
+        })?;
+        decode_json(&bytes).map(JsonBody)
+    }
+}
+
+/// The REST routes, with their state, the body limit and the JSON 405.
+pub fn router(state: AppState) -> Router {
+    let limit = state.config.body_limit_bytes;
+    Router::new()
+        .route("/v1/solve", post(solve))
+        .route(
+            "/v1/frequencies",
+            post(frequencies_post).get(frequencies_get),
+        )
+        .route("/healthz", get(healthz))
+        .route("/readyz", get(readyz))
+        .route("/metrics", get(metrics))
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(DefaultBodyLimit::max(limit))
+        .with_state(state)
+        .merge(
+            utoipa_swagger_ui::SwaggerUi::new("/docs")
+                .url("/openapi.json", super::openapi::document()),
+        )
+}
+
+/// One steady state.
+#[utoipa::path(
+    post,
+    path = "/v1/solve",
+    tag = "bearing",
+    request_body = SolveRequest,
+    responses(
+        (status = 200, description = "The steady state (converged or not: see `converged`)", body = SolveResponse),
+        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 413, description = "Body over the limit", body = ErrorBody),
+        (status = 415, description = "Not `application/json`", body = ErrorBody),
+        (status = 422, description = "The integrator failed on this model (state not finite)", body = ErrorBody),
+        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 504, description = "Deadline (`timeout_ms`, default 60 s) exceeded", body = ErrorBody),
+    )
+)]
+pub async fn solve(
+    State(st): State<AppState>,
+    body: Result<JsonBody<SolveRequest>, ServerError>,
+) -> Result<Json<SolveResponse>, ServerError> {
+    ops::track(&st, names::SOLVE, Transport::Rest, async {
+        let JsonBody(req) = body?;
+        let deadline = ops::deadline(&st, req.timeout_ms, None)?;
+        ops::solve(&st, req, deadline).await
+    })
+    .await
+    .map(Json)
+}
+
+/// Characteristic frequencies of a model's bearing at a speed.
+#[utoipa::path(
+    post,
+    path = "/v1/frequencies",
+    tag = "bearing",
+    request_body = FrequenciesRequest,
+    responses(
+        (status = 200, description = "The frequencies", body = FrequenciesJson),
+        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 415, description = "Not `application/json`", body = ErrorBody),
+    )
+)]
+pub async fn frequencies_post(
+    State(st): State<AppState>,
+    body: Result<JsonBody<FrequenciesRequest>, ServerError>,
+) -> Result<Json<FrequenciesJson>, ServerError> {
+    ops::track(&st, names::FREQUENCIES, Transport::Rest, async {
+        let JsonBody(req) = body?;
+        ops::frequencies(&req)
+    })
+    .await
+    .map(Json)
+}
+
+/// Characteristic frequencies of the study's bearing at a speed.
+#[utoipa::path(
+    get,
+    path = "/v1/frequencies",
+    tag = "bearing",
+    params(("speed_rpm" = f64, Query, description = "Shaft speed [rpm]")),
+    responses(
+        (status = 200, description = "The frequencies", body = FrequenciesJson),
+        (status = 400, description = "Missing, invalid or unknown parameter", body = ErrorBody),
+    )
+)]
+pub async fn frequencies_get(
+    State(st): State<AppState>,
+    query: Result<Query<HashMap<String, String>>, axum::extract::rejection::QueryRejection>,
+) -> Result<Json<FrequenciesJson>, ServerError> {
+    ops::track(&st, names::FREQUENCIES, Transport::Rest, async {
+        let Query(q) = query.map_err(|e| ServerError::bad_request(None, e.body_text()))?;
+        let mut req = FrequenciesRequest::default();
+        for (k, v) in q {
+            match k.as_str() {
+                "speed_rpm" => {
+                    let rpm = v.trim().parse::<f64>().map_err(|e| {
+                        ServerError::bad_request(Some(k.clone()), format!("not a number ({e})"))
+                    })?;
+                    req.speed_rpm = Some(rpm);
+                }
+                _ => {
+                    return Err(ServerError::bad_request(
+                        Some(k.clone()),
+                        "unknown query parameter (expected `speed_rpm`)",
+                    ))
+                }
+            }
+        }
+        ops::frequencies(&req)
+    })
+    .await
+    .map(Json)
+}
+
+/// A streaming job's items as `application/x-ndjson`: one JSON object per line, written as each
+/// item is produced; a failure mid-stream (deadline, engine error) is a last line
+/// `{"error": {...}}` (the status line is long gone by then). The client disconnecting drops
+/// the stream, which cancels the job. For a streaming operation (Sweep): `state.pool.stream(..)`
+/// in `ops`, then `Ok(ndjson(stream))` here.
+pub fn ndjson<T>(stream: JobStream<T>) -> Response
+where
+    T: serde::Serialize + Send + 'static,
+{
+    let body = axum::body::Body::from_stream(NdjsonBody { inner: stream });
+    ([(header::CONTENT_TYPE, "application/x-ndjson")], body).into_response()
+}
+
+struct NdjsonBody<T> {
+    inner: JobStream<T>,
+}
+
+impl<T: serde::Serialize> futures_core::Stream for NdjsonBody<T> {
+    type Item = Result<Bytes, std::convert::Infallible>;
+
+    fn poll_next(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<Option<Self::Item>> {
+        use std::task::Poll;
+        let line = match std::pin::Pin::new(&mut self.inner).poll_next(cx) {
+            Poll::Pending => return Poll::Pending,
+            Poll::Ready(None) => return Poll::Ready(None),
+            Poll::Ready(Some(Ok(item))) => serde_json::to_vec(&item).unwrap_or_else(|e| {
+                serde_json::to_vec(&ServerError::Internal(e.to_string()).body()).unwrap_or_default()
+            }),
+            Poll::Ready(Some(Err(e))) => serde_json::to_vec(&e.body()).unwrap_or_default(),
+        };
+        let mut line = line;
+        line.push(b'\n');
+        Poll::Ready(Some(Ok(Bytes::from(line))))
+    }
+}
+
+/// `{"status": ...}` of health and readiness.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
+pub struct StatusBody {
+    /// `ok`, `ready` or `shutting_down`.
+    pub status: String,
+}
+
+/// Liveness: 200 while the process serves.
+#[utoipa::path(get, path = "/healthz", tag = "operations",
+    responses((status = 200, description = "Alive", body = StatusBody)))]
+pub async fn healthz() -> Json<StatusBody> {
+    Json(StatusBody {
+        status: "ok".into(),
+    })
+}
+
+/// Readiness: 200 when accepting work, 503 once shutdown has begun.
+#[utoipa::path(get, path = "/readyz", tag = "operations",
+    responses(
+        (status = 200, description = "Ready", body = StatusBody),
+        (status = 503, description = "Shutting down", body = StatusBody),
+    ))]
+pub async fn readyz(State(st): State<AppState>) -> Response {
+    if st.ready.load(Ordering::SeqCst) {
+        Json(StatusBody {
+            status: "ready".into(),
+        })
+        .into_response()
+    } else {
+        (
+            StatusCode::SERVICE_UNAVAILABLE,
+            Json(StatusBody {
+                status: "shutting_down".into(),
+            }),
+        )
+            .into_response()
+    }
+}
+
+/// Prometheus text exposition.
+#[utoipa::path(get, path = "/metrics", tag = "operations",
+    responses((status = 200, description = "Prometheus text format 0.0.4", body = String, content_type = "text/plain")))]
+pub async fn metrics(State(st): State<AppState>) -> Response {
+    (
+        [(
+            header::CONTENT_TYPE,
+            "text/plain; version=0.0.4; charset=utf-8",
+        )],
+        st.metrics.render(&st.cache),
+    )
+        .into_response()
+}
+
+/// 405 with a JSON body.
+pub async fn method_not_allowed(method: Method, uri: Uri) -> ServerError {
+    ServerError::MethodNotAllowed(format!("{method} {}", uri.path()))
+}
+
+/// The fallback of the whole application: a gRPC call to an unknown service gets gRPC
+/// `UNIMPLEMENTED`; anything else a JSON 404.
+pub async fn not_found(headers: HeaderMap, uri: Uri) -> Response {
+    let grpc = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|ct| ct.starts_with("application/grpc"));
+    if grpc {
+        let status = tonic::Status::unimplemented(format!("no service for {}", uri.path()));
+        let (parts, ()) = status.into_http::<()>().into_parts();
+        return Response::from_parts(parts, axum::body::Body::empty());
+    }
+    ServerError::NotFound(uri.path().to_string()).into_response()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::server::pool::{Deadline, Pool};
+    use std::time::Duration;
+
+    #[tokio::test]
+    async fn ndjson_writes_one_line_per_item_and_the_error_last() {
+        let g = || prometheus::IntGauge::new("g", "g").unwrap();
+        let pool = Pool::new(1, 0, g(), g()).unwrap();
+        let s = pool
+            .stream(Deadline::after(Duration::from_secs(5)), 2, |_, out| {
+                out.send(serde_json::json!({"speed_rpm": 1.0}));
+                out.send(serde_json::json!({"speed_rpm": 2.0}));
+                Err(ServerError::Internal("boom".into()))
+            })
+            .unwrap();
+        let r = ndjson(s);
+        assert_eq!(r.headers()[header::CONTENT_TYPE], "application/x-ndjson");
+        let body = axum::body::to_bytes(r.into_body(), 1 << 20).await.unwrap();
+        let lines: Vec<serde_json::Value> = std::str::from_utf8(&body)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(lines.len(), 3);
+        assert_eq!(lines[1]["speed_rpm"], 2.0);
+        assert_eq!(lines[2]["error"]["code"], "internal");
+    }
+}

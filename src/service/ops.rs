@@ -1,0 +1,464 @@
+//! The operations beyond `solve`: sweep, spectrum, compare, resonance, stiffness and damping
+//! fits, simulate, frequencies. Each validates its wire request (naming fields), calls the
+//! engine, and shapes the wire answer; both transports and the CLI's `--local` mode call these.
+
+use crate::api::ops::*;
+use crate::api::{Coefficients, FrequenciesJson, ModelJson, SolverJson};
+use crate::engine::identify::{self, DecayFitSpec, LoadPoint, StiffnessFitSpec};
+use crate::engine::kinematics::Frequencies;
+use crate::engine::model::{validate_speed, Model};
+use crate::engine::solve::{self, SolveSpec};
+use crate::engine::spectrum::{self, HarmonicComparison, Window};
+use crate::engine::sweep::{
+    self, Direction, Pass, ResonanceKind, SweepPoint, SweepSpec, SweepSummary,
+};
+use crate::engine::{rk, EngineError, Result};
+use std::sync::atomic::AtomicBool;
+
+fn required(field: &str, v: Option<f64>, what: &str) -> Result<f64> {
+    v.ok_or_else(|| EngineError::invalid(field, format!("is required ({what})")))
+}
+
+fn model_of(m: &Option<ModelJson>) -> Result<Model> {
+    m.clone().unwrap_or_default().to_engine()
+}
+
+fn xy(d: usize) -> String {
+    if d == 0 {
+        "x".into()
+    } else {
+        "y".into()
+    }
+}
+
+/// Parses a sweep direction.
+pub fn parse_direction(field: &str, d: Option<&str>, default: Direction) -> Result<Direction> {
+    match d {
+        None => Ok(default),
+        Some("up") => Ok(Direction::Up),
+        Some("down") => Ok(Direction::Down),
+        Some("up_down") => Ok(Direction::UpDown),
+        Some(o) => Err(EngineError::invalid(
+            field,
+            format!("must be one of \"up\", \"down\", \"up_down\", got {o:?}"),
+        )),
+    }
+}
+
+/// The engine's sweep spec for a request, validated.
+pub fn sweep_spec(req: &SweepRequest) -> Result<SweepSpec> {
+    let spec = SweepSpec {
+        model: model_of(&req.model)?,
+        options: SolverJson {
+            harmonics: req.harmonics,
+            samples: req.samples,
+            tolerance: req.tolerance,
+            max_iterations: req.max_iterations,
+        }
+        .to_engine()?,
+        from_rpm: required("from_rpm", req.from_rpm, "first speed in rpm")?,
+        to_rpm: required("to_rpm", req.to_rpm, "last speed in rpm")?,
+        step_rpm: required("step_rpm", req.step_rpm, "grid step in rpm")?,
+        direction: parse_direction("direction", req.direction.as_deref(), Direction::Up)?,
+    };
+    spec.validate()?;
+    Ok(spec)
+}
+
+/// A sweep point on the wire.
+pub fn point_json(p: &SweepPoint) -> SweepPointJson {
+    let k = p.harmonics;
+    let per = 2 * k + 1;
+    let dir = |d: usize| {
+        let z = &p.coefficients[d * per..(d + 1) * per];
+        crate::api::Series {
+            mean: z[0],
+            cos: (1..=k).map(|h| z[2 * h - 1]).collect(),
+            sin: (1..=k).map(|h| z[2 * h]).collect(),
+        }
+    };
+    SweepPointJson {
+        speed_rpm: p.speed_rpm,
+        direction: p.pass.as_str().into(),
+        converged: p.converged,
+        stable: p.stability.as_ref().map(|s| s.stable),
+        max_floquet_multiplier: p.stability.as_ref().map(|s| s.max_floquet_multiplier),
+        instability: p.instability.map(|i| i.as_str().into()),
+        confirmed_by_integration: p.confirmed_by_integration,
+        branch: p.branch,
+        amplitude: Amplitudes {
+            x: (1..=k).map(|h| p.amplitude(0, h)).collect(),
+            y: (1..=k).map(|h| p.amplitude(1, h)).collect(),
+        },
+        coefficients: Coefficients {
+            x: dir(0),
+            y: dir(1),
+        },
+        iterations: p.iterations,
+        residual_norm: p.residual_norm.is_finite().then_some(p.residual_norm),
+        truncation_estimate: p.truncation_estimate,
+        reason: p.reason.clone(),
+    }
+}
+
+fn pass_str(p: Pass) -> String {
+    p.as_str().into()
+}
+
+/// The summary on the wire.
+pub fn summary_json(s: &SweepSummary) -> SweepSummaryJson {
+    SweepSummaryJson {
+        points: s.points,
+        resonances: s
+            .resonances
+            .iter()
+            .map(|r| ResonanceJson {
+                speed_rpm: r.speed_rpm,
+                direction: xy(r.direction),
+                harmonic: r.harmonic,
+                kind: match r.kind {
+                    ResonanceKind::Primary => "primary".into(),
+                    ResonanceKind::Superharmonic => "superharmonic".into(),
+                },
+                amplitude: r.amplitude,
+                pass: pass_str(r.pass),
+                at_fold: r.at_fold,
+                mode: xy(r.mode),
+                linear_rpm: r.linear_rpm,
+            })
+            .collect(),
+        jumps: s
+            .jumps
+            .iter()
+            .map(|j| JumpJson {
+                direction: pass_str(j.pass),
+                from_rpm: j.from_rpm,
+                to_rpm: j.to_rpm,
+                amplitude_before: j.amplitude_before,
+                amplitude_after: j.amplitude_after,
+                periods_integrated: j.periods_integrated,
+            })
+            .collect(),
+        folds: s
+            .folds
+            .iter()
+            .map(|f| FoldJson {
+                speed_rpm: f.speed_rpm,
+                direction: pass_str(f.pass),
+            })
+            .collect(),
+        linear_estimates: s.linear_estimates.iter().map(linear_json).collect(),
+        continuation_steps: s.continuation_steps,
+        failed_points: s.failed_points,
+    }
+}
+
+fn linear_json(l: &sweep::LinearEstimate) -> LinearEstimateJson {
+    LinearEstimateJson {
+        direction: xy(l.direction),
+        mean_stiffness_n_per_m: l.mean_stiffness_n_per_m,
+        natural_hz: l.natural_hz,
+        primary_rpm: l.primary_rpm,
+        superharmonic_rpm: l.superharmonic_rpm.clone(),
+    }
+}
+
+/// `Sweep`: each point goes to `on_point` as soon as it is solved; `cancel` stops the sweep
+/// between points (the transport raises it when the client leaves or the deadline passes).
+pub fn sweep(
+    req: &SweepRequest,
+    on_point: &mut dyn FnMut(SweepPointJson),
+    cancel: &AtomicBool,
+) -> Result<SweepSummaryJson> {
+    let spec = sweep_spec(req)?;
+    let s = sweep::sweep(&spec, &mut |p: &SweepPoint| on_point(point_json(p)), cancel)?;
+    Ok(summary_json(&s))
+}
+
+fn parse_window(w: Option<&str>) -> Result<Window> {
+    match w {
+        None | Some("hann") => Ok(Window::Hann),
+        Some("flat_top") => Ok(Window::FlatTop),
+        Some("rectangular") => Ok(Window::Rectangular),
+        Some(o) => Err(EngineError::invalid(
+            "window",
+            format!("must be one of \"hann\", \"flat_top\", \"rectangular\", got {o:?}"),
+        )),
+    }
+}
+
+fn spectrum_json(
+    s: &spectrum::Spectrum,
+    source: &str,
+    units: &str,
+    f: &Frequencies,
+) -> SpectrumResponse {
+    SpectrumResponse {
+        source: source.into(),
+        peaks: s
+            .peaks
+            .iter()
+            .map(|p| PeakJson {
+                frequency_hz: p.frequency_hz,
+                amplitude: p.amplitude,
+                direction: p.direction.as_str().into(),
+                label: p.label.clone(),
+            })
+            .collect(),
+        frequency_hz: s.frequency_hz.clone(),
+        x: s.x.clone(),
+        y: s.y.clone(),
+        resolution_hz: s.resolution_hz,
+        units: units.into(),
+        frequencies: FrequenciesJson::from(f),
+    }
+}
+
+/// `Spectrum`: of a measured signal, or the line spectrum of the HB steady state.
+pub fn spectrum(req: &SpectrumRequest) -> Result<SpectrumResponse> {
+    let model = model_of(&req.model)?;
+    let rpm = required("speed_rpm", req.speed_rpm, "shaft speed in rpm")?;
+    validate_speed("speed_rpm", rpm)?;
+    let f = Frequencies::new(&model.bearing, rpm);
+    let window = parse_window(req.window.as_deref())?;
+    match &req.signal {
+        Some(sig) => {
+            let s = spectrum::signal_spectrum(
+                &sig.x,
+                &sig.y,
+                sig.sample_rate_hz,
+                &model.bearing,
+                rpm,
+                window,
+            )?;
+            Ok(spectrum_json(&s, "signal", "signal", &f))
+        }
+        None => {
+            let mut spec = SolveSpec::new(model, rpm);
+            spec.options = SolverJson {
+                harmonics: req.harmonics,
+                samples: req.samples,
+                ..Default::default()
+            }
+            .to_engine()?;
+            let sol = solve::solve(&spec, None)?;
+            if !sol.converged {
+                return Err(EngineError::Numerical(format!(
+                    "the steady state did not converge ({}, residual {:.3e} after {} iterations); no spectrum",
+                    sol.termination.as_str(), sol.residual_norm, sol.iterations
+                )));
+            }
+            let s = spectrum::line_spectrum(&sol, &spec.model.bearing, rpm);
+            Ok(spectrum_json(&s, "line", "delta0", &f))
+        }
+    }
+}
+
+fn harmonic_json(h: &HarmonicComparison) -> HarmonicComparisonJson {
+    HarmonicComparisonJson {
+        harmonic: h.harmonic,
+        frequency_hz: h.frequency_hz,
+        label: h.label.clone(),
+        healthy_m: h.healthy_m,
+        defective_m: h.defective_m,
+        ratio: h.ratio,
+    }
+}
+
+/// `Compare`: healthy vs defective at one speed.
+pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
+    let mut defective = model_of(&req.model)?;
+    if defective.defect.is_none() {
+        defective.defect = Some(crate::engine::Defect::default());
+    }
+    let mut healthy = defective.clone();
+    healthy.defect = None;
+    let rpm = required("speed_rpm", req.speed_rpm, "shaft speed in rpm")?;
+    validate_speed("speed_rpm", rpm)?;
+    let options = SolverJson {
+        harmonics: req.harmonics,
+        samples: req.samples,
+        ..Default::default()
+    }
+    .to_engine()?;
+    let run = |m: Model| {
+        let mut s = SolveSpec::new(m, rpm);
+        s.options = options.clone();
+        solve::solve(&s, None)
+    };
+    let (h, d) = (run(healthy)?, run(defective)?);
+    let c = spectrum::compare(&h, &d);
+    let dir = |x: &spectrum::DirectionComparison| DirectionComparisonJson {
+        basic: x.basic.as_ref().map(harmonic_json),
+        second: x.second.as_ref().map(harmonic_json),
+        harmonics: x.harmonics.iter().map(harmonic_json).collect(),
+    };
+    Ok(CompareResponse {
+        speed_rpm: rpm,
+        fundamental_hz: c.fundamental_hz,
+        harmonics: c.harmonics,
+        converged: h.converged && d.converged,
+        x: dir(&c.x),
+        y: dir(&c.y),
+    })
+}
+
+/// `Resonance`: E17–E20 and the nonlinear peaks of a sweep (default 1000→6000 rpm, 25 rpm,
+/// up and down).
+pub fn resonance(req: &ResonanceRequest, cancel: &AtomicBool) -> Result<ResonanceResponse> {
+    let sreq = SweepRequest {
+        model: req.model.clone(),
+        from_rpm: Some(req.from_rpm.unwrap_or(1000.0)),
+        to_rpm: Some(req.to_rpm.unwrap_or(6000.0)),
+        step_rpm: Some(req.step_rpm.unwrap_or(25.0)),
+        direction: Some(req.direction.clone().unwrap_or_else(|| "up_down".into())),
+        ..Default::default()
+    };
+    let spec = sweep_spec(&sreq)?;
+    let s = sweep::sweep(&spec, &mut |_p: &SweepPoint| {}, cancel)?;
+    let j = summary_json(&s);
+    Ok(ResonanceResponse {
+        linear_estimates: j.linear_estimates,
+        resonances: j.resonances,
+        jumps: j.jumps,
+    })
+}
+
+/// `FitStiffness`: E21 least squares with E22 beside it.
+pub fn fit_stiffness(req: &StiffnessFitRequest) -> Result<StiffnessFitResponse> {
+    let d = StiffnessFitSpec::default();
+    let spec = StiffnessFitSpec {
+        measurements: req
+            .measurements
+            .iter()
+            .map(|m| LoadPoint {
+                load_n: m.load_n,
+                displacement_m: m.displacement_m,
+            })
+            .collect(),
+        radial_clearance_m: req.radial_clearance_m.unwrap_or(d.radial_clearance_m),
+        rotor_weight_n: req.rotor_weight_n.unwrap_or(d.rotor_weight_n),
+        space_angle_rad: req.space_angle_rad.unwrap_or(d.space_angle_rad),
+        fit_clearance: req.fit_clearance.unwrap_or(false),
+        balls_in_contact: req.balls_in_contact.unwrap_or(d.balls_in_contact),
+        ball_diameter_m: req.ball_diameter_m.unwrap_or(d.ball_diameter_m),
+        contact_angle_rad: req.contact_angle_rad.unwrap_or(d.contact_angle_rad),
+    };
+    let f = identify::fit_stiffness(&spec)?;
+    Ok(StiffnessFitResponse {
+        contact_stiffness_n_per_m1_5: f.contact_stiffness_n_per_m1_5,
+        ci95: f.ci95,
+        residuals: f.residuals,
+        rms_residual_n: f.rms_residual_n,
+        radial_clearance_m: f.radial_clearance_m,
+        clearance_ci95: f.clearance_ci95,
+        radial_stiffness_n_per_m: f.radial_stiffness_n_per_m,
+        radial_stiffness_load_n: f.radial_stiffness_load_n,
+        points: f.points,
+    })
+}
+
+/// `FitDamping`: E23 over all peaks of a free decay.
+pub fn fit_damping(req: &DampingFitRequest) -> Result<DampingFitResponse> {
+    let f = identify::fit_decay(&DecayFitSpec {
+        time_s: req.time_s.clone(),
+        displacement_m: req.displacement_m.clone(),
+        mass_kg: req.mass_kg.unwrap_or(22.0),
+    })?;
+    Ok(DampingFitResponse {
+        damping_n_s_per_m: f.damping_n_s_per_m,
+        ci95: f.ci95,
+        decay_rate_per_s: f.decay_rate_per_s,
+        damped_frequency_hz: f.damped_frequency_hz,
+        damping_ratio: f.damping_ratio,
+        peaks: f.peaks,
+        rms_log_residual: f.rms_log_residual,
+    })
+}
+
+/// Output samples a simulation may return (20 s at 16384 Hz, x and y).
+pub const MAX_SIMULATE_SAMPLES: f64 = 400_000.0;
+
+/// `Simulate`: an RK time series at the requested sample rate (the integrator's own steps are
+/// adaptive; output times are step boundaries, so no interpolation error is added).
+pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
+    let model = model_of(&req.model)?;
+    let rpm = required("speed_rpm", req.speed_rpm, "shaft speed in rpm")?;
+    validate_speed("speed_rpm", rpm)?;
+    let fs = req.sample_rate_hz.unwrap_or(16384.0);
+    if !fs.is_finite() || fs <= 0.0 || fs > 1e6 {
+        return Err(EngineError::invalid(
+            "sample_rate_hz",
+            format!("must be in (0, 1e6] Hz, got {fs}"),
+        ));
+    }
+    let dur = req.duration_s.unwrap_or(0.25);
+    if !dur.is_finite() || dur <= 0.0 || dur > 20.0 {
+        return Err(EngineError::invalid(
+            "duration_s",
+            format!("must be in (0, 20] s, got {dur}"),
+        ));
+    }
+    if dur * fs > MAX_SIMULATE_SAMPLES {
+        return Err(EngineError::invalid(
+            "duration_s",
+            format!(
+                "duration × sample rate must be at most {MAX_SIMULATE_SAMPLES} samples, got {}",
+                dur * fs
+            ),
+        ));
+    }
+    let spec = SolveSpec::new(model, rpm);
+    let nd = crate::engine::model::Nondim::new(&spec.model, rpm);
+    let start = match req.start.as_deref() {
+        None | Some("steady") => {
+            let s = solve::solve(&spec, None)?;
+            if s.converged {
+                s.initial_state()
+            } else {
+                let st = solve::static_equilibrium(&nd, 1024);
+                [st.z[0], st.z[1], 0.0, 0.0]
+            }
+        }
+        Some("rest") => {
+            let st = solve::static_equilibrium(&nd, 1024);
+            [st.z[0], st.z[1], 0.0, 0.0]
+        }
+        Some(o) => {
+            return Err(EngineError::invalid(
+                "start",
+                format!("must be \"steady\" or \"rest\", got {o:?}"),
+            ))
+        }
+    };
+    let out = rk::simulate(
+        &nd,
+        start,
+        0,
+        dur,
+        fs,
+        rk::RkOptions {
+            rtol: 1e-9,
+            atol: 1e-11,
+        },
+    )
+    .ok_or_else(|| {
+        EngineError::Numerical("the time integration failed (state not finite)".into())
+    })?;
+    let l = nd.length_scale_m;
+    Ok(SimulateResponse {
+        sample_rate_hz: fs,
+        time_s: out.iter().map(|q| q[0]).collect(),
+        x_m: out.iter().map(|q| q[1] * l).collect(),
+        y_m: out.iter().map(|q| q[2] * l).collect(),
+        fundamental_hz: nd.omega / (2.0 * std::f64::consts::PI),
+    })
+}
+
+/// `Frequencies`: E1–E5 at one speed.
+pub fn frequencies(model: &Option<ModelJson>, speed_rpm: Option<f64>) -> Result<FrequenciesJson> {
+    let m = model_of(model)?;
+    let rpm = required("speed_rpm", speed_rpm, "shaft speed in rpm")?;
+    validate_speed("speed_rpm", rpm)?;
+    Ok(FrequenciesJson::from(&Frequencies::new(&m.bearing, rpm)))
+}

@@ -1,0 +1,222 @@
+//! The `bearing` CLI in `--local` mode (issues 2 and 3): each subcommand run as a user would.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn bearing(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bearing"))
+        .args(args)
+        .output()
+        .expect("run bearing")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bearing-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+#[test]
+fn solve_json_and_table() {
+    let o = bearing(&[
+        "solve",
+        "--local",
+        "--rpm",
+        "4055",
+        "--defect",
+        "--json",
+        "--stability",
+        "--repeat",
+        "3",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["converged"], true);
+    assert_eq!(v["coefficients"]["y"]["cos"].as_array().unwrap().len(), 8);
+    assert!((v["fundamental_hz"].as_f64().unwrap() - 208.08).abs() < 0.01);
+    assert_eq!(v["stability"]["stable"], true);
+    assert_eq!(v["timing"]["runs"], 3);
+    let o = bearing(&["solve", "--local", "--rpm", "2345"]);
+    let out = stdout(&o);
+    assert!(
+        out.contains("Y(t) = -7.6033") && out.contains("0.9693"),
+        "{out}"
+    );
+}
+
+#[test]
+fn bad_input_is_one_clear_line_and_exit_1() {
+    let o = bearing(&["solve", "--local", "--rpm=-5"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("speed_rpm") && e.contains("> 0"), "{e}");
+    let o = bearing(&[
+        "solve",
+        "--local",
+        "--rpm",
+        "4055",
+        "--harmonics",
+        "8",
+        "--samples",
+        "20",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("samples"));
+}
+
+#[test]
+fn sweep_csv_and_ndjson() {
+    let csv = tmp("s.csv");
+    let o = bearing(&[
+        "sweep",
+        "--local",
+        "--from",
+        "2300",
+        "--to",
+        "2400",
+        "--step",
+        "50",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout(&o).contains("superharmonic"));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 4, "{text}");
+    assert!(
+        lines[0].starts_with("speed_rpm,pass,converged,stable")
+            && lines[0].contains("amp_y2_delta0")
+    );
+    let o = bearing(&[
+        "sweep",
+        "--local",
+        "--from",
+        "2300",
+        "--to",
+        "2400",
+        "--step",
+        "50",
+        "--direction",
+        "up_down",
+        "--json",
+    ]);
+    let out = stdout(&o);
+    let lines: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 7);
+    assert_eq!(lines[0]["direction"], "up");
+    assert_eq!(lines[5]["direction"], "down");
+    assert_eq!(lines[6]["summary"]["points"], 6);
+}
+
+#[test]
+fn spectrum_compare_frequencies_simulate() {
+    let o = bearing(&["spectrum", "--local", "--rpm", "4055", "--defect"]);
+    let out = stdout(&o);
+    assert!(
+        out.contains("VC/BPFO") && out.contains("2VC/2BPFO"),
+        "{out}"
+    );
+    let o = bearing(&["compare", "--local", "--rpm", "4055", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(v["y"]["second"]["ratio"].as_f64().unwrap() > 10.0);
+    let o = bearing(&["frequencies", "--rpm", "4055", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["vc_hz"], v["bpfo_hz"]);
+    // A simulated signal through the signal spectrum: its peaks sit on VC and 2VC.
+    let sim = tmp("sim.csv");
+    let o = bearing(&[
+        "simulate",
+        "--local",
+        "--rpm",
+        "4055",
+        "--defect",
+        "--duration",
+        "0.5",
+        "--csv",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&sim).unwrap();
+    assert_eq!(text.lines().count(), 1 + 8192);
+    let xy: String = std::iter::once("x,y".to_string())
+        .chain(text.lines().skip(1).map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            format!("{},{}", f[1], f[2])
+        }))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let sig = tmp("sig.csv");
+    std::fs::write(&sig, xy).unwrap();
+    let o = bearing(&[
+        "spectrum",
+        "--local",
+        "--rpm",
+        "4055",
+        "--signal",
+        sig.to_str().unwrap(),
+        "--sample-rate",
+        "16384",
+        "--window",
+        "flat_top",
+    ]);
+    let out = stdout(&o);
+    assert!(
+        out.contains("signal spectrum") && out.contains("VC/BPFO") && out.contains("2VC/2BPFO"),
+        "{out}"
+    );
+}
+
+#[test]
+fn fits_from_csv_and_bad_rows() {
+    // E21 data from K_c = 7.26e9, clearance 2 µm, W_r = 431.49 N, θs = π/4 (noise-free).
+    let (kc, d0, wr, ts) = (7.26e9f64, 1e-6f64, 431.49f64, std::f64::consts::FRAC_PI_4);
+    let mut text = String::from("load_n,displacement_m\n");
+    for i in 3..=12 {
+        let dr = d0 + 10e-6 + 2e-6 * i as f64;
+        let g =
+            2.0 * (dr * ts.cos() - d0).max(0.0).powf(1.5) * ts.cos() + (dr - d0).max(0.0).powf(1.5);
+        let f = 2.0 * kc * g - wr;
+        text.push_str(&format!("{f},{dr}\n"));
+    }
+    let f = tmp("load.csv");
+    std::fs::write(&f, &text).unwrap();
+    let o = bearing(&[
+        "fit-stiffness",
+        "--local",
+        f.to_str().unwrap(),
+        "--rotor-weight",
+        "431.49",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let fit = v["contact_stiffness_n_per_m1_5"].as_f64().unwrap();
+    assert!((fit / kc - 1.0).abs() < 1e-6, "{fit}");
+    std::fs::write(&f, "load_n,displacement_m\n100,1e-6\n200,oops\n").unwrap();
+    let o = bearing(&["fit-stiffness", "--local", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("line 3"));
+    // A free decay with c = 200 N·s/m on M = 22 kg.
+    let (m, c, wn) = (22.0f64, 200.0f64, 2.0 * std::f64::consts::PI * 150.0);
+    let s = c / (2.0 * m);
+    let wd = (wn * wn - s * s).sqrt();
+    let mut text = String::from("time_s,displacement_m\n");
+    for i in 0..8192 {
+        let t = i as f64 / 16384.0;
+        text.push_str(&format!("{t},{}\n", 1e-5 * (-s * t).exp() * (wd * t).cos()));
+    }
+    let f = tmp("decay.csv");
+    std::fs::write(&f, &text).unwrap();
+    let o = bearing(&["fit-damping", "--local", f.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let fit = v["damping_n_s_per_m"].as_f64().unwrap();
+    assert!((fit / c - 1.0).abs() < 0.02, "{fit}");
+}

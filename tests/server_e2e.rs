@@ -1,0 +1,717 @@
+//! End-to-end tests of `bearing-server`: each test starts the server in-process on
+//! `127.0.0.1:0` (`bearing::server::run` with its own shutdown future) and talks to it over
+//! REST (reqwest) and gRPC (the tonic client generated from `proto/bearing/v1/bearing.proto`).
+//!
+//! Slow requests are brute-force RK solves (`method: "rk"`, a few hundred ms here): long enough
+//! to hold a worker while a test sheds, times out or shuts down around them.
+
+use bearing::api::{ModelJson, SolveRequest, SolveResponse};
+use bearing::server::proto::v1 as pb;
+use bearing::server::{self, Config};
+use bearing::service::cache::CacheConfig;
+use pb::bearing_dynamics_client::BearingDynamicsClient;
+use serde_json::{json, Value};
+use std::net::SocketAddr;
+use std::time::Duration;
+use tokio::sync::oneshot;
+use tokio::task::JoinHandle;
+use tonic::transport::Channel;
+
+struct TestServer {
+    addr: SocketAddr,
+    stop: Option<oneshot::Sender<()>>,
+    handle: JoinHandle<std::io::Result<()>>,
+    http: reqwest::Client,
+}
+
+impl TestServer {
+    async fn start(config: Config) -> TestServer {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr = listener.local_addr().unwrap();
+        let (tx, rx) = oneshot::channel::<()>();
+        let handle = tokio::spawn(server::run(listener, config, async {
+            let _ = rx.await;
+        }));
+        TestServer {
+            addr,
+            stop: Some(tx),
+            handle,
+            http: reqwest::Client::new(),
+        }
+    }
+
+    fn url(&self, path: &str) -> String {
+        format!("http://{}{path}", self.addr)
+    }
+
+    async fn grpc(&self) -> BearingDynamicsClient<Channel> {
+        let ch = Channel::from_shared(self.url(""))
+            .unwrap()
+            .connect()
+            .await
+            .unwrap();
+        BearingDynamicsClient::new(ch)
+    }
+
+    async fn channel(&self) -> Channel {
+        Channel::from_shared(self.url(""))
+            .unwrap()
+            .connect()
+            .await
+            .unwrap()
+    }
+
+    /// POST JSON; (status, headers, body as JSON).
+    async fn post(&self, path: &str, body: &Value) -> (u16, reqwest::header::HeaderMap, Value) {
+        let r = self
+            .http
+            .post(self.url(path))
+            .json(body)
+            .send()
+            .await
+            .unwrap();
+        let status = r.status().as_u16();
+        let headers = r.headers().clone();
+        let text = r.text().await.unwrap();
+        let v = serde_json::from_str(&text).unwrap_or(Value::String(text));
+        (status, headers, v)
+    }
+
+    async fn get_text(&self, path: &str) -> (u16, String) {
+        let r = self.http.get(self.url(path)).send().await.unwrap();
+        (r.status().as_u16(), r.text().await.unwrap())
+    }
+
+    /// Waits until `n` solves are running on the pool (from `/metrics`).
+    async fn wait_in_flight(&self, n: usize) {
+        let want = format!("bearing_solves_in_flight {n}");
+        for _ in 0..500 {
+            let (_, m) = self.get_text("/metrics").await;
+            if m.lines().any(|l| l == want) {
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        panic!("never saw {want}");
+    }
+
+    /// Triggers the shutdown future and waits for `run` to return.
+    async fn stop(mut self) -> std::io::Result<()> {
+        let _ = self.stop.take().unwrap().send(());
+        tokio::time::timeout(Duration::from_secs(30), self.handle)
+            .await
+            .expect("server stops within 30 s")
+            .expect("server task did not panic")
+    }
+}
+
+fn no_cache() -> Config {
+    Config {
+        cache: CacheConfig {
+            enabled: false,
+            ..CacheConfig::default()
+        },
+        ..Config::default()
+    }
+}
+
+/// A slow request (brute-force RK to the steady state).
+fn slow(rpm: f64) -> Value {
+    json!({"speed_rpm": rpm, "method": "rk"})
+}
+
+/// Equal up to a few ulps for numbers (JSON's text round trip), exactly otherwise.
+fn assert_close(a: &Value, b: &Value, path: &str) {
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!(
+                (x - y).abs() <= 1e-15 * x.abs().max(y.abs()),
+                "{path}: {x} != {y}"
+            );
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            let mut kx: Vec<_> = x.keys().collect();
+            let mut ky: Vec<_> = y.keys().collect();
+            kx.sort();
+            ky.sort();
+            assert_eq!(kx, ky, "{path}: keys differ");
+            for k in kx {
+                assert_close(&x[k], &y[k], &format!("{path}.{k}"));
+            }
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len(), "{path}: lengths differ");
+            for (i, (p, q)) in x.iter().zip(y).enumerate() {
+                assert_close(p, q, &format!("{path}[{i}]"));
+            }
+        }
+        _ => assert_eq!(a, b, "{path}"),
+    }
+}
+
+fn error_of(v: &Value) -> (&str, Option<&str>) {
+    let e = &v["error"];
+    (e["code"].as_str().unwrap_or("?"), e["field"].as_str())
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn solve_is_equal_over_rest_and_grpc() {
+    let s = TestServer::start(no_cache()).await;
+    let req = json!({
+        "model": {"defect": {}},
+        "speed_rpm": 4055.0,
+        "stability": true,
+        "harmonics": 10
+    });
+    let (status, _, rest) = s.post("/v1/solve", &req).await;
+    assert_eq!(status, 200, "{rest}");
+    assert_eq!(rest["converged"], true);
+    assert_eq!(rest["warm_start"], "none");
+    assert!(rest["stability"]["max_floquet_multiplier"].is_number());
+
+    let wire: SolveRequest = serde_json::from_value(req).unwrap();
+    let mut g = s.grpc().await;
+    let resp = g
+        .solve(pb::SolveRequest::from(wire))
+        .await
+        .unwrap()
+        .into_inner();
+    let grpc = serde_json::to_value(SolveResponse::from(resp)).unwrap();
+    assert_close(&rest, &grpc, "response");
+
+    // Frequencies too: POST, GET and gRPC agree.
+    let (st, _, post) = s
+        .post("/v1/frequencies", &json!({"speed_rpm": 4055.0}))
+        .await;
+    assert_eq!(st, 200, "{post}");
+    let (st, text) = s.get_text("/v1/frequencies?speed_rpm=4055").await;
+    assert_eq!(st, 200, "{text}");
+    assert_close(&post, &serde_json::from_str(&text).unwrap(), "get");
+    let f = g
+        .frequencies(pb::FrequenciesRequest {
+            model: None,
+            speed_rpm: Some(4055.0),
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    let f = serde_json::to_value(bearing::api::FrequenciesJson::from(f)).unwrap();
+    assert_close(&post, &f, "frequencies");
+    assert_close(&post, &rest["frequencies"], "solve.frequencies");
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn exact_repeat_is_answered_from_the_cache() {
+    let s = TestServer::start(Config::default()).await;
+    let req = json!({"speed_rpm": 3100.0, "model": {"defect": {}}});
+    let (st, _, first) = s.post("/v1/solve", &req).await;
+    assert_eq!(st, 200, "{first}");
+    assert_eq!(first["warm_start"], "none");
+    let (st, _, again) = s.post("/v1/solve", &req).await;
+    assert_eq!(st, 200);
+    assert_eq!(again["warm_start"], "cache");
+    assert_eq!(again["coefficients"], first["coefficients"]);
+    assert_eq!(again["route"], first["route"]);
+    // The gRPC twin of the request hits the same entry.
+    let wire: SolveRequest = serde_json::from_value(req).unwrap();
+    let r = s
+        .grpc()
+        .await
+        .solve(pb::SolveRequest::from(wire))
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(r.warm_start, "cache");
+    assert_close(
+        &serde_json::to_value(SolveResponse::from(r).coefficients).unwrap(),
+        &first["coefficients"],
+        "grpc",
+    );
+    let (_, m) = s.get_text("/metrics").await;
+    assert!(m.contains("bearing_cache_hits_total 2"), "{m}");
+    assert!(m.contains("bearing_cache_misses_total 1"), "{m}");
+    assert!(m.contains("bearing_cache_entries 1"), "{m}");
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn near_speed_warm_starts_from_the_cached_neighbour() {
+    let s = TestServer::start(Config::default()).await;
+    let (st, _, _) = s.post("/v1/solve", &json!({"speed_rpm": 4055.0})).await;
+    assert_eq!(st, 200);
+    // 1.1 % away: inside the default 5 % window.
+    let (st, _, warm) = s.post("/v1/solve", &json!({"speed_rpm": 4100.0})).await;
+    assert_eq!(st, 200, "{warm}");
+    assert_eq!(warm["warm_start"], "cache");
+    assert_eq!(warm["route"], "guess");
+    assert_eq!(warm["converged"], true);
+    // The same steady state as a cold solve (both to a 1e-12 residual; the coefficients are
+    // O(1), so 1e-8 leaves four orders of margin).
+    let cold = bearing::service::solve(&SolveRequest {
+        speed_rpm: Some(4100.0),
+        ..SolveRequest::default()
+    })
+    .unwrap();
+    assert_eq!(cold.route, "static");
+    let w: SolveResponse = serde_json::from_value(warm).unwrap();
+    for (a, b) in w
+        .coefficients
+        .to_vector()
+        .iter()
+        .zip(cold.coefficients.to_vector())
+    {
+        assert!((a - b).abs() < 1e-8, "{a} vs {b}");
+    }
+    // Another model is another family: no warm start.
+    let (_, _, other) = s
+        .post(
+            "/v1/solve",
+            &json!({"speed_rpm": 4100.0, "model": {"rotor": {"damping_n_s_per_m": 250.0}}}),
+        )
+        .await;
+    assert_eq!(other["warm_start"], "none");
+    let (_, m) = s.get_text("/metrics").await;
+    assert!(m.contains("bearing_cache_warm_starts_total 1"), "{m}");
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_inputs_are_4xx_naming_the_field() {
+    let s = TestServer::start(Config {
+        body_limit_bytes: 64 * 1024,
+        ..Config::default()
+    })
+    .await;
+    let cases = [
+        (
+            json!({"speed_rpm": 4055.0, "model": {"bearing": {"balls": 2}}}),
+            "model.bearing.balls",
+        ),
+        (json!({"speed_rpm": -1.0}), "speed_rpm"),
+        (json!({"harmonics": 8}), "speed_rpm"),
+        (json!({"speed_rpm": "fast"}), "speed_rpm"),
+        (json!({"speed_rpm": 4055.0, "speed": 1}), "speed"),
+        (
+            json!({"speed_rpm": 4055.0, "model": {"rotor": {"mass": 1.0}}}),
+            "model.rotor.mass",
+        ),
+        (json!({"speed_rpm": 4055.0, "method": "euler"}), "method"),
+        (json!({"speed_rpm": 4055.0, "timeout_ms": 0}), "timeout_ms"),
+        (
+            json!({"speed_rpm": 4055.0, "initial_guess": {"x": {"mean": 0, "cos": [1], "sin": []},
+                                                          "y": {"mean": 0, "cos": [1], "sin": [1]}}}),
+            "initial_guess.x",
+        ),
+    ];
+    for (body, field) in cases {
+        let (st, _, v) = s.post("/v1/solve", &body).await;
+        assert_eq!(st, 400, "{body} -> {v}");
+        assert_eq!(
+            error_of(&v),
+            ("invalid_argument", Some(field)),
+            "{body} -> {v}"
+        );
+        assert!(!v["error"]["message"].as_str().unwrap().is_empty());
+    }
+
+    let raw = |body: &'static str, ct: Option<&'static str>| {
+        let mut r = s.http.post(s.url("/v1/solve")).body(body);
+        if let Some(ct) = ct {
+            r = r.header("content-type", ct);
+        }
+        r.send()
+    };
+    // Malformed JSON: 400 with serde's message.
+    let r = raw("{\"speed_rpm\": 40", Some("application/json"))
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let v: Value = r.json().await.unwrap();
+    assert_eq!(error_of(&v).0, "invalid_argument");
+    assert!(
+        v["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("malformed JSON"),
+        "{v}"
+    );
+    // Trailing garbage.
+    let r = raw("{\"speed_rpm\": 4055} x", Some("application/json"))
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    // Wrong or missing content type: 415.
+    for ct in [Some("text/plain"), None] {
+        let r = raw("{\"speed_rpm\": 4055}", ct).await.unwrap();
+        assert_eq!(r.status().as_u16(), 415, "{ct:?}");
+        let v: Value = r.json().await.unwrap();
+        assert_eq!(error_of(&v).0, "unsupported_media_type");
+    }
+    // Oversized: 413.
+    let big = json!({"speed_rpm": 4055.0, "method": "x".repeat(100_000)});
+    let (st, _, v) = s.post("/v1/solve", &big).await;
+    assert_eq!(st, 413, "{v}");
+    assert_eq!(error_of(&v).0, "payload_too_large");
+    // Unknown route: JSON 404 (not gRPC UNIMPLEMENTED); wrong method: JSON 405.
+    let (st, text) = s.get_text("/v1/nope").await;
+    assert_eq!(st, 404);
+    assert_eq!(
+        error_of(&serde_json::from_str(&text).unwrap()).0,
+        "not_found"
+    );
+    let (st, text) = s.get_text("/v1/solve").await;
+    assert_eq!(st, 405);
+    assert_eq!(
+        error_of(&serde_json::from_str(&text).unwrap()).0,
+        "method_not_allowed"
+    );
+    // A gRPC call to an unknown service still gets gRPC UNIMPLEMENTED.
+    let r = s
+        .http
+        .post(s.url("/no.Such/Method"))
+        .header("content-type", "application/grpc")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.headers()["grpc-status"], "12");
+    // Query parameters.
+    for (q, field) in [
+        ("speed_rpm=abc", "speed_rpm"),
+        ("speed=1", "speed"),
+        ("", "speed_rpm"),
+        ("speed_rpm=-5", "speed_rpm"),
+    ] {
+        let (st, text) = s.get_text(&format!("/v1/frequencies?{q}")).await;
+        assert_eq!(st, 400, "{q}: {text}");
+        let v: Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(error_of(&v), ("invalid_argument", Some(field)), "{q}");
+    }
+
+    // gRPC: INVALID_ARGUMENT with the field in the message and in `x-error-field`.
+    let mut g = s.grpc().await;
+    let bad = SolveRequest {
+        speed_rpm: Some(4055.0),
+        model: Some(ModelJson {
+            bearing: Some(bearing::api::BearingJson {
+                balls: Some(2),
+                ..Default::default()
+            }),
+            ..Default::default()
+        }),
+        ..SolveRequest::default()
+    };
+    let e = g.solve(pb::SolveRequest::from(bad)).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert!(
+        e.message().starts_with("model.bearing.balls:"),
+        "{}",
+        e.message()
+    );
+    assert_eq!(
+        e.metadata().get("x-error-field").unwrap(),
+        "model.bearing.balls"
+    );
+    let e = g.solve(pb::SolveRequest::default()).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert!(e.message().starts_with("speed_rpm:"), "{}", e.message());
+    // Nothing above was a 5xx.
+    let (_, m) = s.get_text("/metrics").await;
+    assert!(!m.contains("code=\"internal\""), "{m}");
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn non_converged_solve_is_200_with_converged_false() {
+    let s = TestServer::start(no_cache()).await;
+    let (st, _, v) = s
+        .post(
+            "/v1/solve",
+            &json!({"speed_rpm": 4055.0, "model": {"defect": {}}, "max_iterations": 1}),
+        )
+        .await;
+    assert_eq!(st, 200, "{v}");
+    assert_eq!(v["converged"], false);
+    assert!(v["residual_norm"].as_f64().unwrap() > 0.0);
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn deadline_is_504_and_deadline_exceeded() {
+    let s = TestServer::start(no_cache()).await;
+    let mut body = slow(4055.0);
+    body["timeout_ms"] = json!(1);
+    let t0 = std::time::Instant::now();
+    let (st, _, v) = s.post("/v1/solve", &body).await;
+    assert_eq!(st, 504, "{v}");
+    assert_eq!(error_of(&v).0, "deadline_exceeded");
+    assert!(t0.elapsed() < Duration::from_secs(2));
+
+    // gRPC, the request's own `timeout_ms`.
+    let mut g = s.grpc().await;
+    let mut req: SolveRequest = serde_json::from_value(slow(4000.0)).unwrap();
+    req.timeout_ms = Some(1);
+    let e = g.solve(pb::SolveRequest::from(req)).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::DeadlineExceeded, "{e:?}");
+
+    // gRPC, the `grpc-timeout` header. tonic's Channel also enforces that header on the client
+    // side (answering CANCELLED first), so this call goes through a plain hyper HTTP/2 client
+    // to see the server's own answer.
+    let hc = hyper_util::client::legacy::Client::builder(hyper_util::rt::TokioExecutor::new())
+        .http2_only(true)
+        .build_http::<tonic::body::Body>();
+    let mut raw = BearingDynamicsClient::with_origin(hc, s.url("").parse().unwrap());
+    let req: SolveRequest = serde_json::from_value(slow(3900.0)).unwrap();
+    let mut r = tonic::Request::new(pb::SolveRequest::from(req));
+    r.set_timeout(Duration::from_millis(30));
+    let e = raw.solve(r).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::DeadlineExceeded, "{e:?}");
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn full_queue_sheds_with_503_and_resource_exhausted() {
+    let s = TestServer::start(Config {
+        workers: 1,
+        queue_depth: 0,
+        ..no_cache()
+    })
+    .await;
+    let first = {
+        let http = s.http.clone();
+        let url = s.url("/v1/solve");
+        tokio::spawn(async move { http.post(url).json(&slow(4055.0)).send().await.unwrap() })
+    };
+    s.wait_in_flight(1).await;
+    let mut shed = 0;
+    let mut others = Vec::new();
+    for i in 0..3 {
+        let http = s.http.clone();
+        let url = s.url("/v1/solve");
+        others.push(tokio::spawn(async move {
+            http.post(url)
+                .json(&slow(3000.0 + 10.0 * f64::from(i)))
+                .send()
+                .await
+                .unwrap()
+        }));
+    }
+    for o in others {
+        let r = o.await.unwrap();
+        if r.status().as_u16() == 503 {
+            shed += 1;
+            assert_eq!(r.headers()["retry-after"], "1");
+            let v: Value = r.json().await.unwrap();
+            assert_eq!(error_of(&v).0, "resource_exhausted");
+        } else {
+            assert_eq!(r.status().as_u16(), 200);
+        }
+    }
+    assert!(shed >= 1, "no request was shed");
+    assert_eq!(first.await.unwrap().status().as_u16(), 200);
+    // Over gRPC while the worker is busy.
+    let busy = {
+        let http = s.http.clone();
+        let url = s.url("/v1/solve");
+        tokio::spawn(async move { http.post(url).json(&slow(4100.0)).send().await.unwrap() })
+    };
+    s.wait_in_flight(1).await;
+    let req: SolveRequest = serde_json::from_value(slow(4200.0)).unwrap();
+    let e = s.grpc().await.solve(pb::SolveRequest::from(req)).await;
+    let e = e.expect_err("the pool is busy");
+    assert_eq!(e.code(), tonic::Code::ResourceExhausted, "{e:?}");
+    assert_eq!(busy.await.unwrap().status().as_u16(), 200);
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn graceful_shutdown_finishes_the_request_in_flight() {
+    let s = TestServer::start(no_cache()).await;
+    let in_flight = {
+        let http = s.http.clone();
+        let url = s.url("/v1/solve");
+        tokio::spawn(async move {
+            let r = http.post(url).json(&slow(4055.0)).send().await.unwrap();
+            (r.status().as_u16(), r.json::<Value>().await.unwrap())
+        })
+    };
+    s.wait_in_flight(1).await;
+    let addr = s.addr;
+    s.stop().await.expect("run() returns Ok");
+    let (st, v) = in_flight.await.unwrap();
+    assert_eq!(st, 200, "{v}");
+    assert_eq!(v["converged"], true);
+    // The listener is closed.
+    assert!(tokio::net::TcpStream::connect(addr).await.is_err());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn health_reflection_and_readiness() {
+    use tonic_health::pb::health_check_response::ServingStatus;
+    use tonic_health::pb::{health_client::HealthClient, HealthCheckRequest};
+    let s = TestServer::start(Config::default()).await;
+    let mut h = HealthClient::new(s.channel().await);
+    for service in ["bearing.v1.BearingDynamics", ""] {
+        let r = h
+            .check(HealthCheckRequest {
+                service: service.into(),
+            })
+            .await
+            .unwrap()
+            .into_inner();
+        assert_eq!(r.status(), ServingStatus::Serving, "{service:?}");
+    }
+
+    use tonic_reflection::pb::v1::server_reflection_client::ServerReflectionClient;
+    use tonic_reflection::pb::v1::server_reflection_request::MessageRequest;
+    use tonic_reflection::pb::v1::server_reflection_response::MessageResponse;
+    use tonic_reflection::pb::v1::ServerReflectionRequest;
+    let mut refl = ServerReflectionClient::new(s.channel().await);
+    let req = ServerReflectionRequest {
+        host: String::new(),
+        message_request: Some(MessageRequest::ListServices(String::new())),
+    };
+    let mut stream = refl
+        .server_reflection_info(tokio_stream::once(req))
+        .await
+        .unwrap()
+        .into_inner();
+    let msg = stream.message().await.unwrap().unwrap();
+    let Some(MessageResponse::ListServicesResponse(list)) = msg.message_response else {
+        panic!("unexpected reflection answer {msg:?}");
+    };
+    let names: Vec<_> = list.service.iter().map(|s| s.name.as_str()).collect();
+    assert!(names.contains(&"bearing.v1.BearingDynamics"), "{names:?}");
+    assert!(names.contains(&"grpc.health.v1.Health"), "{names:?}");
+    // v1alpha answers too.
+    {
+        use tonic_reflection::pb::v1alpha::server_reflection_client::ServerReflectionClient as C;
+        use tonic_reflection::pb::v1alpha::server_reflection_request::MessageRequest as M;
+        use tonic_reflection::pb::v1alpha::ServerReflectionRequest as R;
+        let mut c = C::new(s.channel().await);
+        let req = R {
+            host: String::new(),
+            message_request: Some(M::ListServices(String::new())),
+        };
+        let mut st = c
+            .server_reflection_info(tokio_stream::once(req))
+            .await
+            .unwrap()
+            .into_inner();
+        assert!(st.message().await.unwrap().is_some());
+    }
+
+    assert_eq!(
+        s.get_text("/healthz").await,
+        (200, "{\"status\":\"ok\"}".into())
+    );
+    assert_eq!(
+        s.get_text("/readyz").await,
+        (200, "{\"status\":\"ready\"}".into())
+    );
+    let (st, html) = s.get_text("/docs/").await;
+    assert_eq!(st, 200);
+    assert!(html.to_lowercase().contains("swagger"), "{html}");
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn metrics_count_requests_latency_cache_and_iterations() {
+    let s = TestServer::start(Config::default()).await;
+    let (st, _, _) = s.post("/v1/solve", &json!({"speed_rpm": 4055.0})).await;
+    assert_eq!(st, 200);
+    let (st, _, _) = s.post("/v1/solve", &json!({"speed_rpm": 4055.0})).await;
+    assert_eq!(st, 200);
+    let (st, _, _) = s.post("/v1/solve", &json!({"speed_rpm": -4.0})).await;
+    assert_eq!(st, 400);
+    let req: SolveRequest = serde_json::from_value(json!({"speed_rpm": 4150.0})).unwrap();
+    s.grpc()
+        .await
+        .solve(pb::SolveRequest::from(req))
+        .await
+        .unwrap();
+    let (st, m) = s.get_text("/metrics").await;
+    assert_eq!(st, 200);
+    for line in [
+        "bearing_requests_total{code=\"ok\",operation=\"solve\",transport=\"rest\"} 2",
+        "bearing_requests_total{code=\"invalid_argument\",operation=\"solve\",transport=\"rest\"} 1",
+        "bearing_requests_total{code=\"ok\",operation=\"solve\",transport=\"grpc\"} 1",
+        "bearing_request_duration_seconds_count{operation=\"solve\",transport=\"rest\"} 3",
+        "bearing_solves_in_flight 0",
+        "bearing_solves_queued 0",
+        "bearing_cache_hits_total 1",
+        "bearing_cache_misses_total 2",
+        "bearing_cache_warm_starts_total 1",
+        "bearing_solve_iterations_count{method=\"hb\"} 2",
+    ] {
+        assert!(m.lines().any(|l| l == line), "missing {line:?} in\n{m}");
+    }
+    assert!(m.contains("bearing_cache_bytes "), "{m}");
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cors_only_for_configured_origins() {
+    let s = TestServer::start(Config {
+        cors_origins: vec!["http://dash.lab".into()],
+        ..Config::default()
+    })
+    .await;
+    let preflight = |origin: &'static str| {
+        s.http
+            .request(reqwest::Method::OPTIONS, s.url("/v1/solve"))
+            .header("origin", origin)
+            .header("access-control-request-method", "POST")
+            .header("access-control-request-headers", "content-type")
+            .send()
+    };
+    let r = preflight("http://dash.lab").await.unwrap();
+    assert_eq!(
+        r.headers()["access-control-allow-origin"],
+        "http://dash.lab"
+    );
+    let r = preflight("http://elsewhere").await.unwrap();
+    assert!(r.headers().get("access-control-allow-origin").is_none());
+    s.stop().await.unwrap();
+
+    let s = TestServer::start(Config::default()).await;
+    let r = s
+        .http
+        .get(s.url("/healthz"))
+        .header("origin", "http://dash.lab")
+        .send()
+        .await
+        .unwrap();
+    assert!(r.headers().get("access-control-allow-origin").is_none());
+    s.stop().await.unwrap();
+}
+
+/// The committed `openapi/openapi.json` is the document the server serves.
+/// Regenerate: `UPDATE_OPENAPI=1 cargo test --release --test server_e2e openapi`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn openapi_document_is_committed() {
+    let s = TestServer::start(Config::default()).await;
+    let (st, served) = s.get_text("/openapi.json").await;
+    assert_eq!(st, 200);
+    let served: Value = serde_json::from_str(&served).unwrap();
+    assert_eq!(served["openapi"], "3.1.0");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("openapi/openapi.json");
+    if std::env::var_os("UPDATE_OPENAPI").is_some() {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(&path, bearing::server::openapi::document_json()).unwrap();
+    }
+    let committed = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{}: {e} (UPDATE_OPENAPI=1 writes it)", path.display()));
+    let committed: Value = serde_json::from_str(&committed).unwrap();
+    assert!(
+        committed == served,
+        "openapi/openapi.json differs from the served document: regenerate it with \
+         `UPDATE_OPENAPI=1 cargo test --release --test server_e2e openapi` and commit it"
+    );
+    assert_eq!(
+        serde_json::to_value(bearing::server::openapi::document()).unwrap(),
+        served
+    );
+    s.stop().await.unwrap();
+}
