@@ -23,6 +23,131 @@ struct Cli {
     command: Command,
 }
 
+/// Where the work runs: in-process (`--local`) or on a server (`--server URL`, REST).
+#[derive(Args, Clone)]
+struct TargetArgs {
+    /// Run the engine in-process.
+    #[arg(long, conflicts_with = "server")]
+    local: bool,
+    /// The server's base URL, e.g. http://127.0.0.1:8080 (REST).
+    #[arg(long, env = "BEARING_SERVER", value_name = "URL")]
+    server: Option<String>,
+}
+
+enum Target {
+    Local,
+    Remote(Remote),
+}
+
+impl TargetArgs {
+    fn resolve(&self) -> anyhow::Result<Target> {
+        match (&self.server, self.local) {
+            (_, true) => Ok(Target::Local),
+            (Some(url), false) => Ok(Target::Remote(Remote::new(url)?)),
+            (None, false) => bail!("no server given: pass --server URL (or set BEARING_SERVER), or --local to run the engine in-process"),
+        }
+    }
+}
+
+/// A REST client of `bearing-server`: JSON in, JSON out, server errors as one line.
+struct Remote {
+    base: String,
+    http: reqwest::blocking::Client,
+}
+
+impl Remote {
+    fn new(url: &str) -> anyhow::Result<Remote> {
+        let base = url.trim_end_matches('/').to_string();
+        if base.starts_with("grpc://") {
+            bail!("--server: grpc:// URLs are not supported by this CLI yet; use the server's http:// URL (same port)");
+        }
+        if !(base.starts_with("http://") || base.starts_with("https://")) {
+            bail!("--server: must start with http:// or https://, got {url:?}");
+        }
+        let http = reqwest::blocking::Client::builder().timeout(None).build()?;
+        Ok(Remote { base, http })
+    }
+
+    fn send(
+        &self,
+        path: &str,
+        body: &impl serde::Serialize,
+    ) -> anyhow::Result<reqwest::blocking::Response> {
+        let url = format!("{}{path}", self.base);
+        let resp = self
+            .http
+            .post(&url)
+            .json(body)
+            .send()
+            .with_context(|| format!("POST {url}"))?;
+        if resp.status().is_success() {
+            return Ok(resp);
+        }
+        let status = resp.status();
+        let text = resp.text().unwrap_or_default();
+        bail!("{}", server_error(status.as_u16(), &text))
+    }
+
+    fn post<R: serde::de::DeserializeOwned>(
+        &self,
+        path: &str,
+        body: &impl serde::Serialize,
+    ) -> anyhow::Result<R> {
+        let resp = self.send(path, body)?;
+        Ok(resp
+            .json()
+            .with_context(|| format!("decoding the answer of {path}"))?)
+    }
+}
+
+impl Remote {
+    /// Streams `/v1/sweep`: each NDJSON point line to `on_point` as it arrives.
+    fn sweep(
+        &self,
+        req: &SweepRequest,
+        on_point: &mut dyn FnMut(SweepPointJson),
+    ) -> anyhow::Result<SweepSummaryJson> {
+        use std::io::BufRead;
+        let resp = self.send("/v1/sweep", req)?;
+        let mut n = 0usize;
+        for line in std::io::BufReader::new(resp).lines() {
+            if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                bail!("interrupted");
+            }
+            let line = line.context("reading the sweep stream")?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            let v: serde_json::Value =
+                serde_json::from_str(&line).context("a sweep line is not JSON")?;
+            if v.get("summary").is_some() {
+                let s: SweepSummaryLine = serde_json::from_value(v)?;
+                return Ok(s.summary);
+            }
+            if v.get("error").is_some() {
+                bail!(
+                    "the sweep stopped after {n} points: {}",
+                    server_error(200, &line)
+                );
+            }
+            on_point(serde_json::from_value(v).context("decoding a sweep point")?);
+            n += 1;
+        }
+        bail!("the sweep stream ended before its summary ({n} points received)")
+    }
+}
+
+/// `{"error": {"code", "message", "field"}}` as one line.
+fn server_error(status: u16, body: &str) -> String {
+    let v: serde_json::Value = serde_json::from_str(body).unwrap_or(serde_json::Value::Null);
+    let e = &v["error"];
+    match (e["field"].as_str(), e["message"].as_str()) {
+        (Some(f), Some(m)) => format!("{f}: {m} (HTTP {status})"),
+        (None, Some(m)) => format!("{m} (HTTP {status})"),
+        _ => format!("HTTP {status}: {}", body.trim()),
+    }
+}
+
 #[derive(Args, Clone)]
 struct ModelArgs {
     /// The API's model JSON (API.md "The model"); omitted: the study's 6312 case.
@@ -55,9 +180,8 @@ impl ModelArgs {
 enum Command {
     /// Periodic steady state at one speed.
     Solve {
-        /// Run the engine in-process.
-        #[arg(long)]
-        local: bool,
+        #[command(flatten)]
+        target: TargetArgs,
         /// Shaft speed [rpm].
         #[arg(long)]
         rpm: f64,
@@ -84,9 +208,8 @@ enum Command {
     },
     /// Run-up / run-down sweep by arclength continuation (folds, jumps, resonances).
     Sweep {
-        /// Run the engine in-process.
-        #[arg(long)]
-        local: bool,
+        #[command(flatten)]
+        target: TargetArgs,
         /// First speed [rpm].
         #[arg(long)]
         from: f64,
@@ -110,13 +233,15 @@ enum Command {
         /// Write one row per point to this CSV file (units in the header).
         #[arg(long, value_name = "FILE.csv")]
         csv: Option<std::path::PathBuf>,
+        /// Show a progress bar on stderr even when it is not a terminal.
+        #[arg(long)]
+        progress: bool,
     },
     /// Spectrum of the steady state (line spectrum) or of a measured signal, with peaks
     /// labelled by the characteristic frequencies.
     Spectrum {
-        /// Run the engine in-process.
-        #[arg(long)]
-        local: bool,
+        #[command(flatten)]
+        target: TargetArgs,
         /// Shaft speed [rpm].
         #[arg(long)]
         rpm: f64,
@@ -137,9 +262,8 @@ enum Command {
     },
     /// Healthy vs defective at one speed: amplitudes at VC = BPFO and 2VC = 2BPFO.
     Compare {
-        /// Run the engine in-process.
-        #[arg(long)]
-        local: bool,
+        #[command(flatten)]
+        target: TargetArgs,
         /// Shaft speed [rpm].
         #[arg(long)]
         rpm: f64,
@@ -151,9 +275,8 @@ enum Command {
     },
     /// Linearised resonance estimates (E17–E20) beside the nonlinear peaks of a sweep.
     Resonance {
-        /// Run the engine in-process.
-        #[arg(long)]
-        local: bool,
+        #[command(flatten)]
+        target: TargetArgs,
         #[command(flatten)]
         model: ModelArgs,
         /// Sweep start [rpm].
@@ -171,9 +294,8 @@ enum Command {
     },
     /// An RK time series at a sample rate.
     Simulate {
-        /// Run the engine in-process.
-        #[arg(long)]
-        local: bool,
+        #[command(flatten)]
+        target: TargetArgs,
         /// Shaft speed [rpm].
         #[arg(long)]
         rpm: f64,
@@ -198,9 +320,8 @@ enum Command {
     /// Contact stiffness K_c from a static load test (E21), with E22 beside it. CSV columns
     /// load_n, displacement_m.
     FitStiffness {
-        /// Run the engine in-process.
-        #[arg(long)]
-        local: bool,
+        #[command(flatten)]
+        target: TargetArgs,
         /// The measurements.
         file: std::path::PathBuf,
         /// Radial clearance [m].
@@ -218,9 +339,8 @@ enum Command {
     },
     /// Damping from a free decay (E23), over all peaks. CSV columns time_s, displacement_m.
     FitDamping {
-        /// Run the engine in-process.
-        #[arg(long)]
-        local: bool,
+        #[command(flatten)]
+        target: TargetArgs,
         /// The decay record.
         file: std::path::PathBuf,
         /// Mass M [kg].
@@ -229,6 +349,21 @@ enum Command {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+    },
+    /// Shell completions: `bearing completions bash > /etc/bash_completion.d/bearing`.
+    Completions {
+        /// bash, zsh, fish, elvish or powershell.
+        shell: clap_complete::Shell,
+    },
+    /// Is the server up and ready? Exit 0 when `/healthz` and `/readyz` both answer 200
+    /// (used by the container's HEALTHCHECK).
+    Health {
+        /// The server's base URL.
+        #[arg(long, env = "BEARING_SERVER", default_value = "http://127.0.0.1:8080")]
+        server: String,
+        /// Give up after this many milliseconds.
+        #[arg(long, default_value_t = 2000)]
+        timeout_ms: u64,
     },
     /// Characteristic frequencies (E1–E5) at one speed.
     Frequencies {
@@ -244,6 +379,12 @@ enum Command {
 }
 
 fn main() {
+    // Behave like a Unix filter: `bearing … | head` ends quietly instead of panicking on EPIPE.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     if let Err(e) = run(cli) {
         eprintln!("error: {e:#}");
@@ -254,7 +395,7 @@ fn main() {
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Solve {
-            local,
+            target,
             rpm,
             model,
             harmonics,
@@ -264,7 +405,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             repeat,
             json,
         } => {
-            need_local(local)?;
+            let target = target.resolve()?;
             let req = SolveRequest {
                 model: Some(model.load()?),
                 speed_rpm: Some(rpm),
@@ -274,14 +415,20 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 stability: Some(stability),
                 ..Default::default()
             };
-            let resp = service::solve(&req)?;
+            let run = |req: &SolveRequest| -> anyhow::Result<SolveResponse> {
+                match &target {
+                    Target::Local => Ok(service::solve(req)?),
+                    Target::Remote(r) => r.post("/v1/solve", req),
+                }
+            };
+            let resp = run(&req)?;
             let timing = match repeat {
                 Some(0) => bail!("--repeat: must be >= 1"),
                 Some(n) => {
                     let mut times = Vec::with_capacity(n);
                     for _ in 0..n {
                         let t = Instant::now();
-                        std::hint::black_box(service::solve(&req)?);
+                        std::hint::black_box(run(&req)?);
                         times.push(t.elapsed().as_secs_f64() * 1e6);
                     }
                     times.sort_by(|a, b| a.total_cmp(b));
@@ -310,7 +457,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Sweep {
-            local,
+            target,
             from,
             to,
             step,
@@ -319,8 +466,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             harmonics,
             json,
             csv,
+            progress,
         } => {
-            need_local(local)?;
+            let target = target.resolve()?;
+            let passes = if direction == "up_down" { 2 } else { 1 };
+            let per_pass = if step > 0.0 && to > from {
+                ((to - from) / step + 1e-9).floor() as u64 + 1
+            } else {
+                0
+            };
+            let bar = progress_bar(per_pass * passes, progress);
             let req = SweepRequest {
                 model: Some(model.load()?),
                 from_rpm: Some(from),
@@ -332,16 +487,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             };
             let mut points = Vec::new();
             let stdout = std::io::stdout();
-            let cancel = AtomicBool::new(false);
+            let cancel = &INTERRUPTED;
+            on_interrupt_cancel();
             if !json {
                 println!(
                     "{:>9} {:>4} {:>5} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8}",
                     "rpm", "pass", "conv", "stable", "|X1|", "|Y1|", "|X2|", "|Y2|", "max|mu|"
                 );
             }
-            let summary = ops::sweep(
-                &req,
-                &mut |p: SweepPointJson| {
+            let mut on_point = |p: SweepPointJson| {
+                bar.inc(1);
+                bar.set_message(format!("{:.1} rpm ({})", p.speed_rpm, p.direction));
+                // The bar is cleared while a line is written, then redrawn below it.
+                bar.suspend(|| {
                     let mut out = stdout.lock();
                     if json {
                         let _ = writeln!(out, "{}", serde_json::to_string(&p).unwrap_or_default());
@@ -366,10 +524,28 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                             }
                         );
                     }
-                    points.push(p);
-                },
-                &cancel,
-            )?;
+                });
+                points.push(p);
+            };
+            let summary = match &target {
+                Target::Local => ops::sweep(&req, &mut on_point, cancel).map_err(anyhow::Error::from),
+                Target::Remote(r) => r.sweep(&req, &mut on_point),
+            };
+            bar.finish_and_clear();
+            if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+                // Ctrl-C: keep what has arrived.
+                if let Some(path) = &csv {
+                    write_sweep_csv(path, &points)?;
+                }
+                eprintln!(
+                    "interrupted: {} points kept{}",
+                    points.len(),
+                    csv.as_ref()
+                        .map_or(String::new(), |p| format!(" in {}", p.display()))
+                );
+                std::process::exit(130);
+            }
+            let summary = summary?;
             if json {
                 println!(
                     "{}",
@@ -387,7 +563,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Spectrum {
-            local,
+            target,
             rpm,
             model,
             signal,
@@ -395,7 +571,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             window,
             json,
         } => {
-            need_local(local)?;
+            let target = target.resolve()?;
             let signal = match signal {
                 Some(path) => {
                     let text = std::fs::read_to_string(&path)
@@ -420,7 +596,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 window,
                 ..Default::default()
             };
-            let r = ops::spectrum(&req)?;
+            let r: SpectrumResponse = match &target {
+                Target::Local => ops::spectrum(&req)?,
+                Target::Remote(r) => r.post("/v1/spectrum", &req)?,
+            };
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
@@ -442,17 +621,21 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Compare {
-            local,
+            target,
             rpm,
             model,
             json,
         } => {
-            need_local(local)?;
-            let r = ops::compare(&CompareRequest {
+            let target = target.resolve()?;
+            let req = CompareRequest {
                 model: Some(model.load()?),
                 speed_rpm: Some(rpm),
                 ..Default::default()
-            })?;
+            };
+            let r: CompareResponse = match &target {
+                Target::Local => ops::compare(&req)?,
+                Target::Remote(r) => r.post("/v1/compare", &req)?,
+            };
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
@@ -479,14 +662,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Resonance {
-            local,
+            target,
             model,
             from,
             to,
             step,
             json,
         } => {
-            need_local(local)?;
+            let target = target.resolve()?;
             let req = ResonanceRequest {
                 model: Some(model.load()?),
                 from_rpm: Some(from),
@@ -494,7 +677,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 step_rpm: Some(step),
                 ..Default::default()
             };
-            let r = ops::resonance(&req, &AtomicBool::new(false))?;
+            let r: ResonanceResponse = match &target {
+                Target::Local => ops::resonance(&req, &AtomicBool::new(false))?,
+                Target::Remote(r) => r.post("/v1/resonance", &req)?,
+            };
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
@@ -508,7 +694,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Simulate {
-            local,
+            target,
             rpm,
             model,
             sample_rate,
@@ -517,7 +703,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             csv,
             json,
         } => {
-            need_local(local)?;
+            let target = target.resolve()?;
             let req = SimulateRequest {
                 model: Some(model.load()?),
                 speed_rpm: Some(rpm),
@@ -526,7 +712,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 start: Some(start),
                 ..Default::default()
             };
-            let r = ops::simulate(&req)?;
+            let r: SimulateResponse = match &target {
+                Target::Local => ops::simulate(&req)?,
+                Target::Remote(r) => r.post("/v1/simulate", &req)?,
+            };
             if json {
                 println!("{}", serde_json::to_string(&r)?);
                 return Ok(());
@@ -545,14 +734,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::FitStiffness {
-            local,
+            target,
             file,
             clearance,
             rotor_weight,
             fit_clearance,
             json,
         } => {
-            need_local(local)?;
+            let target = target.resolve()?;
             let text = std::fs::read_to_string(&file)
                 .with_context(|| format!("reading {}", file.display()))?;
             let cols = bearing::api::csv::read_columns(
@@ -574,7 +763,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 fit_clearance: Some(fit_clearance),
                 ..Default::default()
             };
-            let r = ops::fit_stiffness(&req)?;
+            let r: StiffnessFitResponse = match &target {
+                Target::Local => ops::fit_stiffness(&req)?,
+                Target::Remote(r) => r.post("/v1/stiffness/fit", &req)?,
+            };
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
@@ -596,12 +788,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::FitDamping {
-            local,
+            target,
             file,
             mass,
             json,
         } => {
-            need_local(local)?;
+            let target = target.resolve()?;
             let text = std::fs::read_to_string(&file)
                 .with_context(|| format!("reading {}", file.display()))?;
             let cols = bearing::api::csv::read_columns(
@@ -609,17 +801,49 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 &["time_s", "displacement_m"],
                 &file.display().to_string(),
             )?;
-            let r = ops::fit_damping(&DampingFitRequest {
+            let req = DampingFitRequest {
                 time_s: cols[0].clone(),
                 displacement_m: cols[1].clone(),
                 mass_kg: Some(mass),
-            })?;
+            };
+            let r: DampingFitResponse = match &target {
+                Target::Local => ops::fit_damping(&req)?,
+                Target::Remote(r) => r.post("/v1/damping/fit", &req)?,
+            };
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
                 println!("c = {:.4} N·s/m, 95 % interval [{:.4}, {:.4}] over {} peaks; damped frequency {:.3} Hz, damping ratio {:.5}",
                     r.damping_n_s_per_m, r.ci95[0], r.ci95[1], r.peaks, r.damped_frequency_hz, r.damping_ratio);
             }
+            Ok(())
+        }
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(
+                shell,
+                &mut Cli::command(),
+                "bearing",
+                &mut std::io::stdout(),
+            );
+            Ok(())
+        }
+        Command::Health { server, timeout_ms } => {
+            let base = server.trim_end_matches('/');
+            let http = reqwest::blocking::Client::builder()
+                .timeout(std::time::Duration::from_millis(timeout_ms))
+                .build()?;
+            for path in ["/healthz", "/readyz"] {
+                let url = format!("{base}{path}");
+                let r = http
+                    .get(&url)
+                    .send()
+                    .with_context(|| format!("GET {url}"))?;
+                if !r.status().is_success() {
+                    bail!("{url}: HTTP {}", r.status().as_u16());
+                }
+            }
+            println!("{base}: healthy and ready");
             Ok(())
         }
         Command::Frequencies { rpm, model, json } => {
@@ -639,11 +863,37 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-fn need_local(local: bool) -> anyhow::Result<()> {
-    if !local {
-        bail!("no server given: pass --local to run the engine in-process");
+/// Raised by SIGINT during a sweep: the local engine stops between points, the remote stream is
+/// dropped (the server then stops the sweep), and the points that arrived are kept.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn interrupted(_: libc::c_int) {
+    INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+fn on_interrupt_cancel() {
+    #[cfg(unix)]
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, interrupted as *const () as libc::sighandler_t);
     }
-    Ok(())
+}
+
+/// A progress bar on stderr: drawn only on a terminal, or everywhere with `--progress`.
+fn progress_bar(total: u64, force: bool) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    let target = if force || std::io::stderr().is_terminal() {
+        indicatif::ProgressDrawTarget::stderr()
+    } else {
+        indicatif::ProgressDrawTarget::hidden()
+    };
+    let bar = indicatif::ProgressBar::with_draw_target(Some(total), target);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{bar:30} {pos}/{len} points  {msg}  elapsed {elapsed}, ETA {eta}",
+    ) {
+        bar.set_style(style);
+    }
+    bar
 }
 
 fn print_summary(s: &SweepSummaryJson) {

@@ -454,11 +454,3 @@ pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
         fundamental_hz: nd.omega / (2.0 * std::f64::consts::PI),
     })
 }
-
-/// `Frequencies`: E1–E5 at one speed.
-pub fn frequencies(model: &Option<ModelJson>, speed_rpm: Option<f64>) -> Result<FrequenciesJson> {
-    let m = model_of(model)?;
-    let rpm = required("speed_rpm", speed_rpm, "shaft speed in rpm")?;
-    validate_speed("speed_rpm", rpm)?;
-    Ok(FrequenciesJson::from(&Frequencies::new(&m.bearing, rpm)))
-}
