@@ -528,7 +528,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 points.push(p);
             };
             let summary = match &target {
-                Target::Local => ops::sweep(&req, &mut on_point, cancel).map_err(anyhow::Error::from),
+                Target::Local => {
+                    ops::sweep(&req, &mut on_point, cancel).map_err(anyhow::Error::from)
+                }
                 Target::Remote(r) => r.sweep(&req, &mut on_point),
             };
             bar.finish_and_clear();
@@ -574,13 +576,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let target = target.resolve()?;
             let signal = match signal {
                 Some(path) => {
-                    let text = std::fs::read_to_string(&path)
-                        .with_context(|| format!("reading {}", path.display()))?;
-                    let cols = bearing::api::csv::read_columns(
-                        &text,
-                        &["x", "y"],
-                        &path.display().to_string(),
-                    )?;
+                    let cols = read_csv(&path, &["x", "y"])?;
                     Some(SignalJson {
                         sample_rate_hz: sample_rate.unwrap_or(f64::NAN),
                         x: cols[0].clone(),
@@ -742,13 +738,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             json,
         } => {
             let target = target.resolve()?;
-            let text = std::fs::read_to_string(&file)
-                .with_context(|| format!("reading {}", file.display()))?;
-            let cols = bearing::api::csv::read_columns(
-                &text,
-                &["load_n", "displacement_m"],
-                &file.display().to_string(),
-            )?;
+            let cols = read_csv(&file, &["load_n", "displacement_m"])?;
             let req = StiffnessFitRequest {
                 measurements: cols[0]
                     .iter()
@@ -794,13 +784,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             json,
         } => {
             let target = target.resolve()?;
-            let text = std::fs::read_to_string(&file)
-                .with_context(|| format!("reading {}", file.display()))?;
-            let cols = bearing::api::csv::read_columns(
-                &text,
-                &["time_s", "displacement_m"],
-                &file.display().to_string(),
-            )?;
+            let cols = read_csv(&file, &["time_s", "displacement_m"])?;
             let req = DampingFitRequest {
                 time_s: cols[0].clone(),
                 displacement_m: cols[1].clone(),
@@ -861,6 +845,17 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// The named columns of a CSV file (header row required; bad rows name their line).
+fn read_csv(path: &std::path::Path, columns: &[&str]) -> anyhow::Result<Vec<Vec<f64>>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(bearing::api::csv::read_columns(
+        &text,
+        columns,
+        &path.display().to_string(),
+    )?)
 }
 
 /// Raised by SIGINT during a sweep: the local engine stops between points, the remote stream is

@@ -673,6 +673,47 @@ fn run_pass(
     let max_steps = 200 * speeds.len() + 2000;
     let mut local_steps = 0usize;
     let passed = |p: f64, target: f64| (p - target) * sigma >= -1e-9 * target;
+    // Answers the requested speeds the path crossed between `a` and `b` (exclusive of the
+    // ones already answered): Newton at each speed from the path interpolated there.
+    let answer_between = |c: &mut Cont<'_>,
+                          summary: &mut SweepSummary,
+                          observer: &mut dyn FnMut(&SweepPoint),
+                          next: &mut usize,
+                          a: (&[f64], f64),
+                          b: (&[f64], f64),
+                          branch: usize,
+                          what: &str| {
+        while *next < speeds.len() && passed(b.1, speeds[*next]) && !cancel.load(Ordering::Relaxed)
+        {
+            let p = speeds[*next];
+            let o = c.fixed(p, &interpolate(a.0, a.1, b.0, b.1, p));
+            if o.converged() {
+                emit(
+                    c,
+                    summary,
+                    observer,
+                    p,
+                    o.z,
+                    o.iterations,
+                    o.residual_norm,
+                    branch,
+                );
+            } else {
+                emit_failure(
+                    observer,
+                    summary,
+                    pass,
+                    p,
+                    k,
+                    &o.z,
+                    o.iterations,
+                    o.residual_norm,
+                    format!("{what}: {}", o.termination.as_str()),
+                );
+            }
+            *next += 1;
+        }
+    };
     while next < speeds.len() {
         if cancel.load(Ordering::Relaxed) {
             return Err(EngineError::Cancelled);
@@ -796,35 +837,18 @@ fn run_pass(
                 branch,
             });
             // Requested speeds up to the fold belong to this branch.
-            while next < speeds.len() && passed(p_fold, speeds[next]) {
-                let p = speeds[next];
-                let guess = interpolate(&u_z, u_p, &z_fold, p_fold, p);
-                let o = c.fixed(p, &guess);
-                if o.converged() {
-                    emit(
-                        c,
-                        summary,
-                        observer,
-                        p,
-                        o.z,
-                        o.iterations,
-                        o.residual_norm,
-                        branch,
-                    );
-                } else {
-                    emit_failure(
-                        observer,
-                        summary,
-                        pass,
-                        p,
-                        k,
-                        &o.z,
-                        o.iterations,
-                        o.residual_norm,
-                        "Newton at the fold did not converge".into(),
-                    );
-                }
-                next += 1;
+            answer_between(
+                c,
+                summary,
+                observer,
+                &mut next,
+                (&u_z, u_p),
+                (&z_fold, p_fold),
+                branch,
+                "Newton at the fold",
+            );
+            if cancel.load(Ordering::Relaxed) {
+                return Err(EngineError::Cancelled);
             }
             if next >= speeds.len() {
                 break;
@@ -877,41 +901,18 @@ fn run_pass(
             continue;
         }
         // Requested speeds crossed by this step.
-        while next < speeds.len() && passed(p_new, speeds[next]) {
-            let p = speeds[next];
-            let guess = interpolate(&u_z, u_p, &z_new, p_new, p);
-            let o = c.fixed(p, &guess);
-            if o.converged() {
-                emit(
-                    c,
-                    summary,
-                    observer,
-                    p,
-                    o.z,
-                    o.iterations,
-                    o.residual_norm,
-                    branch,
-                );
-            } else {
-                emit_failure(
-                    observer,
-                    summary,
-                    pass,
-                    p,
-                    k,
-                    &o.z,
-                    o.iterations,
-                    o.residual_norm,
-                    format!(
-                        "Newton at fixed speed from the continuation path: {}",
-                        o.termination.as_str()
-                    ),
-                );
-            }
-            next += 1;
-            if cancel.load(Ordering::Relaxed) {
-                return Err(EngineError::Cancelled);
-            }
+        answer_between(
+            c,
+            summary,
+            observer,
+            &mut next,
+            (&u_z, u_p),
+            (&z_new, p_new),
+            branch,
+            "Newton at fixed speed from the continuation path",
+        );
+        if cancel.load(Ordering::Relaxed) {
+            return Err(EngineError::Cancelled);
         }
         path.push(PathPoint {
             z: z_new.clone(),
