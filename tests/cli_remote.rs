@@ -30,10 +30,15 @@ fn start() -> Server {
         .spawn()
         .unwrap();
     let url = format!("http://127.0.0.1:{port}");
+    // The guard kills and reaps the child on every path, the panic below included.
+    let server = Server { child, url };
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(20) {
-        if bearing(&["health", "--server", &url]).status.success() {
-            return Server { child, url };
+        if bearing(&["health", "--server", &server.url])
+            .status
+            .success()
+        {
+            return server;
         }
         std::thread::sleep(Duration::from_millis(50));
     }
@@ -101,4 +106,49 @@ fn server_errors_are_one_line_with_the_field() {
         "300",
     ]);
     assert!(!o.status.success());
+}
+
+fn lines(o: &Output) -> Vec<serde_json::Value> {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// Issue 6: a sweep split over two servers (a round-robin list, as a gateway would spread it)
+/// equals the single-server sweep: same speeds in order, same orbits to 1e-8 (the second chunk
+/// starts cold at its first speed; Newton's tolerance 1e-12 leaves differences far below).
+#[test]
+fn split_sweep_over_two_servers_equals_one_sweep() {
+    let (a, b) = (start(), start());
+    let args = ["--from", "2000", "--to", "2600", "--step", "50", "--json"];
+    let one = lines(&bearing(
+        &[&["sweep", "--server", &a.url][..], &args[..]].concat(),
+    ));
+    let list = format!("{},{}", a.url, b.url);
+    let two = lines(&bearing(
+        &[&["sweep", "--server", &list, "--split", "2"][..], &args[..]].concat(),
+    ));
+    assert_eq!(one.len(), 14);
+    assert_eq!(two.len(), one.len());
+    for (p, q) in one.iter().zip(&two).take(13) {
+        assert_eq!(p["speed_rpm"], q["speed_rpm"]);
+        for d in ["x", "y"] {
+            for part in ["cos", "sin"] {
+                let (u, v) = (
+                    p["coefficients"][d][part].as_array().unwrap(),
+                    q["coefficients"][d][part].as_array().unwrap(),
+                );
+                for (x, y) in u.iter().zip(v) {
+                    assert!(
+                        (x.as_f64().unwrap() - y.as_f64().unwrap()).abs() < 1e-8,
+                        "{} rpm",
+                        p["speed_rpm"]
+                    );
+                }
+            }
+        }
+    }
+    assert_eq!(two[13]["summary"]["points"], 13);
 }

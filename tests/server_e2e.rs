@@ -715,3 +715,613 @@ async fn openapi_document_is_committed() {
     );
     s.stop().await.unwrap();
 }
+
+// ------------------------------------------------------------------ the operations beyond solve
+
+use bearing::api::ops::{
+    CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse, ResonanceRequest,
+    ResonanceResponse, SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse,
+    StiffnessFitRequest, StiffnessFitResponse, SweepRequest,
+};
+use bearing::server::convert::SweepLine;
+use std::time::Instant;
+
+/// An NDJSON response read line by line as it arrives.
+struct Lines {
+    status: u16,
+    content_type: String,
+    /// Each line with the time it arrived (from just before the request was sent).
+    lines: Vec<(Duration, Value)>,
+    /// Until the body ended.
+    total: Duration,
+}
+
+impl TestServer {
+    async fn post_lines(&self, path: &str, body: &Value) -> Lines {
+        let t0 = Instant::now();
+        let mut r = self
+            .http
+            .post(self.url(path))
+            .json(body)
+            .send()
+            .await
+            .unwrap();
+        let status = r.status().as_u16();
+        let content_type = r
+            .headers()
+            .get("content-type")
+            .map(|v| v.to_str().unwrap().to_string())
+            .unwrap_or_default();
+        let mut buf = Vec::new();
+        let mut lines = Vec::new();
+        while let Some(chunk) = r.chunk().await.unwrap() {
+            let at = t0.elapsed();
+            buf.extend_from_slice(&chunk);
+            while let Some(i) = buf.iter().position(|&b| b == b'\n') {
+                let line: Vec<u8> = buf.drain(..=i).collect();
+                let v: Value = serde_json::from_slice(&line).unwrap_or_else(|e| {
+                    panic!("not JSON ({e}): {}", String::from_utf8_lossy(&line))
+                });
+                lines.push((at, v));
+            }
+        }
+        assert!(buf.is_empty(), "unterminated last line");
+        Lines {
+            status,
+            content_type,
+            lines,
+            total: t0.elapsed(),
+        }
+    }
+
+    /// The in-flight gauge now.
+    async fn in_flight(&self) -> i64 {
+        let (_, m) = self.get_text("/metrics").await;
+        m.lines()
+            .find_map(|l| l.strip_prefix("bearing_solves_in_flight "))
+            .and_then(|v| v.trim().parse().ok())
+            .expect("bearing_solves_in_flight in /metrics")
+    }
+
+    /// Waits (at most `limit`) for the pool to be idle; how long it took.
+    async fn idle_within(&self, limit: Duration) -> Duration {
+        let t0 = Instant::now();
+        while t0.elapsed() < limit {
+            if self.in_flight().await == 0 {
+                return t0.elapsed();
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        panic!("the pool was still busy after {limit:?}");
+    }
+}
+
+/// The long sweep of the cancellation tests: 1001 points of the defective model, about 6 s
+/// of compute here (the points near 1070 rpm take up to a second each).
+fn long_sweep() -> Value {
+    json!({"model": {"defect": {}}, "from_rpm": 1000.0, "to_rpm": 6000.0, "step_rpm": 5.0})
+}
+
+/// Collects a gRPC sweep stream as wire lines (the status of a failure, if any, last).
+async fn grpc_sweep(
+    g: &mut BearingDynamicsClient<Channel>,
+    req: pb::SweepRequest,
+) -> (Vec<SweepLine>, Option<tonic::Status>) {
+    let mut s = match g.sweep(req).await {
+        Ok(r) => r.into_inner(),
+        Err(e) => return (Vec::new(), Some(e)),
+    };
+    let mut lines = Vec::new();
+    loop {
+        match s.message().await {
+            Ok(Some(ev)) => lines.push(SweepLine::from(ev.event.expect("an event"))),
+            Ok(None) => return (lines, None),
+            Err(e) => return (lines, Some(e)),
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sweep_streams_points_as_solved_then_the_summary_over_rest_and_grpc() {
+    let s = TestServer::start(no_cache()).await;
+    let req =
+        json!({"model": {"defect": {}}, "from_rpm": 2000.0, "to_rpm": 4000.0, "step_rpm": 10.0});
+    let r = s.post_lines("/v1/sweep", &req).await;
+    assert_eq!(r.status, 200);
+    assert_eq!(r.content_type, "application/x-ndjson");
+    let (summary, points) = r.lines.split_last().expect("lines");
+    assert_eq!(points.len(), 201);
+    for (i, (_, p)) in points.iter().enumerate() {
+        let rpm = p["speed_rpm"].as_f64().expect("a point line");
+        assert!(
+            (rpm - (2000.0 + 10.0 * i as f64)).abs() < 1e-9,
+            "point {i}: {rpm}"
+        );
+        assert_eq!(p["direction"], "up");
+        assert_eq!(p["amplitude"]["x"].as_array().unwrap().len(), 8);
+        assert!(p["coefficients"]["y"]["mean"].is_number());
+    }
+    assert_eq!(summary.1["summary"]["points"], 201, "{}", summary.1);
+    // Streamed: the first point arrived long before the stream ended.
+    let first = points[0].0;
+    eprintln!(
+        "first line after {first:?}, stream ended after {:?}",
+        r.total
+    );
+    assert!(
+        first.as_secs_f64() < 0.5 * r.total.as_secs_f64(),
+        "first line after {first:?}, stream ended after {:?}",
+        r.total
+    );
+
+    // gRPC: the same events, equal to the REST lines.
+    let wire: SweepRequest = serde_json::from_value(req).unwrap();
+    let (lines, err) = grpc_sweep(&mut s.grpc().await, wire.into()).await;
+    assert!(err.is_none(), "{err:?}");
+    assert!(matches!(lines.last(), Some(SweepLine::Summary(_))));
+    assert!(lines[..lines.len() - 1]
+        .iter()
+        .all(|l| matches!(l, SweepLine::Point(_))));
+    let rest = Value::Array(r.lines.into_iter().map(|(_, v)| v).collect());
+    assert_close(&rest, &serde_json::to_value(&lines).unwrap(), "sweep");
+    let (_, m) = s.get_text("/metrics").await;
+    for t in ["rest", "grpc"] {
+        let line = format!(
+            "bearing_requests_total{{code=\"ok\",operation=\"sweep\",transport=\"{t}\"}} 1"
+        );
+        assert!(m.lines().any(|l| l == line), "missing {line:?} in\n{m}");
+    }
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sweep_stops_when_the_client_disconnects() {
+    let s = TestServer::start(no_cache()).await;
+    // REST: read the first line, then drop the connection.
+    let mut r = s
+        .http
+        .post(s.url("/v1/sweep"))
+        .json(&long_sweep())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    let chunk = r.chunk().await.unwrap().expect("a first chunk");
+    let first: Value =
+        serde_json::from_slice(chunk.split(|&b| b == b'\n').next().unwrap()).unwrap();
+    assert_eq!(first["speed_rpm"], 1000.0);
+    assert_eq!(s.in_flight().await, 1, "the sweep is running");
+    drop(r);
+    let t = s.idle_within(Duration::from_secs(2)).await;
+    eprintln!("REST: pool idle {t:?} after the disconnect");
+
+    // gRPC: take the first event, then drop the call (the client cancels it).
+    let wire: SweepRequest = serde_json::from_value(long_sweep()).unwrap();
+    let mut g = s.grpc().await;
+    let mut stream = g
+        .sweep(pb::SweepRequest::from(wire))
+        .await
+        .unwrap()
+        .into_inner();
+    let ev = stream.message().await.unwrap().unwrap();
+    assert!(matches!(ev.event, Some(pb::sweep_event::Event::Point(_))));
+    assert_eq!(s.in_flight().await, 1, "the sweep is running");
+    drop(stream);
+    let t = s.idle_within(Duration::from_secs(2)).await;
+    eprintln!("gRPC: pool idle {t:?} after the cancel");
+    // Not an error of the server's.
+    let (_, m) = s.get_text("/metrics").await;
+    assert!(!m.contains("code=\"internal\""), "{m}");
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sweep_and_resonance_deadlines_end_the_work() {
+    let s = TestServer::start(no_cache()).await;
+    // REST: the stream ends with an error line after the points sent so far.
+    let mut body = long_sweep();
+    body["timeout_ms"] = json!(200);
+    let r = s.post_lines("/v1/sweep", &body).await;
+    assert_eq!(r.status, 200);
+    assert!(r.total < Duration::from_secs(2), "{:?}", r.total);
+    let (last, points) = r.lines.split_last().unwrap();
+    assert!(!points.is_empty());
+    assert!(points.iter().all(|(_, p)| p["speed_rpm"].is_number()));
+    assert_eq!(error_of(&last.1).0, "deadline_exceeded", "{}", last.1);
+    s.idle_within(Duration::from_secs(2)).await;
+
+    // gRPC, the request's `timeout_ms`: DEADLINE_EXCEEDED after some points.
+    let mut wire: SweepRequest = serde_json::from_value(long_sweep()).unwrap();
+    wire.timeout_ms = Some(200);
+    let t0 = Instant::now();
+    let (lines, err) = grpc_sweep(&mut s.grpc().await, wire.into()).await;
+    let err = err.expect("the deadline ends the call");
+    assert_eq!(err.code(), tonic::Code::DeadlineExceeded, "{err:?}");
+    assert!(t0.elapsed() < Duration::from_secs(2));
+    assert!(!lines.is_empty() && lines.iter().all(|l| matches!(l, SweepLine::Point(_))));
+    s.idle_within(Duration::from_secs(2)).await;
+
+    // gRPC, the `grpc-timeout` header (through plain hyper: tonic's Channel would cancel first).
+    let hc = hyper_util::client::legacy::Client::builder(hyper_util::rt::TokioExecutor::new())
+        .http2_only(true)
+        .build_http::<tonic::body::Body>();
+    let mut raw = BearingDynamicsClient::with_origin(hc, s.url("").parse().unwrap());
+    let wire: SweepRequest = serde_json::from_value(long_sweep()).unwrap();
+    let mut req = tonic::Request::new(pb::SweepRequest::from(wire));
+    req.set_timeout(Duration::from_millis(300));
+    let mut st = raw.sweep(req).await.unwrap().into_inner();
+    let e = loop {
+        match st.message().await {
+            Ok(Some(_)) => continue,
+            Ok(None) => panic!("the stream ended without the deadline"),
+            Err(e) => break e,
+        }
+    };
+    assert_eq!(e.code(), tonic::Code::DeadlineExceeded, "{e:?}");
+    s.idle_within(Duration::from_secs(2)).await;
+
+    // Resonance runs a whole sweep on the pool: its deadline stops it too.
+    let t0 = Instant::now();
+    let (st, _, v) = s
+        .post(
+            "/v1/resonance",
+            &json!({"model": {"defect": {}}, "step_rpm": 5.0, "timeout_ms": 200}),
+        )
+        .await;
+    assert_eq!(st, 504, "{v}");
+    assert_eq!(error_of(&v).0, "deadline_exceeded");
+    assert!(t0.elapsed() < Duration::from_secs(1));
+    s.idle_within(Duration::from_secs(2)).await;
+    s.stop().await.unwrap();
+}
+
+/// E21 data from K_c = 7.26e9, clearance 2 µm, W_r = 431.49 N, θs = π/4 (noise-free).
+fn load_test() -> Value {
+    let (kc, d0, wr, ts) = (7.26e9f64, 1e-6f64, 431.49f64, std::f64::consts::FRAC_PI_4);
+    let measurements: Vec<Value> = (3..=12)
+        .map(|i| {
+            let dr = d0 + 10e-6 + 2e-6 * f64::from(i);
+            let g = 2.0 * (dr * ts.cos() - d0).max(0.0).powf(1.5) * ts.cos()
+                + (dr - d0).max(0.0).powf(1.5);
+            json!({"load_n": 2.0 * kc * g - wr, "displacement_m": dr})
+        })
+        .collect();
+    json!({"measurements": measurements, "rotor_weight_n": wr})
+}
+
+/// A free decay with c = 200 N·s/m on M = 22 kg, 150 Hz.
+fn free_decay() -> Value {
+    let (m, c, wn) = (22.0f64, 200.0f64, 2.0 * std::f64::consts::PI * 150.0);
+    let sig = c / (2.0 * m);
+    let wd = (wn * wn - sig * sig).sqrt();
+    let t: Vec<f64> = (0..8192).map(|i| f64::from(i) / 16384.0).collect();
+    let x: Vec<f64> = t
+        .iter()
+        .map(|t| 1e-5 * (-sig * t).exp() * (wd * t).cos())
+        .collect();
+    json!({"time_s": t, "displacement_m": x})
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn unary_operations_are_equal_over_rest_and_grpc() {
+    let s = TestServer::start(no_cache()).await;
+    let mut g = s.grpc().await;
+    // REST and gRPC for one request: both succeed, and their answers are equal as JSON (the
+    // gRPC reply converted with the From impls); the REST answer.
+    macro_rules! both {
+        ($path:expr, $body:expr, $req:ty, $resp:ty, $method:ident, $pb:ty) => {{
+            let body: Value = $body;
+            let (st, _, rest) = s.post($path, &body).await;
+            assert_eq!(st, 200, "{}: {rest}", $path);
+            let req: $req = serde_json::from_value(body).unwrap();
+            let reply = g
+                .$method(<$pb>::from(req))
+                .await
+                .unwrap_or_else(|e| panic!("{}: {e:?}", $path));
+            let grpc = serde_json::to_value(<$resp>::from(reply.into_inner())).unwrap();
+            assert_close(&rest, &grpc, $path);
+            rest
+        }};
+    }
+
+    // Simulate: a short series (its samples are then the signal of a spectrum).
+    let sim = both!(
+        "/v1/simulate",
+        json!({"model": {"defect": {}}, "speed_rpm": 4055.0, "duration_s": 0.125,
+               "sample_rate_hz": 8192.0}),
+        SimulateRequest,
+        SimulateResponse,
+        simulate,
+        pb::SimulateRequest
+    );
+    assert_eq!(sim["time_s"].as_array().unwrap().len(), 1024);
+    assert_eq!(sim["sample_rate_hz"], 8192.0);
+
+    // Spectrum of the steady state (line) and of the simulated signal.
+    let line = both!(
+        "/v1/spectrum",
+        json!({"model": {"defect": {}}, "speed_rpm": 4055.0}),
+        SpectrumRequest,
+        SpectrumResponse,
+        spectrum,
+        pb::SpectrumRequest
+    );
+    assert_eq!(line["source"], "line");
+    let labels: Vec<&str> = line["peaks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|p| p["label"].as_str())
+        .collect();
+    assert!(labels.contains(&"VC/BPFO"), "{labels:?}");
+    let signal = both!(
+        "/v1/spectrum",
+        json!({"model": {"defect": {}}, "speed_rpm": 4055.0, "window": "flat_top",
+               "signal": {"sample_rate_hz": 8192.0, "x": sim["x_m"], "y": sim["y_m"]}}),
+        SpectrumRequest,
+        SpectrumResponse,
+        spectrum,
+        pb::SpectrumRequest
+    );
+    assert_eq!(signal["source"], "signal");
+    assert_eq!(signal["x"].as_array().unwrap().len(), 513);
+
+    // Compare.
+    let cmp = both!(
+        "/v1/compare",
+        json!({"speed_rpm": 4055.0}),
+        CompareRequest,
+        CompareResponse,
+        compare,
+        pb::CompareRequest
+    );
+    assert_eq!(cmp["converged"], true);
+    assert!(cmp["y"]["second"]["ratio"].as_f64().unwrap() > 1.0, "{cmp}");
+
+    // Resonance (a sweep on the pool), healthy, the default range and passes.
+    let res = both!(
+        "/v1/resonance",
+        json!({}),
+        ResonanceRequest,
+        ResonanceResponse,
+        resonance,
+        pb::ResonanceRequest
+    );
+    assert_eq!(res["linear_estimates"].as_array().unwrap().len(), 2);
+    assert!(!res["resonances"].as_array().unwrap().is_empty(), "{res}");
+
+    // The fits.
+    let k = both!(
+        "/v1/stiffness/fit",
+        load_test(),
+        StiffnessFitRequest,
+        StiffnessFitResponse,
+        fit_stiffness,
+        pb::FitStiffnessRequest
+    );
+    let kc = k["contact_stiffness_n_per_m1_5"].as_f64().unwrap();
+    assert!((kc / 7.26e9 - 1.0).abs() < 1e-6, "{k}");
+    assert_eq!(k["ci95"].as_array().unwrap().len(), 2);
+    assert_eq!(k["clearance_ci95"], Value::Null);
+    assert_eq!(k["points"], 10);
+    let mut with_clearance = load_test();
+    with_clearance["fit_clearance"] = json!(true);
+    let k = both!(
+        "/v1/stiffness/fit",
+        with_clearance,
+        StiffnessFitRequest,
+        StiffnessFitResponse,
+        fit_stiffness,
+        pb::FitStiffnessRequest
+    );
+    assert_eq!(k["clearance_ci95"].as_array().unwrap().len(), 2, "{k}");
+    let d = both!(
+        "/v1/damping/fit",
+        free_decay(),
+        DampingFitRequest,
+        DampingFitResponse,
+        fit_damping,
+        pb::FitDampingRequest
+    );
+    let c = d["damping_n_s_per_m"].as_f64().unwrap();
+    assert!((c / 200.0 - 1.0).abs() < 0.02, "{d}");
+
+    let (_, m) = s.get_text("/metrics").await;
+    for op in [
+        "simulate",
+        "spectrum",
+        "compare",
+        "resonance",
+        "fit_stiffness",
+        "fit_damping",
+    ] {
+        let line =
+            format!("bearing_requests_total{{code=\"ok\",operation=\"{op}\",transport=\"grpc\"}}");
+        assert!(m.lines().any(|l| l.starts_with(&line)), "missing {line:?}");
+    }
+    assert!(m.contains("bearing_solves_in_flight 0"), "{m}");
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_inputs_for_the_operations_name_the_field() {
+    let s = TestServer::start(Config::default()).await;
+    let sweep = |extra: Value| {
+        let mut b = json!({"from_rpm": 2000.0, "to_rpm": 2100.0, "step_rpm": 10.0});
+        for (k, v) in extra.as_object().unwrap() {
+            b[k] = v.clone();
+        }
+        b
+    };
+    let signal = |nx: usize, ny: usize| {
+        json!({"speed_rpm": 4055.0,
+               "signal": {"sample_rate_hz": 8192.0, "x": vec![0.0; nx], "y": vec![0.0; ny]}})
+    };
+    let mut neg = load_test();
+    neg["measurements"][0]["load_n"] = json!(-5.0);
+    let mut unknown_point = load_test();
+    unknown_point["measurements"][1]["force"] = json!(1.0);
+    let cases = [
+        ("/v1/sweep", sweep(json!({"to_rpm": 1000.0})), "to_rpm"),
+        ("/v1/sweep", sweep(json!({"step_rpm": 0.0})), "step_rpm"),
+        (
+            "/v1/sweep",
+            sweep(json!({"direction": "sideways"})),
+            "direction",
+        ),
+        (
+            "/v1/sweep",
+            json!({"to_rpm": 2100.0, "step_rpm": 10.0}),
+            "from_rpm",
+        ),
+        ("/v1/sweep", sweep(json!({"timeout_ms": 0})), "timeout_ms"),
+        ("/v1/sweep", sweep(json!({"speed_rpm": 1.0})), "speed_rpm"),
+        (
+            "/v1/sweep",
+            sweep(json!({"model": {"bearing": {"balls": 2}}})),
+            "model.bearing.balls",
+        ),
+        ("/v1/spectrum", json!({}), "speed_rpm"),
+        ("/v1/spectrum", signal(64, 63), "signal.y"),
+        ("/v1/spectrum", signal(4, 4), "signal.x"),
+        (
+            "/v1/spectrum",
+            json!({"speed_rpm": 4055.0, "window": "hamming"}),
+            "window",
+        ),
+        (
+            "/v1/spectrum",
+            json!({"speed_rpm": 4055.0, "signal": {"sample_rate_hz": 1.0, "x": [], "y": [], "z": []}}),
+            "signal.z",
+        ),
+        ("/v1/compare", json!({"harmonics": 8}), "speed_rpm"),
+        (
+            "/v1/compare",
+            json!({"speed_rpm": 4055.0, "defect": {}}),
+            "defect",
+        ),
+        (
+            "/v1/resonance",
+            json!({"direction": "sideways"}),
+            "direction",
+        ),
+        ("/v1/resonance", json!({"step": 5.0}), "step"),
+        ("/v1/stiffness/fit", neg, "measurements[0].load_n"),
+        ("/v1/stiffness/fit", unknown_point, "measurements[1].force"),
+        (
+            "/v1/stiffness/fit",
+            json!({"measurements": []}),
+            "measurements",
+        ),
+        (
+            "/v1/damping/fit",
+            json!({"time_s": [0.0], "displacement_m": [0.0], "mass": 1}),
+            "mass",
+        ),
+        (
+            "/v1/simulate",
+            json!({"speed_rpm": 4055.0, "duration_s": 1000.0}),
+            "duration_s",
+        ),
+        ("/v1/simulate", json!({"duration_s": 0.1}), "speed_rpm"),
+        (
+            "/v1/simulate",
+            json!({"speed_rpm": 4055.0, "start": "moving"}),
+            "start",
+        ),
+    ];
+    for (path, body, field) in cases {
+        let r = s.http.post(s.url(path)).json(&body).send().await.unwrap();
+        let status = r.status().as_u16();
+        let ct = r.headers()["content-type"].to_str().unwrap().to_string();
+        let v: Value = r.json().await.unwrap();
+        assert_eq!(status, 400, "{path} {body} -> {v}");
+        assert_eq!(
+            ct, "application/json",
+            "{path}: a plain error, not a stream"
+        );
+        assert_eq!(
+            error_of(&v),
+            ("invalid_argument", Some(field)),
+            "{path} {body} -> {v}"
+        );
+    }
+
+    // gRPC: INVALID_ARGUMENT naming the field, before any event of a sweep.
+    let mut g = s.grpc().await;
+    let bad: SweepRequest = serde_json::from_value(sweep(json!({"to_rpm": 1000.0}))).unwrap();
+    let (lines, e) = grpc_sweep(&mut g, bad.into()).await;
+    let e = e.expect("an error");
+    assert!(lines.is_empty());
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert_eq!(e.metadata().get("x-error-field").unwrap(), "to_rpm");
+    let bad: StiffnessFitRequest = serde_json::from_value({
+        let mut b = load_test();
+        b["measurements"][0]["load_n"] = json!(-5.0);
+        b
+    })
+    .unwrap();
+    let e = g
+        .fit_stiffness(pb::FitStiffnessRequest::from(bad))
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert!(
+        e.message().starts_with("measurements[0].load_n:"),
+        "{}",
+        e.message()
+    );
+    let e = g
+        .simulate(pb::SimulateRequest {
+            speed_rpm: Some(4055.0),
+            duration_s: Some(1000.0),
+            ..Default::default()
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert_eq!(e.metadata().get("x-error-field").unwrap(), "duration_s");
+    let e = g
+        .spectrum(pb::SpectrumRequest::default())
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert!(e.message().starts_with("speed_rpm:"), "{}", e.message());
+    let (_, m) = s.get_text("/metrics").await;
+    assert!(!m.contains("code=\"internal\""), "{m}");
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn graceful_shutdown_ends_a_sweep_in_flight_after_its_current_point() {
+    let s = TestServer::start(no_cache()).await;
+    let mut r = s
+        .http
+        .post(s.url("/v1/sweep"))
+        .json(&long_sweep())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    let first = r.chunk().await.unwrap().expect("a first chunk");
+    let reader = tokio::spawn(async move {
+        let mut body = first.to_vec();
+        while let Some(c) = r.chunk().await.unwrap() {
+            body.extend_from_slice(&c);
+        }
+        body
+    });
+    let t0 = Instant::now();
+    s.stop().await.expect("run() returns Ok");
+    // Far sooner than the ~6 s the whole sweep takes.
+    assert!(t0.elapsed() < Duration::from_secs(3), "{:?}", t0.elapsed());
+    let body = reader.await.unwrap();
+    let lines: Vec<Value> = std::str::from_utf8(&body)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let (last, points) = lines.split_last().unwrap();
+    assert!(!points.is_empty() && points.iter().all(|p| p["speed_rpm"].is_number()));
+    assert_eq!(error_of(last).0, "unavailable", "{last}");
+}

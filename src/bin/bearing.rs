@@ -43,7 +43,10 @@ impl TargetArgs {
     fn resolve(&self) -> anyhow::Result<Target> {
         match (&self.server, self.local) {
             (_, true) => Ok(Target::Local),
-            (Some(url), false) => Ok(Target::Remote(Remote::new(url)?)),
+            // A comma-separated list (for `sweep --split`) serves single requests by its first.
+            (Some(url), false) => Ok(Target::Remote(Remote::new(
+                url.split(',').next().unwrap_or_default().trim(),
+            )?)),
             (None, false) => bail!("no server given: pass --server URL (or set BEARING_SERVER), or --local to run the engine in-process"),
         }
     }
@@ -94,9 +97,8 @@ impl Remote {
         body: &impl serde::Serialize,
     ) -> anyhow::Result<R> {
         let resp = self.send(path, body)?;
-        Ok(resp
-            .json()
-            .with_context(|| format!("decoding the answer of {path}"))?)
+        resp.json()
+            .with_context(|| format!("decoding the answer of {path}"))
     }
 }
 
@@ -236,6 +238,11 @@ enum Command {
         /// Show a progress bar on stderr even when it is not a terminal.
         #[arg(long)]
         progress: bool,
+        /// Cut the speed range into N contiguous chunks swept concurrently (one streamed
+        /// request each, spread round-robin over a comma-separated `--server` list or by the
+        /// gateway), then merge them in speed order, checking every seam.
+        #[arg(long, default_value_t = 1, value_name = "N")]
+        split: usize,
     },
     /// Spectrum of the steady state (line spectrum) or of a measured signal, with peaks
     /// labelled by the characteristic frequencies.
@@ -467,7 +474,47 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             json,
             csv,
             progress,
+            split,
         } => {
+            if split > 1 {
+                let Some(servers) = target.server.clone().filter(|_| !target.local) else {
+                    bail!("--split: needs --server URL[,URL…] (the chunks run on servers)");
+                };
+                let req = SweepRequest {
+                    model: Some(model.load()?),
+                    from_rpm: Some(from),
+                    to_rpm: Some(to),
+                    step_rpm: Some(step),
+                    direction: Some(direction),
+                    harmonics,
+                    ..Default::default()
+                };
+                let (points, summary, reports) = split_sweep(&servers, &req, split)?;
+                for r in &reports {
+                    eprintln!("{r}");
+                }
+                if json {
+                    for p in &points {
+                        println!("{}", serde_json::to_string(p)?);
+                    }
+                    println!("{}", serde_json::to_string(&SweepSummaryLine { summary })?);
+                } else {
+                    for p in &points {
+                        println!(
+                            "{:>9.1} {:>4} {:>5} {:>6}",
+                            p.speed_rpm,
+                            p.direction,
+                            p.converged,
+                            p.stable.map_or("-".to_string(), |s| s.to_string())
+                        );
+                    }
+                    print_summary(&summary);
+                }
+                if let Some(path) = csv {
+                    write_sweep_csv(&path, &points)?;
+                }
+                return Ok(());
+            }
             let target = target.resolve()?;
             let passes = if direction == "up_down" { 2 } else { 1 };
             let per_pass = if step > 0.0 && to > from {
@@ -845,6 +892,142 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// `bearing sweep --split N`: N contiguous chunks of the grid, swept concurrently on the
+/// servers (round-robin), merged in speed order. Each chunk after the first starts from a cold
+/// solve at its first speed, so every seam is checked: the first point of a chunk is re-solved
+/// from the last point of the chunk before it (`initial_guess`); when the two orbits differ
+/// (another branch: the cold start landed elsewhere), the two chunks are swept again as one,
+/// sequentially, which is what a single run-up would have done. Returns the points, the merged
+/// summary and one line per chunk/seam for stderr.
+fn split_sweep(
+    servers: &str,
+    req: &SweepRequest,
+    split: usize,
+) -> anyhow::Result<(Vec<SweepPointJson>, SweepSummaryJson, Vec<String>)> {
+    let remotes: Vec<Remote> = servers
+        .split(',')
+        .map(|u| Remote::new(u.trim()))
+        .collect::<anyhow::Result<_>>()?;
+    let (from, to, step) = (
+        req.from_rpm.unwrap_or(0.0),
+        req.to_rpm.unwrap_or(0.0),
+        req.step_rpm.unwrap_or(0.0),
+    );
+    let dir = req.direction.clone().unwrap_or_else(|| "up".into());
+    if dir == "up_down" {
+        bail!("--split: use --direction up or down (an up_down pass must run in one piece)");
+    }
+    if !(step > 0.0 && to > from && from > 0.0) {
+        bail!("--split: needs 0 < from < to and step > 0");
+    }
+    let n = ((to - from) / step + 1e-9).floor() as usize + 1;
+    let split = split.min(n.div_ceil(2)).max(1);
+    // Chunk k: grid indices [k·n/split, (k+1)·n/split), in the pass's own order.
+    let mut ranges: Vec<(usize, usize)> = (0..split)
+        .map(|k| (k * n / split, (k + 1) * n / split))
+        .collect();
+    if dir == "down" {
+        ranges.reverse();
+    }
+    let speed = |i: usize| from + i as f64 * step;
+    let chunk_req = |(i0, i1): (usize, usize)| SweepRequest {
+        from_rpm: Some(speed(i0)),
+        to_rpm: Some(speed(i1 - 1)),
+        ..req.clone()
+    };
+    let run =
+        |k: usize, r: &SweepRequest| -> anyhow::Result<(Vec<SweepPointJson>, SweepSummaryJson)> {
+            let mut pts = Vec::new();
+            let s = remotes[k % remotes.len()].sweep(r, &mut |p| pts.push(p))?;
+            Ok((pts, s))
+        };
+    let results: Vec<anyhow::Result<(Vec<SweepPointJson>, SweepSummaryJson)>> =
+        std::thread::scope(|sc| {
+            let handles: Vec<_> = ranges
+                .iter()
+                .enumerate()
+                .map(|(k, &rg)| {
+                    let r = chunk_req(rg);
+                    let run = &run;
+                    sc.spawn(move || run(k, &r))
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join()
+                        .unwrap_or_else(|_| Err(anyhow::anyhow!("a chunk's thread panicked")))
+                })
+                .collect()
+        });
+    let mut chunks: Vec<((usize, usize), Vec<SweepPointJson>, SweepSummaryJson)> = Vec::new();
+    for (rg, r) in ranges.iter().zip(results) {
+        let (p, s) = r?;
+        chunks.push((*rg, p, s));
+    }
+    let mut reports = Vec::new();
+    let mut k = 1;
+    while k < chunks.len() {
+        let last = chunks[k - 1].1.last().cloned();
+        let first = chunks[k].1.first().cloned();
+        let joined = match (last, first) {
+            (Some(a), Some(b)) if a.converged && b.converged => {
+                let warm: SolveResponse = remotes[0].post(
+                    "/v1/solve",
+                    &SolveRequest {
+                        model: req.model.clone(),
+                        speed_rpm: Some(b.speed_rpm),
+                        harmonics: req.harmonics,
+                        initial_guess: Some(a.coefficients.clone()),
+                        ..Default::default()
+                    },
+                )?;
+                let dist = warm
+                    .coefficients
+                    .to_vector()
+                    .iter()
+                    .zip(b.coefficients.to_vector())
+                    .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                reports.push(format!("seam at {:.1} rpm: continuation from the previous chunk differs from the chunk's cold start by {dist:.2e}", b.speed_rpm));
+                warm.converged && dist <= 1e-6
+            }
+            _ => false,
+        };
+        if joined {
+            k += 1;
+            continue;
+        }
+        // Different branches (or a failed end): sweep the two chunks again as one.
+        let rg = match dir.as_str() {
+            "down" => (chunks[k].0 .0, chunks[k - 1].0 .1),
+            _ => (chunks[k - 1].0 .0, chunks[k].0 .1),
+        };
+        reports.push(format!(
+            "seam at chunk {k}: not on the same branch; re-sweeping {:.1}..{:.1} rpm in one piece",
+            speed(rg.0),
+            speed(rg.1 - 1)
+        ));
+        let (p, s) = run(k - 1, &chunk_req(rg))?;
+        chunks.splice(k - 1..=k, [(rg, p, s)]);
+        k = k.max(2) - 1;
+    }
+    let mut points = Vec::new();
+    let mut summary = SweepSummaryJson::default();
+    for (i, (_, p, s)) in chunks.into_iter().enumerate() {
+        points.extend(p);
+        if i == 0 {
+            summary.linear_estimates = s.linear_estimates.clone();
+        }
+        summary.resonances.extend(s.resonances);
+        summary.jumps.extend(s.jumps);
+        summary.folds.extend(s.folds);
+        summary.continuation_steps += s.continuation_steps;
+        summary.failed_points += s.failed_points;
+    }
+    summary.points = points.len();
+    Ok((points, summary, reports))
 }
 
 /// The named columns of a CSV file (header row required; bad rows name their line).

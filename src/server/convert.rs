@@ -3,9 +3,18 @@
 //! (both directions: the server decodes requests and encodes responses, clients the reverse).
 //! proto3 `optional` scalars are `Option`s on both sides; counts are `uint32` in the proto and
 //! `usize` in the wire types (a count past `u32::MAX` saturates, and the engine's limits are far
-//! below it).
+//! below it). An interval `[lo, hi]` (`[f64; 2]`) is a `repeated double` of 2 entries, an
+//! optional one empty when absent; a malformed one from a peer reads as `NaN`s (only responses
+//! carry intervals, so only clients read them).
 
 use super::proto::v1 as pb;
+use crate::api::ops::{
+    Amplitudes, CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse,
+    DirectionComparisonJson, FoldJson, HarmonicComparisonJson, JumpJson, LinearEstimateJson,
+    LoadPointJson, PeakJson, ResonanceJson, ResonanceRequest, ResonanceResponse, SignalJson,
+    SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse, StiffnessFitRequest,
+    StiffnessFitResponse, SweepPointJson, SweepRequest, SweepSummaryJson, SweepSummaryLine,
+};
 use crate::api::{
     BearingJson, Coefficients, DefectJson, FrequenciesJson, ModelJson, RotorJson, Series,
     SolveRequest, SolveResponse, StabilityJson,
@@ -17,6 +26,21 @@ fn to_u32(n: usize) -> u32 {
 
 fn to_usize(n: u32) -> usize {
     usize::try_from(n).unwrap_or(usize::MAX)
+}
+
+fn interval(v: &[f64]) -> [f64; 2] {
+    match v {
+        [lo, hi] => [*lo, *hi],
+        _ => [f64::NAN, f64::NAN],
+    }
+}
+
+fn opt_interval(v: &[f64]) -> Option<[f64; 2]> {
+    (!v.is_empty()).then(|| interval(v))
+}
+
+fn map<A, B: From<A>>(v: Vec<A>) -> Vec<B> {
+    v.into_iter().map(Into::into).collect()
 }
 
 // ------------------------------------------------------------------ the model
@@ -320,5 +344,737 @@ impl From<FrequenciesRequest> for pb::FrequenciesRequest {
             model: r.model.map(Into::into),
             speed_rpm: r.speed_rpm,
         }
+    }
+}
+
+// ------------------------------------------------------------------ Sweep
+
+impl From<pb::SweepRequest> for SweepRequest {
+    fn from(r: pb::SweepRequest) -> Self {
+        SweepRequest {
+            model: r.model.map(Into::into),
+            from_rpm: r.from_rpm,
+            to_rpm: r.to_rpm,
+            step_rpm: r.step_rpm,
+            direction: r.direction,
+            harmonics: r.harmonics.map(to_usize),
+            samples: r.samples.map(to_usize),
+            tolerance: r.tolerance,
+            max_iterations: r.max_iterations.map(to_usize),
+            timeout_ms: r.timeout_ms,
+        }
+    }
+}
+
+impl From<SweepRequest> for pb::SweepRequest {
+    fn from(r: SweepRequest) -> Self {
+        pb::SweepRequest {
+            model: r.model.map(Into::into),
+            from_rpm: r.from_rpm,
+            to_rpm: r.to_rpm,
+            step_rpm: r.step_rpm,
+            direction: r.direction,
+            harmonics: r.harmonics.map(to_u32),
+            samples: r.samples.map(to_u32),
+            tolerance: r.tolerance,
+            max_iterations: r.max_iterations.map(to_u32),
+            timeout_ms: r.timeout_ms,
+        }
+    }
+}
+
+impl From<Amplitudes> for pb::Amplitudes {
+    fn from(a: Amplitudes) -> Self {
+        pb::Amplitudes { x: a.x, y: a.y }
+    }
+}
+
+impl From<pb::Amplitudes> for Amplitudes {
+    fn from(a: pb::Amplitudes) -> Self {
+        Amplitudes { x: a.x, y: a.y }
+    }
+}
+
+impl From<SweepPointJson> for pb::SweepPoint {
+    fn from(p: SweepPointJson) -> Self {
+        pb::SweepPoint {
+            speed_rpm: p.speed_rpm,
+            direction: p.direction,
+            converged: p.converged,
+            stable: p.stable,
+            max_floquet_multiplier: p.max_floquet_multiplier,
+            instability: p.instability,
+            confirmed_by_integration: p.confirmed_by_integration,
+            branch: to_u32(p.branch),
+            amplitude: Some(p.amplitude.into()),
+            coefficients: Some(p.coefficients.into()),
+            iterations: to_u32(p.iterations),
+            residual_norm: p.residual_norm,
+            truncation_estimate: p.truncation_estimate,
+            reason: p.reason,
+        }
+    }
+}
+
+impl From<pb::SweepPoint> for SweepPointJson {
+    fn from(p: pb::SweepPoint) -> Self {
+        SweepPointJson {
+            speed_rpm: p.speed_rpm,
+            direction: p.direction,
+            converged: p.converged,
+            stable: p.stable,
+            max_floquet_multiplier: p.max_floquet_multiplier,
+            instability: p.instability,
+            confirmed_by_integration: p.confirmed_by_integration,
+            branch: to_usize(p.branch),
+            amplitude: p.amplitude.map(Into::into).unwrap_or_default(),
+            coefficients: p.coefficients.map(Into::into).unwrap_or_default(),
+            iterations: to_usize(p.iterations),
+            residual_norm: p.residual_norm,
+            truncation_estimate: p.truncation_estimate,
+            reason: p.reason,
+        }
+    }
+}
+
+impl From<ResonanceJson> for pb::Resonance {
+    fn from(r: ResonanceJson) -> Self {
+        pb::Resonance {
+            speed_rpm: r.speed_rpm,
+            direction: r.direction,
+            harmonic: to_u32(r.harmonic),
+            kind: r.kind,
+            amplitude: r.amplitude,
+            pass: r.pass,
+            at_fold: r.at_fold,
+            mode: r.mode,
+            linear_rpm: r.linear_rpm,
+        }
+    }
+}
+
+impl From<pb::Resonance> for ResonanceJson {
+    fn from(r: pb::Resonance) -> Self {
+        ResonanceJson {
+            speed_rpm: r.speed_rpm,
+            direction: r.direction,
+            harmonic: to_usize(r.harmonic),
+            kind: r.kind,
+            amplitude: r.amplitude,
+            pass: r.pass,
+            at_fold: r.at_fold,
+            mode: r.mode,
+            linear_rpm: r.linear_rpm,
+        }
+    }
+}
+
+impl From<JumpJson> for pb::Jump {
+    fn from(j: JumpJson) -> Self {
+        pb::Jump {
+            direction: j.direction,
+            from_rpm: j.from_rpm,
+            to_rpm: j.to_rpm,
+            amplitude_before: j.amplitude_before,
+            amplitude_after: j.amplitude_after,
+            periods_integrated: to_u32(j.periods_integrated),
+        }
+    }
+}
+
+impl From<pb::Jump> for JumpJson {
+    fn from(j: pb::Jump) -> Self {
+        JumpJson {
+            direction: j.direction,
+            from_rpm: j.from_rpm,
+            to_rpm: j.to_rpm,
+            amplitude_before: j.amplitude_before,
+            amplitude_after: j.amplitude_after,
+            periods_integrated: to_usize(j.periods_integrated),
+        }
+    }
+}
+
+impl From<FoldJson> for pb::Fold {
+    fn from(f: FoldJson) -> Self {
+        pb::Fold {
+            speed_rpm: f.speed_rpm,
+            direction: f.direction,
+        }
+    }
+}
+
+impl From<pb::Fold> for FoldJson {
+    fn from(f: pb::Fold) -> Self {
+        FoldJson {
+            speed_rpm: f.speed_rpm,
+            direction: f.direction,
+        }
+    }
+}
+
+impl From<LinearEstimateJson> for pb::LinearEstimate {
+    fn from(l: LinearEstimateJson) -> Self {
+        pb::LinearEstimate {
+            direction: l.direction,
+            mean_stiffness_n_per_m: l.mean_stiffness_n_per_m,
+            natural_hz: l.natural_hz,
+            primary_rpm: l.primary_rpm,
+            superharmonic_rpm: l.superharmonic_rpm,
+        }
+    }
+}
+
+impl From<pb::LinearEstimate> for LinearEstimateJson {
+    fn from(l: pb::LinearEstimate) -> Self {
+        LinearEstimateJson {
+            direction: l.direction,
+            mean_stiffness_n_per_m: l.mean_stiffness_n_per_m,
+            natural_hz: l.natural_hz,
+            primary_rpm: l.primary_rpm,
+            superharmonic_rpm: l.superharmonic_rpm,
+        }
+    }
+}
+
+impl From<SweepSummaryJson> for pb::SweepSummary {
+    fn from(s: SweepSummaryJson) -> Self {
+        pb::SweepSummary {
+            points: to_u32(s.points),
+            resonances: map(s.resonances),
+            jumps: map(s.jumps),
+            folds: map(s.folds),
+            linear_estimates: map(s.linear_estimates),
+            continuation_steps: to_u32(s.continuation_steps),
+            failed_points: to_u32(s.failed_points),
+        }
+    }
+}
+
+impl From<pb::SweepSummary> for SweepSummaryJson {
+    fn from(s: pb::SweepSummary) -> Self {
+        SweepSummaryJson {
+            points: to_usize(s.points),
+            resonances: map(s.resonances),
+            jumps: map(s.jumps),
+            folds: map(s.folds),
+            linear_estimates: map(s.linear_estimates),
+            continuation_steps: to_usize(s.continuation_steps),
+            failed_points: to_usize(s.failed_points),
+        }
+    }
+}
+
+/// One item of the sweep stream: a point per solved speed, the summary last. REST writes each
+/// as one NDJSON line (the point object itself, or `{"summary": {...}}`); gRPC sends each as a
+/// `SweepEvent`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum SweepLine {
+    /// The last line.
+    Summary(SweepSummaryLine),
+    /// A solved speed.
+    Point(SweepPointJson),
+}
+
+impl From<SweepLine> for pb::SweepEvent {
+    fn from(l: SweepLine) -> Self {
+        use pb::sweep_event::Event;
+        pb::SweepEvent {
+            event: Some(match l {
+                SweepLine::Point(p) => Event::Point(p.into()),
+                SweepLine::Summary(s) => Event::Summary(s.summary.into()),
+            }),
+        }
+    }
+}
+
+impl From<pb::sweep_event::Event> for SweepLine {
+    fn from(e: pb::sweep_event::Event) -> Self {
+        use pb::sweep_event::Event;
+        match e {
+            Event::Point(p) => SweepLine::Point(p.into()),
+            Event::Summary(s) => SweepLine::Summary(SweepSummaryLine { summary: s.into() }),
+        }
+    }
+}
+
+// ------------------------------------------------------------------ Spectrum
+
+impl From<pb::Signal> for SignalJson {
+    fn from(s: pb::Signal) -> Self {
+        SignalJson {
+            sample_rate_hz: s.sample_rate_hz,
+            x: s.x,
+            y: s.y,
+        }
+    }
+}
+
+impl From<SignalJson> for pb::Signal {
+    fn from(s: SignalJson) -> Self {
+        pb::Signal {
+            sample_rate_hz: s.sample_rate_hz,
+            x: s.x,
+            y: s.y,
+        }
+    }
+}
+
+impl From<pb::SpectrumRequest> for SpectrumRequest {
+    fn from(r: pb::SpectrumRequest) -> Self {
+        SpectrumRequest {
+            model: r.model.map(Into::into),
+            speed_rpm: r.speed_rpm,
+            signal: r.signal.map(Into::into),
+            window: r.window,
+            harmonics: r.harmonics.map(to_usize),
+            samples: r.samples.map(to_usize),
+            timeout_ms: r.timeout_ms,
+        }
+    }
+}
+
+impl From<SpectrumRequest> for pb::SpectrumRequest {
+    fn from(r: SpectrumRequest) -> Self {
+        pb::SpectrumRequest {
+            model: r.model.map(Into::into),
+            speed_rpm: r.speed_rpm,
+            signal: r.signal.map(Into::into),
+            window: r.window,
+            harmonics: r.harmonics.map(to_u32),
+            samples: r.samples.map(to_u32),
+            timeout_ms: r.timeout_ms,
+        }
+    }
+}
+
+impl From<PeakJson> for pb::Peak {
+    fn from(p: PeakJson) -> Self {
+        pb::Peak {
+            frequency_hz: p.frequency_hz,
+            amplitude: p.amplitude,
+            direction: p.direction,
+            label: p.label,
+        }
+    }
+}
+
+impl From<pb::Peak> for PeakJson {
+    fn from(p: pb::Peak) -> Self {
+        PeakJson {
+            frequency_hz: p.frequency_hz,
+            amplitude: p.amplitude,
+            direction: p.direction,
+            label: p.label,
+        }
+    }
+}
+
+impl From<SpectrumResponse> for pb::SpectrumResponse {
+    fn from(r: SpectrumResponse) -> Self {
+        pb::SpectrumResponse {
+            source: r.source,
+            peaks: map(r.peaks),
+            frequency_hz: r.frequency_hz,
+            x: r.x,
+            y: r.y,
+            resolution_hz: r.resolution_hz,
+            units: r.units,
+            frequencies: Some(r.frequencies.into()),
+        }
+    }
+}
+
+impl From<pb::SpectrumResponse> for SpectrumResponse {
+    fn from(r: pb::SpectrumResponse) -> Self {
+        SpectrumResponse {
+            source: r.source,
+            peaks: map(r.peaks),
+            frequency_hz: r.frequency_hz,
+            x: r.x,
+            y: r.y,
+            resolution_hz: r.resolution_hz,
+            units: r.units,
+            frequencies: r.frequencies.map(Into::into).unwrap_or_default(),
+        }
+    }
+}
+
+// ------------------------------------------------------------------ Compare
+
+impl From<pb::CompareRequest> for CompareRequest {
+    fn from(r: pb::CompareRequest) -> Self {
+        CompareRequest {
+            model: r.model.map(Into::into),
+            speed_rpm: r.speed_rpm,
+            harmonics: r.harmonics.map(to_usize),
+            samples: r.samples.map(to_usize),
+            timeout_ms: r.timeout_ms,
+        }
+    }
+}
+
+impl From<CompareRequest> for pb::CompareRequest {
+    fn from(r: CompareRequest) -> Self {
+        pb::CompareRequest {
+            model: r.model.map(Into::into),
+            speed_rpm: r.speed_rpm,
+            harmonics: r.harmonics.map(to_u32),
+            samples: r.samples.map(to_u32),
+            timeout_ms: r.timeout_ms,
+        }
+    }
+}
+
+impl From<HarmonicComparisonJson> for pb::HarmonicComparison {
+    fn from(h: HarmonicComparisonJson) -> Self {
+        pb::HarmonicComparison {
+            harmonic: to_u32(h.harmonic),
+            frequency_hz: h.frequency_hz,
+            label: h.label,
+            healthy_m: h.healthy_m,
+            defective_m: h.defective_m,
+            ratio: h.ratio,
+        }
+    }
+}
+
+impl From<pb::HarmonicComparison> for HarmonicComparisonJson {
+    fn from(h: pb::HarmonicComparison) -> Self {
+        HarmonicComparisonJson {
+            harmonic: to_usize(h.harmonic),
+            frequency_hz: h.frequency_hz,
+            label: h.label,
+            healthy_m: h.healthy_m,
+            defective_m: h.defective_m,
+            ratio: h.ratio,
+        }
+    }
+}
+
+impl From<DirectionComparisonJson> for pb::DirectionComparison {
+    fn from(d: DirectionComparisonJson) -> Self {
+        pb::DirectionComparison {
+            basic: d.basic.map(Into::into),
+            second: d.second.map(Into::into),
+            harmonics: map(d.harmonics),
+        }
+    }
+}
+
+impl From<pb::DirectionComparison> for DirectionComparisonJson {
+    fn from(d: pb::DirectionComparison) -> Self {
+        DirectionComparisonJson {
+            basic: d.basic.map(Into::into),
+            second: d.second.map(Into::into),
+            harmonics: map(d.harmonics),
+        }
+    }
+}
+
+impl From<CompareResponse> for pb::CompareResponse {
+    fn from(r: CompareResponse) -> Self {
+        pb::CompareResponse {
+            speed_rpm: r.speed_rpm,
+            fundamental_hz: r.fundamental_hz,
+            harmonics: to_u32(r.harmonics),
+            converged: r.converged,
+            x: Some(r.x.into()),
+            y: Some(r.y.into()),
+        }
+    }
+}
+
+impl From<pb::CompareResponse> for CompareResponse {
+    fn from(r: pb::CompareResponse) -> Self {
+        CompareResponse {
+            speed_rpm: r.speed_rpm,
+            fundamental_hz: r.fundamental_hz,
+            harmonics: to_usize(r.harmonics),
+            converged: r.converged,
+            x: r.x.map(Into::into).unwrap_or_default(),
+            y: r.y.map(Into::into).unwrap_or_default(),
+        }
+    }
+}
+
+// ------------------------------------------------------------------ Resonance
+
+impl From<pb::ResonanceRequest> for ResonanceRequest {
+    fn from(r: pb::ResonanceRequest) -> Self {
+        ResonanceRequest {
+            model: r.model.map(Into::into),
+            from_rpm: r.from_rpm,
+            to_rpm: r.to_rpm,
+            step_rpm: r.step_rpm,
+            direction: r.direction,
+            timeout_ms: r.timeout_ms,
+        }
+    }
+}
+
+impl From<ResonanceRequest> for pb::ResonanceRequest {
+    fn from(r: ResonanceRequest) -> Self {
+        pb::ResonanceRequest {
+            model: r.model.map(Into::into),
+            from_rpm: r.from_rpm,
+            to_rpm: r.to_rpm,
+            step_rpm: r.step_rpm,
+            direction: r.direction,
+            timeout_ms: r.timeout_ms,
+        }
+    }
+}
+
+impl From<ResonanceResponse> for pb::ResonanceResponse {
+    fn from(r: ResonanceResponse) -> Self {
+        pb::ResonanceResponse {
+            linear_estimates: map(r.linear_estimates),
+            resonances: map(r.resonances),
+            jumps: map(r.jumps),
+        }
+    }
+}
+
+impl From<pb::ResonanceResponse> for ResonanceResponse {
+    fn from(r: pb::ResonanceResponse) -> Self {
+        ResonanceResponse {
+            linear_estimates: map(r.linear_estimates),
+            resonances: map(r.resonances),
+            jumps: map(r.jumps),
+        }
+    }
+}
+
+// ------------------------------------------------------------------ FitStiffness
+
+impl From<pb::LoadPoint> for LoadPointJson {
+    fn from(p: pb::LoadPoint) -> Self {
+        LoadPointJson {
+            load_n: p.load_n,
+            displacement_m: p.displacement_m,
+        }
+    }
+}
+
+impl From<LoadPointJson> for pb::LoadPoint {
+    fn from(p: LoadPointJson) -> Self {
+        pb::LoadPoint {
+            load_n: p.load_n,
+            displacement_m: p.displacement_m,
+        }
+    }
+}
+
+impl From<pb::FitStiffnessRequest> for StiffnessFitRequest {
+    fn from(r: pb::FitStiffnessRequest) -> Self {
+        StiffnessFitRequest {
+            measurements: map(r.measurements),
+            radial_clearance_m: r.radial_clearance_m,
+            rotor_weight_n: r.rotor_weight_n,
+            space_angle_rad: r.space_angle_rad,
+            fit_clearance: r.fit_clearance,
+            balls_in_contact: r.balls_in_contact,
+            ball_diameter_m: r.ball_diameter_m,
+            contact_angle_rad: r.contact_angle_rad,
+        }
+    }
+}
+
+impl From<StiffnessFitRequest> for pb::FitStiffnessRequest {
+    fn from(r: StiffnessFitRequest) -> Self {
+        pb::FitStiffnessRequest {
+            measurements: map(r.measurements),
+            radial_clearance_m: r.radial_clearance_m,
+            rotor_weight_n: r.rotor_weight_n,
+            space_angle_rad: r.space_angle_rad,
+            fit_clearance: r.fit_clearance,
+            balls_in_contact: r.balls_in_contact,
+            ball_diameter_m: r.ball_diameter_m,
+            contact_angle_rad: r.contact_angle_rad,
+        }
+    }
+}
+
+impl From<StiffnessFitResponse> for pb::FitStiffnessResponse {
+    fn from(r: StiffnessFitResponse) -> Self {
+        pb::FitStiffnessResponse {
+            contact_stiffness_n_per_m1_5: r.contact_stiffness_n_per_m1_5,
+            ci95: r.ci95.to_vec(),
+            residuals: r.residuals,
+            rms_residual_n: r.rms_residual_n,
+            radial_clearance_m: r.radial_clearance_m,
+            clearance_ci95: r.clearance_ci95.map(|c| c.to_vec()).unwrap_or_default(),
+            radial_stiffness_n_per_m: r.radial_stiffness_n_per_m,
+            radial_stiffness_load_n: r.radial_stiffness_load_n,
+            points: to_u32(r.points),
+        }
+    }
+}
+
+impl From<pb::FitStiffnessResponse> for StiffnessFitResponse {
+    fn from(r: pb::FitStiffnessResponse) -> Self {
+        StiffnessFitResponse {
+            contact_stiffness_n_per_m1_5: r.contact_stiffness_n_per_m1_5,
+            ci95: interval(&r.ci95),
+            residuals: r.residuals,
+            rms_residual_n: r.rms_residual_n,
+            radial_clearance_m: r.radial_clearance_m,
+            clearance_ci95: opt_interval(&r.clearance_ci95),
+            radial_stiffness_n_per_m: r.radial_stiffness_n_per_m,
+            radial_stiffness_load_n: r.radial_stiffness_load_n,
+            points: to_usize(r.points),
+        }
+    }
+}
+
+// ------------------------------------------------------------------ FitDamping
+
+impl From<pb::FitDampingRequest> for DampingFitRequest {
+    fn from(r: pb::FitDampingRequest) -> Self {
+        DampingFitRequest {
+            time_s: r.time_s,
+            displacement_m: r.displacement_m,
+            mass_kg: r.mass_kg,
+        }
+    }
+}
+
+impl From<DampingFitRequest> for pb::FitDampingRequest {
+    fn from(r: DampingFitRequest) -> Self {
+        pb::FitDampingRequest {
+            time_s: r.time_s,
+            displacement_m: r.displacement_m,
+            mass_kg: r.mass_kg,
+        }
+    }
+}
+
+impl From<DampingFitResponse> for pb::FitDampingResponse {
+    fn from(r: DampingFitResponse) -> Self {
+        pb::FitDampingResponse {
+            damping_n_s_per_m: r.damping_n_s_per_m,
+            ci95: r.ci95.to_vec(),
+            decay_rate_per_s: r.decay_rate_per_s,
+            damped_frequency_hz: r.damped_frequency_hz,
+            damping_ratio: r.damping_ratio,
+            peaks: to_u32(r.peaks),
+            rms_log_residual: r.rms_log_residual,
+        }
+    }
+}
+
+impl From<pb::FitDampingResponse> for DampingFitResponse {
+    fn from(r: pb::FitDampingResponse) -> Self {
+        DampingFitResponse {
+            damping_n_s_per_m: r.damping_n_s_per_m,
+            ci95: interval(&r.ci95),
+            decay_rate_per_s: r.decay_rate_per_s,
+            damped_frequency_hz: r.damped_frequency_hz,
+            damping_ratio: r.damping_ratio,
+            peaks: to_usize(r.peaks),
+            rms_log_residual: r.rms_log_residual,
+        }
+    }
+}
+
+// ------------------------------------------------------------------ Simulate
+
+impl From<pb::SimulateRequest> for SimulateRequest {
+    fn from(r: pb::SimulateRequest) -> Self {
+        SimulateRequest {
+            model: r.model.map(Into::into),
+            speed_rpm: r.speed_rpm,
+            sample_rate_hz: r.sample_rate_hz,
+            duration_s: r.duration_s,
+            start: r.start,
+            timeout_ms: r.timeout_ms,
+        }
+    }
+}
+
+impl From<SimulateRequest> for pb::SimulateRequest {
+    fn from(r: SimulateRequest) -> Self {
+        pb::SimulateRequest {
+            model: r.model.map(Into::into),
+            speed_rpm: r.speed_rpm,
+            sample_rate_hz: r.sample_rate_hz,
+            duration_s: r.duration_s,
+            start: r.start,
+            timeout_ms: r.timeout_ms,
+        }
+    }
+}
+
+impl From<SimulateResponse> for pb::SimulateResponse {
+    fn from(r: SimulateResponse) -> Self {
+        pb::SimulateResponse {
+            sample_rate_hz: r.sample_rate_hz,
+            time_s: r.time_s,
+            x_m: r.x_m,
+            y_m: r.y_m,
+            fundamental_hz: r.fundamental_hz,
+        }
+    }
+}
+
+impl From<pb::SimulateResponse> for SimulateResponse {
+    fn from(r: pb::SimulateResponse) -> Self {
+        SimulateResponse {
+            sample_rate_hz: r.sample_rate_hz,
+            time_s: r.time_s,
+            x_m: r.x_m,
+            y_m: r.y_m,
+            fundamental_hz: r.fundamental_hz,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn intervals_are_two_doubles_and_an_absent_one_is_empty() {
+        let r = StiffnessFitResponse {
+            ci95: [1.0, 2.0],
+            clearance_ci95: None,
+            ..Default::default()
+        };
+        let p = pb::FitStiffnessResponse::from(r.clone());
+        assert_eq!(p.ci95, vec![1.0, 2.0]);
+        assert!(p.clearance_ci95.is_empty());
+        assert_eq!(StiffnessFitResponse::from(p), r);
+        let with = StiffnessFitResponse {
+            clearance_ci95: Some([3.0, 4.0]),
+            ..r
+        };
+        let p = pb::FitStiffnessResponse::from(with.clone());
+        assert_eq!(p.clearance_ci95, vec![3.0, 4.0]);
+        assert_eq!(StiffnessFitResponse::from(p), with);
+        assert!(interval(&[1.0]).iter().all(|v| v.is_nan()));
+    }
+
+    #[test]
+    fn sweep_lines_serialize_as_the_point_or_the_summary_wrapper() {
+        let p = SweepLine::Point(SweepPointJson {
+            speed_rpm: 2300.0,
+            ..Default::default()
+        });
+        let v = serde_json::to_value(&p).unwrap();
+        assert_eq!(v["speed_rpm"], 2300.0);
+        assert_eq!(serde_json::from_value::<SweepLine>(v).unwrap(), p);
+        let s = SweepLine::Summary(SweepSummaryLine {
+            summary: SweepSummaryJson {
+                points: 5,
+                ..Default::default()
+            },
+        });
+        let v = serde_json::to_value(&s).unwrap();
+        assert_eq!(v["summary"]["points"], 5);
+        assert_eq!(serde_json::from_value::<SweepLine>(v).unwrap(), s);
+        let e = pb::SweepEvent::from(s.clone());
+        assert_eq!(SweepLine::from(e.event.unwrap()), s);
     }
 }

@@ -55,6 +55,10 @@ pub enum ServerError {
     /// The request's deadline passed before its answer was ready.
     #[error("deadline of {0} ms exceeded")]
     DeadlineExceeded(u64),
+    /// The server began shutting down; a stream in flight ends with this after its current
+    /// item (retry on another instance).
+    #[error("the server is shutting down; retry elsewhere or later")]
+    ShuttingDown,
     /// A server bug (a panicked worker); never caused by what a client sends.
     #[error("internal error: {0}")]
     Internal(String),
@@ -89,6 +93,7 @@ impl ServerError {
             ServerError::MethodNotAllowed(_) => "method_not_allowed",
             ServerError::Overloaded { .. } => "resource_exhausted",
             ServerError::DeadlineExceeded(_) => "deadline_exceeded",
+            ServerError::ShuttingDown => "unavailable",
             ServerError::Internal(_) => "internal",
         }
     }
@@ -111,6 +116,7 @@ impl ServerError {
             ServerError::MethodNotAllowed(_) => StatusCode::METHOD_NOT_ALLOWED,
             ServerError::Overloaded { .. } => StatusCode::SERVICE_UNAVAILABLE,
             ServerError::DeadlineExceeded(_) => StatusCode::GATEWAY_TIMEOUT,
+            ServerError::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
             ServerError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -128,6 +134,7 @@ impl ServerError {
             ServerError::MethodNotAllowed(_) => tonic::Code::Unimplemented,
             ServerError::Overloaded { .. } => tonic::Code::ResourceExhausted,
             ServerError::DeadlineExceeded(_) => tonic::Code::DeadlineExceeded,
+            ServerError::ShuttingDown => tonic::Code::Unavailable,
             ServerError::Internal(_) => tonic::Code::Internal,
         }
     }
@@ -174,7 +181,7 @@ pub struct ErrorBody {
 pub struct ErrorDetail {
     /// `invalid_argument`, `unsupported_media_type`, `payload_too_large`, `not_found`,
     /// `method_not_allowed`, `resource_exhausted`, `deadline_exceeded`, `cancelled`,
-    /// `numerical_failure` or `internal`.
+    /// `numerical_failure`, `unavailable` (shutting down) or `internal`.
     pub code: String,
     /// What is wrong, with the limit broken.
     pub message: String,

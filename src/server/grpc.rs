@@ -7,6 +7,10 @@ use super::metrics::Transport;
 use super::ops::{self, names};
 use super::proto::v1 as pb;
 use super::AppState;
+use crate::api::ops::{
+    CompareRequest, DampingFitRequest, ResonanceRequest, SimulateRequest, SpectrumRequest,
+    StiffnessFitRequest, SweepRequest,
+};
 use crate::api::SolveRequest;
 use pb::bearing_dynamics_server::{BearingDynamics, BearingDynamicsServer};
 use std::time::Duration;
@@ -121,6 +125,113 @@ impl BearingDynamics for Service {
         let st = &self.state;
         let r = ops::track(st, names::FREQUENCIES, Transport::Grpc, async {
             ops::frequencies(&request.into_inner().into())
+        })
+        .await?;
+        Ok(Response::new(r.into()))
+    }
+
+    type SweepStream = ResponseStream<pb::SweepEvent>;
+
+    async fn sweep(
+        &self,
+        request: Request<pb::SweepRequest>,
+    ) -> Result<Response<Self::SweepStream>, Status> {
+        let st = &self.state;
+        let job = ops::track(st, names::SWEEP, Transport::Grpc, async {
+            let timeout = grpc_timeout(request.metadata())?;
+            let req = SweepRequest::from(request.into_inner());
+            let deadline = ops::deadline(st, req.timeout_ms, timeout)?;
+            ops::sweep(st, req, deadline).await
+        })
+        .await?;
+        Ok(Response::new(stream(job)))
+    }
+
+    async fn spectrum(
+        &self,
+        request: Request<pb::SpectrumRequest>,
+    ) -> Result<Response<pb::SpectrumResponse>, Status> {
+        let st = &self.state;
+        let r = ops::track(st, names::SPECTRUM, Transport::Grpc, async {
+            let timeout = grpc_timeout(request.metadata())?;
+            let req = SpectrumRequest::from(request.into_inner());
+            let deadline = ops::deadline(st, req.timeout_ms, timeout)?;
+            ops::spectrum(st, req, deadline).await
+        })
+        .await?;
+        Ok(Response::new(r.into()))
+    }
+
+    async fn compare(
+        &self,
+        request: Request<pb::CompareRequest>,
+    ) -> Result<Response<pb::CompareResponse>, Status> {
+        let st = &self.state;
+        let r = ops::track(st, names::COMPARE, Transport::Grpc, async {
+            let timeout = grpc_timeout(request.metadata())?;
+            let req = CompareRequest::from(request.into_inner());
+            let deadline = ops::deadline(st, req.timeout_ms, timeout)?;
+            ops::compare(st, req, deadline).await
+        })
+        .await?;
+        Ok(Response::new(r.into()))
+    }
+
+    async fn resonance(
+        &self,
+        request: Request<pb::ResonanceRequest>,
+    ) -> Result<Response<pb::ResonanceResponse>, Status> {
+        let st = &self.state;
+        let r = ops::track(st, names::RESONANCE, Transport::Grpc, async {
+            let timeout = grpc_timeout(request.metadata())?;
+            let req = ResonanceRequest::from(request.into_inner());
+            let deadline = ops::deadline(st, req.timeout_ms, timeout)?;
+            ops::resonance(st, req, deadline).await
+        })
+        .await?;
+        Ok(Response::new(r.into()))
+    }
+
+    async fn fit_stiffness(
+        &self,
+        request: Request<pb::FitStiffnessRequest>,
+    ) -> Result<Response<pb::FitStiffnessResponse>, Status> {
+        let st = &self.state;
+        let r = ops::track(st, names::FIT_STIFFNESS, Transport::Grpc, async {
+            let timeout = grpc_timeout(request.metadata())?;
+            let req = StiffnessFitRequest::from(request.into_inner());
+            let deadline = ops::deadline(st, None, timeout)?;
+            ops::fit_stiffness(st, req, deadline).await
+        })
+        .await?;
+        Ok(Response::new(r.into()))
+    }
+
+    async fn fit_damping(
+        &self,
+        request: Request<pb::FitDampingRequest>,
+    ) -> Result<Response<pb::FitDampingResponse>, Status> {
+        let st = &self.state;
+        let r = ops::track(st, names::FIT_DAMPING, Transport::Grpc, async {
+            let timeout = grpc_timeout(request.metadata())?;
+            let req = DampingFitRequest::from(request.into_inner());
+            let deadline = ops::deadline(st, None, timeout)?;
+            ops::fit_damping(st, req, deadline).await
+        })
+        .await?;
+        Ok(Response::new(r.into()))
+    }
+
+    async fn simulate(
+        &self,
+        request: Request<pb::SimulateRequest>,
+    ) -> Result<Response<pb::SimulateResponse>, Status> {
+        let st = &self.state;
+        let r = ops::track(st, names::SIMULATE, Transport::Grpc, async {
+            let timeout = grpc_timeout(request.metadata())?;
+            let req = SimulateRequest::from(request.into_inner());
+            let deadline = ops::deadline(st, req.timeout_ms, timeout)?;
+            ops::simulate(st, req, deadline).await
         })
         .await?;
         Ok(Response::new(r.into()))

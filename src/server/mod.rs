@@ -37,7 +37,21 @@
 //! 6. Regenerate the document: `UPDATE_OPENAPI=1 cargo test --release --test server_e2e openapi`.
 //! 7. End-to-end tests in `tests/server_e2e.rs` (REST and gRPC equal) and `tests/python/`.
 //!
-//! (`ops::track` times a streamed call until its stream is returned, not until it ends.)
+//! (`ops::track` times a streamed call until its stream is returned, which for Sweep is once
+//! its first point is out (`JobStream::started`), not until it ends.)
+//!
+//! # Operations
+//! | operation | REST | gRPC |
+//! |---|---|---|
+//! | Solve | `POST /v1/solve` | `Solve` |
+//! | Frequencies | `POST`, `GET /v1/frequencies` | `Frequencies` |
+//! | Sweep | `POST /v1/sweep` (`application/x-ndjson`) | `Sweep` (server-streaming `SweepEvent`) |
+//! | Spectrum | `POST /v1/spectrum` | `Spectrum` |
+//! | Compare | `POST /v1/compare` | `Compare` |
+//! | Resonance | `POST /v1/resonance` | `Resonance` |
+//! | FitStiffness | `POST /v1/stiffness/fit` | `FitStiffness` |
+//! | FitDamping | `POST /v1/damping/fit` | `FitDamping` |
+//! | Simulate | `POST /v1/simulate` | `Simulate` |
 
 pub mod convert;
 pub mod error;

@@ -3,9 +3,16 @@
 //! and committed in `openapi/openapi.json`; `tests/server_e2e.rs` fails when the two differ
 //! (`UPDATE_OPENAPI=1 cargo test --release --test server_e2e openapi` rewrites the file).
 
-use super::convert::FrequenciesRequest;
+use super::convert::{FrequenciesRequest, SweepLine};
 use super::error::{ErrorBody, ErrorDetail};
 use super::rest;
+use crate::api::ops::{
+    Amplitudes, CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse,
+    DirectionComparisonJson, FoldJson, HarmonicComparisonJson, JumpJson, LinearEstimateJson,
+    LoadPointJson, PeakJson, ResonanceJson, ResonanceRequest, ResonanceResponse, SignalJson,
+    SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse, StiffnessFitRequest,
+    StiffnessFitResponse, SweepPointJson, SweepRequest, SweepSummaryJson, SweepSummaryLine,
+};
 use crate::api::{
     BearingJson, Coefficients, DefectJson, FrequenciesJson, ModelJson, RotorJson, Series,
     SolveRequest, SolveResponse, StabilityJson,
@@ -17,14 +24,23 @@ use utoipa::OpenApi;
 #[openapi(
     info(
         title = "bearing",
-        description = "Rotor–ball-bearing dynamics: HB-AFT steady states, RK reference, \
-                       characteristic frequencies. gRPC `bearing.v1.BearingDynamics` serves the \
+        description = "Rotor–ball-bearing dynamics: HB-AFT steady states, streamed sweeps \
+                       (NDJSON), spectra, healthy/defective comparison, resonances, stiffness \
+                       and damping identification, RK time series, characteristic frequencies. \
+                       gRPC `bearing.v1.BearingDynamics` serves the \
                        same operations on the same port (proto/bearing/v1/bearing.proto)."
     ),
     paths(
         rest::solve,
         rest::frequencies_post,
         rest::frequencies_get,
+        rest::sweep,
+        rest::spectrum,
+        rest::compare,
+        rest::resonance,
+        rest::fit_stiffness,
+        rest::fit_damping,
+        rest::simulate,
         rest::healthz,
         rest::readyz,
         rest::metrics,
@@ -41,6 +57,33 @@ use utoipa::OpenApi;
         FrequenciesJson,
         StabilityJson,
         FrequenciesRequest,
+        SweepRequest,
+        SweepLine,
+        SweepPointJson,
+        Amplitudes,
+        SweepSummaryLine,
+        SweepSummaryJson,
+        ResonanceJson,
+        JumpJson,
+        FoldJson,
+        LinearEstimateJson,
+        SpectrumRequest,
+        SignalJson,
+        SpectrumResponse,
+        PeakJson,
+        CompareRequest,
+        CompareResponse,
+        DirectionComparisonJson,
+        HarmonicComparisonJson,
+        ResonanceRequest,
+        ResonanceResponse,
+        StiffnessFitRequest,
+        LoadPointJson,
+        StiffnessFitResponse,
+        DampingFitRequest,
+        DampingFitResponse,
+        SimulateRequest,
+        SimulateResponse,
         ErrorBody,
         ErrorDetail,
         rest::StatusBody,

@@ -2,15 +2,22 @@
 //! runtime), answer from the cache when it can, otherwise run the CPU work on the bounded pool
 //! under the request's deadline. [`track`] counts and times a request for `/metrics`.
 
-use super::convert::FrequenciesRequest;
+use super::convert::{FrequenciesRequest, SweepLine};
 use super::error::ServerError;
 use super::metrics::Transport;
-use super::pool::Deadline;
+use super::pool::{Deadline, JobCtx, JobStream};
 use super::AppState;
+use crate::api::ops::{
+    CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse, ResonanceRequest,
+    ResonanceResponse, SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse,
+    StiffnessFitRequest, StiffnessFitResponse, SweepRequest, SweepSummaryLine,
+};
 use crate::api::{FrequenciesJson, SolveRequest, SolveResponse};
 use crate::engine::EngineError;
 use crate::service::cache::{Lookup, Outcome};
+use crate::service::ops as service;
 use std::future::Future;
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 /// Operation names (the `operation` label of the metrics).
@@ -19,6 +26,20 @@ pub mod names {
     pub const SOLVE: &str = "solve";
     /// `Frequencies`.
     pub const FREQUENCIES: &str = "frequencies";
+    /// `Sweep` (streamed).
+    pub const SWEEP: &str = "sweep";
+    /// `Spectrum`.
+    pub const SPECTRUM: &str = "spectrum";
+    /// `Compare`.
+    pub const COMPARE: &str = "compare";
+    /// `Resonance`.
+    pub const RESONANCE: &str = "resonance";
+    /// `FitStiffness`.
+    pub const FIT_STIFFNESS: &str = "fit_stiffness";
+    /// `FitDamping`.
+    pub const FIT_DAMPING: &str = "fit_damping";
+    /// `Simulate`.
+    pub const SIMULATE: &str = "simulate";
 }
 
 /// Runs one request's future, counting it by result code and timing it.
@@ -111,4 +132,129 @@ pub fn frequencies(req: &FrequenciesRequest) -> Result<FrequenciesJson, ServerEr
         req.model.as_ref(),
         req.speed_rpm,
     )?)
+}
+
+/// Points a sweep may run ahead of its client (back-pressure beyond that: the worker waits).
+pub const SWEEP_BUFFER: usize = 4;
+
+/// `Sweep`: validated here (an invalid request is a plain error, not a stream), then run on the
+/// pool, each point sent as it is solved and the summary last. Returns once the first point is
+/// out (a failure before it is still a plain error). The client leaving (the stream dropped),
+/// the deadline or the server's shutdown raises the job's flag, which the engine checks
+/// between points: a client that left gets nothing more; a passed deadline ends the stream
+/// with `DeadlineExceeded`, a shutdown with `ShuttingDown` (after the current point).
+pub async fn sweep(
+    state: &AppState,
+    req: SweepRequest,
+    deadline: Deadline,
+) -> Result<JobStream<SweepLine>, ServerError> {
+    service::sweep_spec(&req)?;
+    let budget_ms = deadline.budget_ms();
+    let ready = state.ready.clone();
+    let job = state.pool.stream(deadline, SWEEP_BUFFER, move |ctx, out| {
+        let cancel = ctx.cancel_flag();
+        let mut sent = 0usize;
+        let r = service::sweep(
+            &req,
+            &mut |p| {
+                let stop = ctx.is_cancelled() || !ready.load(Ordering::SeqCst);
+                if stop || !out.send(SweepLine::Point(p)) {
+                    cancel.store(true, Ordering::Relaxed);
+                } else {
+                    sent += 1;
+                }
+            },
+            &cancel,
+        );
+        match r {
+            Ok(summary) => {
+                out.send(SweepLine::Summary(SweepSummaryLine { summary }));
+                Ok(())
+            }
+            Err(EngineError::Cancelled) if Instant::now() >= ctx.deadline() => {
+                tracing::debug!(points = sent, "sweep stopped at its deadline");
+                Err(ServerError::DeadlineExceeded(budget_ms))
+            }
+            Err(EngineError::Cancelled) if !ready.load(Ordering::SeqCst) => {
+                tracing::info!(points = sent, "sweep ended by the shutdown");
+                Err(ServerError::ShuttingDown)
+            }
+            Err(EngineError::Cancelled) => {
+                tracing::debug!(points = sent, "sweep stopped: the client left");
+                Ok(())
+            }
+            Err(e) => Err(e.into()),
+        }
+    })?;
+    job.started().await
+}
+
+/// Runs a unary operation's CPU work on the pool under `deadline`.
+async fn on_pool<T, F>(state: &AppState, deadline: Deadline, f: F) -> Result<T, ServerError>
+where
+    F: FnOnce(&JobCtx) -> crate::engine::Result<T> + Send + 'static,
+    T: Send + 'static,
+{
+    state
+        .pool
+        .run(deadline, move |ctx| f(ctx).map_err(ServerError::from))
+        .await
+}
+
+/// `Spectrum`: a signal's windowed FFT, or the steady state's line spectrum (a solve).
+pub async fn spectrum(
+    state: &AppState,
+    req: SpectrumRequest,
+    deadline: Deadline,
+) -> Result<SpectrumResponse, ServerError> {
+    on_pool(state, deadline, move |_| service::spectrum(&req)).await
+}
+
+/// `Compare`: two solves (healthy, defective).
+pub async fn compare(
+    state: &AppState,
+    req: CompareRequest,
+    deadline: Deadline,
+) -> Result<CompareResponse, ServerError> {
+    on_pool(state, deadline, move |_| service::compare(&req)).await
+}
+
+/// `Resonance`: a whole sweep, stopped between points by the job's flag (deadline, client
+/// gone).
+pub async fn resonance(
+    state: &AppState,
+    req: ResonanceRequest,
+    deadline: Deadline,
+) -> Result<ResonanceResponse, ServerError> {
+    on_pool(state, deadline, move |ctx| {
+        service::resonance(&req, &ctx.cancel_flag())
+    })
+    .await
+}
+
+/// `FitStiffness`: E21 least squares.
+pub async fn fit_stiffness(
+    state: &AppState,
+    req: StiffnessFitRequest,
+    deadline: Deadline,
+) -> Result<StiffnessFitResponse, ServerError> {
+    on_pool(state, deadline, move |_| service::fit_stiffness(&req)).await
+}
+
+/// `FitDamping`: E23 over the peaks of a free decay.
+pub async fn fit_damping(
+    state: &AppState,
+    req: DampingFitRequest,
+    deadline: Deadline,
+) -> Result<DampingFitResponse, ServerError> {
+    on_pool(state, deadline, move |_| service::fit_damping(&req)).await
+}
+
+/// `Simulate`: an RK time series (a solve first, for the default `start: "steady"`).
+pub async fn simulate(
+    state: &AppState,
+    req: SimulateRequest,
+    deadline: Deadline,
+) -> Result<SimulateResponse, ServerError> {
+    on_pool(state, deadline, move |_| service::simulate(&req)).await
 }

@@ -323,12 +323,17 @@ impl Pool {
         T: Send + 'static,
     {
         let (tx, rx) = mpsc::channel(buffer.max(1));
+        // The runtime's timer bounds the worker's waits for a client that stops reading.
+        let rt = tokio::runtime::Handle::try_current().ok();
+        let due = deadline.at();
         let (st, _) = self.submit(deadline, move |ctx| {
             let r = match ctx {
                 Ok(ctx) => {
                     let out = Emitter {
                         tx: tx.clone(),
                         cancel: ctx.cancel.clone(),
+                        deadline: due,
+                        rt: rt.clone(),
                     };
                     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(ctx, &out)))
                         .unwrap_or_else(|p| {
@@ -342,8 +347,9 @@ impl Pool {
             };
             move || {
                 if let Err(e) = r {
-                    // The client may be gone already; nothing more to do then.
-                    let _ = tx.blocking_send(Err(e));
+                    // The client may be gone already (or stalled past the deadline, when the
+                    // stream reports the deadline itself); nothing more to do then.
+                    let _ = send_until(&tx, Err(e), due, rt.as_ref());
                 }
             }
         })?;
@@ -355,7 +361,26 @@ impl Pool {
             ))),
             budget_ms: deadline.budget_ms(),
             done: false,
+            head: None,
         })
+    }
+}
+
+/// Sends `item` from a worker thread, waiting for room in the channel at most until
+/// `deadline` (with the runtime's timer; without a runtime, as long as it takes). `false` when
+/// the receiver is gone or the deadline passed with the channel still full.
+fn send_until<T>(
+    tx: &mpsc::Sender<T>,
+    item: T,
+    deadline: Instant,
+    rt: Option<&tokio::runtime::Handle>,
+) -> bool {
+    match rt {
+        Some(rt) => rt.block_on(async {
+            let at = tokio::time::Instant::from_std(deadline);
+            matches!(tokio::time::timeout_at(at, tx.send(item)).await, Ok(Ok(())))
+        }),
+        None => tx.blocking_send(item).is_ok(),
     }
 }
 
@@ -364,21 +389,24 @@ impl Pool {
 pub struct Emitter<T> {
     tx: mpsc::Sender<Result<T, ServerError>>,
     cancel: Arc<AtomicBool>,
+    deadline: Instant,
+    rt: Option<tokio::runtime::Handle>,
 }
 
 impl<T> Emitter<T> {
-    /// Sends one item, waiting while the client is slow (back-pressure). Returns `false` when
-    /// the client has gone or the deadline passed (the flag is then raised): stop the work.
+    /// Sends one item, waiting while the client is slow (back-pressure), but not past the
+    /// deadline (a client that stops reading does not hold the worker beyond it). Returns
+    /// `false` when the client has gone or the deadline passed (the flag is then raised): stop
+    /// the work.
     pub fn send(&self, item: T) -> bool {
         if self.cancel.load(Ordering::Relaxed) {
             return false;
         }
-        match self.tx.blocking_send(Ok(item)) {
-            Ok(()) => true,
-            Err(_) => {
-                self.cancel.store(true, Ordering::Relaxed);
-                false
-            }
+        if send_until(&self.tx, Ok(item), self.deadline, self.rt.as_ref()) {
+            true
+        } else {
+            self.cancel.store(true, Ordering::Relaxed);
+            false
         }
     }
 }
@@ -391,6 +419,30 @@ pub struct JobStream<T> {
     deadline: Pin<Box<tokio::time::Sleep>>,
     budget_ms: u64,
     done: bool,
+    /// The first item, taken by [`JobStream::started`] and yielded first.
+    head: Option<T>,
+}
+
+// Nothing is pinned in place (the item is only moved in and out of `head`).
+impl<T> Unpin for JobStream<T> {}
+
+impl<T> JobStream<T> {
+    /// Waits for the first item. A failure before it (a check on the worker, the deadline,
+    /// cancellation) is returned as the error, so the transport can still answer with a plain
+    /// status (REST 400 / 504 instead of a 200 stream whose only line is an error); otherwise
+    /// the stream, which yields that item first.
+    pub async fn started(mut self) -> Result<JobStream<T>, ServerError> {
+        match std::future::poll_fn(|cx| futures_core::Stream::poll_next(Pin::new(&mut self), cx))
+            .await
+        {
+            Some(Ok(item)) => {
+                self.head = Some(item);
+                Ok(self)
+            }
+            Some(Err(e)) => Err(e),
+            None => Ok(self),
+        }
+    }
 }
 
 impl<T> std::fmt::Debug for JobStream<T> {
@@ -405,6 +457,9 @@ impl<T> futures_core::Stream for JobStream<T> {
     type Item = Result<T, ServerError>;
 
     fn poll_next(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<Option<Self::Item>> {
+        if let Some(item) = self.head.take() {
+            return Poll::Ready(Some(Ok(item)));
+        }
         if self.done {
             return Poll::Ready(None);
         }
@@ -576,6 +631,62 @@ mod tests {
                 .await,
             Ok(3)
         );
+    }
+
+    #[tokio::test]
+    async fn started_returns_an_early_failure_and_keeps_the_first_item() {
+        let p = pool(1, 0);
+        let far = Deadline::after(Duration::from_secs(10));
+        let early = p
+            .stream(far, 2, |_, _out: &Emitter<i32>| {
+                Err(ServerError::Internal("before".into()))
+            })
+            .unwrap()
+            .started()
+            .await;
+        assert!(matches!(early, Err(ServerError::Internal(_))), "{early:?}");
+        let mut s = p
+            .stream(far, 2, |_, out| {
+                out.send(1);
+                out.send(2);
+                Ok(())
+            })
+            .unwrap()
+            .started()
+            .await
+            .unwrap();
+        assert_eq!(next(&mut s).await.unwrap().unwrap(), 1);
+        assert_eq!(next(&mut s).await.unwrap().unwrap(), 2);
+        assert!(next(&mut s).await.is_none());
+    }
+
+    #[tokio::test]
+    async fn a_client_that_stops_reading_holds_the_worker_only_until_the_deadline() {
+        let p = pool(1, 0);
+        let sent = Arc::new(AtomicUsize::new(0));
+        let s2 = sent.clone();
+        let s = p
+            .stream(
+                Deadline::after(Duration::from_millis(100)),
+                1,
+                move |_, out| {
+                    while out.send(0u8) {
+                        s2.fetch_add(1, Ordering::SeqCst);
+                    }
+                    Ok(())
+                },
+            )
+            .unwrap();
+        // Never polled: the channel fills at once, then the job waits, until the deadline.
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        assert!(sent.load(Ordering::SeqCst) <= 2);
+        // The worker is free again although the stream is still held.
+        assert_eq!(
+            p.run(Deadline::after(Duration::from_secs(1)), |_| Ok(3))
+                .await,
+            Ok(3)
+        );
+        drop(s);
     }
 
     #[tokio::test]

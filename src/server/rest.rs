@@ -2,12 +2,17 @@
 //! [`ops`]. Also the JSON extractor that turns every decoding failure into a 4xx naming the
 //! field, the JSON 404 / 405, health, readiness, metrics, `/openapi.json` and `/docs`.
 
-use super::convert::FrequenciesRequest;
+use super::convert::{FrequenciesRequest, SweepLine};
 use super::error::{ErrorBody, ServerError};
 use super::metrics::Transport;
 use super::ops::{self, names};
-use super::pool::JobStream;
+use super::pool::{Deadline, JobStream};
 use super::AppState;
+use crate::api::ops::{
+    CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse, ResonanceRequest,
+    ResonanceResponse, SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse,
+    StiffnessFitRequest, StiffnessFitResponse, SweepRequest,
+};
 use crate::api::{FrequenciesJson, SolveRequest, SolveResponse};
 use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, FromRequest, Query, Request, State};
@@ -94,6 +99,13 @@ pub fn router(state: AppState) -> Router {
             "/v1/frequencies",
             post(frequencies_post).get(frequencies_get),
         )
+        .route("/v1/sweep", post(sweep))
+        .route("/v1/spectrum", post(spectrum))
+        .route("/v1/compare", post(compare))
+        .route("/v1/resonance", post(resonance))
+        .route("/v1/stiffness/fit", post(fit_stiffness))
+        .route("/v1/damping/fit", post(fit_damping))
+        .route("/v1/simulate", post(simulate))
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))
         .route("/metrics", get(metrics))
@@ -197,6 +209,248 @@ pub async fn frequencies_get(
     })
     .await
     .map(Json)
+}
+
+/// A run-up, run-down or both, streamed as NDJSON.
+///
+/// One line per solved speed (`SweepPointJson`), written as it is solved, in the order of the
+/// passes (`up`: ascending speed; `down`: descending); the last line is `{"summary": {...}}`
+/// (`SweepSummaryLine`, `summary.points` = the number of point lines). The request is checked
+/// before the stream starts (an invalid one is a plain 400), and the response starts with the
+/// first point (a failure before it is a plain error status). A failure after that, e.g. the
+/// deadline (`timeout_ms`, default 60 s) passing mid-sweep, is a last line
+/// `{"error": {"code": "deadline_exceeded", ...}}` (`ErrorBody`) instead of the summary; the
+/// server shutting down likewise ends it after the current point (`"code": "unavailable"`).
+/// A client that disconnects stops the sweep within a point.
+#[utoipa::path(
+    post,
+    path = "/v1/sweep",
+    tag = "bearing",
+    request_body = SweepRequest,
+    responses(
+        (status = 200, description = "NDJSON: one `SweepPointJson` per line as each speed is solved, then `{\"summary\": ...}`; a failure mid-stream is a last line `ErrorBody`", body = SweepLine, content_type = "application/x-ndjson"),
+        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 413, description = "Body over the limit", body = ErrorBody),
+        (status = 415, description = "Not `application/json`", body = ErrorBody),
+        (status = 422, description = "The integrator failed before the first point", body = ErrorBody),
+        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 504, description = "Deadline exceeded before the first point", body = ErrorBody),
+    )
+)]
+pub async fn sweep(
+    State(st): State<AppState>,
+    body: Result<JsonBody<SweepRequest>, ServerError>,
+) -> Result<Response, ServerError> {
+    ops::track(&st, names::SWEEP, Transport::Rest, async {
+        let JsonBody(req) = body?;
+        let deadline = ops::deadline(&st, req.timeout_ms, None)?;
+        ops::sweep(&st, req, deadline).await
+    })
+    .await
+    .map(ndjson)
+}
+
+/// A unary operation: decode, the deadline from `timeout_ms`, `op` inside [`ops::track`].
+async fn unary<Req, Resp, Fut>(
+    st: &AppState,
+    name: &'static str,
+    body: Result<JsonBody<Req>, ServerError>,
+    timeout_ms: fn(&Req) -> Option<u64>,
+    op: impl FnOnce(Req, Deadline) -> Fut,
+) -> Result<Json<Resp>, ServerError>
+where
+    Fut: std::future::Future<Output = Result<Resp, ServerError>>,
+{
+    ops::track(st, name, Transport::Rest, async {
+        let JsonBody(req) = body?;
+        let deadline = ops::deadline(st, timeout_ms(&req), None)?;
+        op(req, deadline).await
+    })
+    .await
+    .map(Json)
+}
+
+/// The spectrum of the steady state (a line spectrum) or of a measured `signal`, with peaks
+/// labelled by the characteristic frequencies.
+#[utoipa::path(
+    post,
+    path = "/v1/spectrum",
+    tag = "bearing",
+    request_body = SpectrumRequest,
+    responses(
+        (status = 200, description = "The spectrum and its labelled peaks", body = SpectrumResponse),
+        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 413, description = "Body over the limit", body = ErrorBody),
+        (status = 415, description = "Not `application/json`", body = ErrorBody),
+        (status = 422, description = "The steady state did not converge (no line spectrum)", body = ErrorBody),
+        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 504, description = "Deadline (`timeout_ms`, default 60 s) exceeded", body = ErrorBody),
+    )
+)]
+pub async fn spectrum(
+    State(st): State<AppState>,
+    body: Result<JsonBody<SpectrumRequest>, ServerError>,
+) -> Result<Json<SpectrumResponse>, ServerError> {
+    unary(
+        &st,
+        names::SPECTRUM,
+        body,
+        |r| r.timeout_ms,
+        |req, d| ops::spectrum(&st, req, d),
+    )
+    .await
+}
+
+/// Healthy vs defective at one speed: amplitudes at VC = BPFO and 2VC = 2BPFO.
+#[utoipa::path(
+    post,
+    path = "/v1/compare",
+    tag = "bearing",
+    request_body = CompareRequest,
+    responses(
+        (status = 200, description = "The comparison", body = CompareResponse),
+        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 413, description = "Body over the limit", body = ErrorBody),
+        (status = 415, description = "Not `application/json`", body = ErrorBody),
+        (status = 422, description = "The integrator failed on this model", body = ErrorBody),
+        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 504, description = "Deadline (`timeout_ms`, default 60 s) exceeded", body = ErrorBody),
+    )
+)]
+pub async fn compare(
+    State(st): State<AppState>,
+    body: Result<JsonBody<CompareRequest>, ServerError>,
+) -> Result<Json<CompareResponse>, ServerError> {
+    unary(
+        &st,
+        names::COMPARE,
+        body,
+        |r| r.timeout_ms,
+        |req, d| ops::compare(&st, req, d),
+    )
+    .await
+}
+
+/// The linearised resonance estimates (E17–E20) beside the nonlinear peaks of a sweep
+/// (default 1000→6000 rpm, step 25, up and down).
+#[utoipa::path(
+    post,
+    path = "/v1/resonance",
+    tag = "bearing",
+    request_body = ResonanceRequest,
+    responses(
+        (status = 200, description = "Estimates, peaks and jumps", body = ResonanceResponse),
+        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 413, description = "Body over the limit", body = ErrorBody),
+        (status = 415, description = "Not `application/json`", body = ErrorBody),
+        (status = 422, description = "The integrator failed on this model", body = ErrorBody),
+        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 504, description = "Deadline (`timeout_ms`, default 60 s) exceeded; the sweep stops", body = ErrorBody),
+    )
+)]
+pub async fn resonance(
+    State(st): State<AppState>,
+    body: Result<JsonBody<ResonanceRequest>, ServerError>,
+) -> Result<Json<ResonanceResponse>, ServerError> {
+    unary(
+        &st,
+        names::RESONANCE,
+        body,
+        |r| r.timeout_ms,
+        |req, d| ops::resonance(&st, req, d),
+    )
+    .await
+}
+
+/// The contact stiffness K_c from a static load test (E21), with the empirical radial
+/// stiffness (E22) beside it.
+#[utoipa::path(
+    post,
+    path = "/v1/stiffness/fit",
+    tag = "bearing",
+    request_body = StiffnessFitRequest,
+    responses(
+        (status = 200, description = "The fit", body = StiffnessFitResponse),
+        (status = 400, description = "Invalid input (the field is named, e.g. `measurements[0].load_n`) or malformed JSON", body = ErrorBody),
+        (status = 413, description = "Body over the limit", body = ErrorBody),
+        (status = 415, description = "Not `application/json`", body = ErrorBody),
+        (status = 422, description = "The fit failed on these data", body = ErrorBody),
+        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 504, description = "Deadline (default 60 s) exceeded", body = ErrorBody),
+    )
+)]
+pub async fn fit_stiffness(
+    State(st): State<AppState>,
+    body: Result<JsonBody<StiffnessFitRequest>, ServerError>,
+) -> Result<Json<StiffnessFitResponse>, ServerError> {
+    unary(
+        &st,
+        names::FIT_STIFFNESS,
+        body,
+        |_| None,
+        |req, d| ops::fit_stiffness(&st, req, d),
+    )
+    .await
+}
+
+/// The damping from a free decay (E23), over all its peaks.
+#[utoipa::path(
+    post,
+    path = "/v1/damping/fit",
+    tag = "bearing",
+    request_body = DampingFitRequest,
+    responses(
+        (status = 200, description = "The fit", body = DampingFitResponse),
+        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 413, description = "Body over the limit", body = ErrorBody),
+        (status = 415, description = "Not `application/json`", body = ErrorBody),
+        (status = 422, description = "The fit failed on these data", body = ErrorBody),
+        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 504, description = "Deadline (default 60 s) exceeded", body = ErrorBody),
+    )
+)]
+pub async fn fit_damping(
+    State(st): State<AppState>,
+    body: Result<JsonBody<DampingFitRequest>, ServerError>,
+) -> Result<Json<DampingFitResponse>, ServerError> {
+    unary(
+        &st,
+        names::FIT_DAMPING,
+        body,
+        |_| None,
+        |req, d| ops::fit_damping(&st, req, d),
+    )
+    .await
+}
+
+/// An RK time series at a sample rate (from the steady state, or from rest).
+#[utoipa::path(
+    post,
+    path = "/v1/simulate",
+    tag = "bearing",
+    request_body = SimulateRequest,
+    responses(
+        (status = 200, description = "The time series", body = SimulateResponse),
+        (status = 400, description = "Invalid input (the field is named, e.g. `duration_s` over 20 s) or malformed JSON", body = ErrorBody),
+        (status = 413, description = "Body over the limit", body = ErrorBody),
+        (status = 415, description = "Not `application/json`", body = ErrorBody),
+        (status = 422, description = "The time integration failed (state not finite)", body = ErrorBody),
+        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 504, description = "Deadline (`timeout_ms`, default 60 s) exceeded", body = ErrorBody),
+    )
+)]
+pub async fn simulate(
+    State(st): State<AppState>,
+    body: Result<JsonBody<SimulateRequest>, ServerError>,
+) -> Result<Json<SimulateResponse>, ServerError> {
+    unary(
+        &st,
+        names::SIMULATE,
+        body,
+        |r| r.timeout_ms,
+        |req, d| ops::simulate(&st, req, d),
+    )
+    .await
 }
 
 /// A streaming job's items as `application/x-ndjson`: one JSON object per line, written as each

@@ -1,5 +1,8 @@
 """The lab's Python usage of bearing-server over gRPC: stubs from proto/ (grpcio-tools), Solve,
-Frequencies, health. Run by tests/python/run.sh (from tests/run.sh)."""
+Frequencies, a streamed Sweep, FitStiffness, health. Run by tests/python/run.sh (from
+tests/run.sh)."""
+
+import math
 
 import grpc
 import pytest
@@ -80,11 +83,52 @@ def test_health(channel):
         assert r.status == health_pb2.HealthCheckResponse.SERVING, service
 
 
-# ---- Sweep (server-streaming) goes here once the Sweep rpc lands: ----
-# def test_sweep_streams_points_then_summary(stubs, channel):
-#     pb2, pb2_grpc = stubs
-#     stub = pb2_grpc.BearingDynamicsStub(channel)
-#     events = list(stub.Sweep(pb2.SweepRequest(from_rpm=2000, to_rpm=2600, step_rpm=100,
-#                                               direction="up"), timeout=120))
-#     assert all(e.HasField("point") for e in events[:-1])
-#     assert events[-1].HasField("summary")
+def test_sweep_streams_points_then_summary(stubs, channel):
+    pb2, pb2_grpc = stubs
+    stub = pb2_grpc.BearingDynamicsStub(channel)
+    req = pb2.SweepRequest(from_rpm=2300, to_rpm=2400, step_rpm=25, direction="up")
+    events = list(stub.Sweep(req, timeout=60))
+    assert len(events) == 6
+    points = [e.point for e in events[:-1]]
+    assert all(e.WhichOneof("event") == "point" for e in events[:-1])
+    assert [p.speed_rpm for p in points] == [2300.0, 2325.0, 2350.0, 2375.0, 2400.0]
+    for p in points:
+        assert p.direction == "up"
+        assert p.converged
+        assert p.HasField("stable")
+        assert len(p.amplitude.x) == 8 and len(p.coefficients.y.cos) == 8
+        # amplitude = sqrt(cos^2 + sin^2) of each harmonic.
+        c, s = p.coefficients.x.cos[0], p.coefficients.x.sin[0]
+        assert abs(p.amplitude.x[0] - (c * c + s * s) ** 0.5) < 1e-12 * max(1.0, p.amplitude.x[0])
+    assert events[-1].WhichOneof("event") == "summary"
+    summary = events[-1].summary
+    assert summary.points == 5
+    assert {e.direction for e in summary.linear_estimates} == {"x", "y"}
+    for r in summary.resonances:
+        assert r.direction in ("x", "y") and r.kind in ("primary", "superharmonic")
+
+
+def test_sweep_invalid_range_names_the_field(stubs, channel):
+    pb2, pb2_grpc = stubs
+    stub = pb2_grpc.BearingDynamicsStub(channel)
+    with pytest.raises(grpc.RpcError) as e:
+        list(stub.Sweep(pb2.SweepRequest(from_rpm=2400, to_rpm=2300, step_rpm=25), timeout=30))
+    assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+    assert e.value.details().startswith("to_rpm:")
+
+
+def test_fit_stiffness_interval_has_two_entries(stubs, channel):
+    pb2, pb2_grpc = stubs
+    stub = pb2_grpc.BearingDynamicsStub(channel)
+    # E21 data from K_c = 7.26e9, clearance 2 um, W_r = 431.49 N, theta_s = pi/4 (noise-free).
+    kc, d0, wr, ts = 7.26e9, 1e-6, 431.49, math.pi / 4
+    pts = []
+    for i in range(3, 13):
+        dr = d0 + 10e-6 + 2e-6 * i
+        g = 2 * max(dr * math.cos(ts) - d0, 0) ** 1.5 * math.cos(ts) + max(dr - d0, 0) ** 1.5
+        pts.append(pb2.LoadPoint(load_n=2 * kc * g - wr, displacement_m=dr))
+    r = stub.FitStiffness(pb2.FitStiffnessRequest(measurements=pts, rotor_weight_n=wr), timeout=30)
+    assert abs(r.contact_stiffness_n_per_m1_5 / kc - 1) < 1e-6
+    assert len(r.ci95) == 2 and r.ci95[0] <= r.contact_stiffness_n_per_m1_5 <= r.ci95[1]
+    assert len(r.clearance_ci95) == 0
+    assert r.points == 10
