@@ -2,6 +2,9 @@
 # The project's test command (README "Test"): everything the tests need is set up here.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# The container image's build step (docker/Dockerfile) is this same command, so a green run
+# means the image's build works; the tests below reuse its artifacts.
+cargo build --release --locked --bin bearing-server --bin bearing
 cargo test --release --locked
 # The Python gRPC client (a venv under target/, packages from PyPI, stubs from proto/).
 bash tests/python/run.sh
