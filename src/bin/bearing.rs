@@ -476,18 +476,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             progress,
             split,
         } => {
+            let passes = if direction == "up_down" { 2 } else { 1 };
+            let req = SweepRequest {
+                model: Some(model.load()?),
+                from_rpm: Some(from),
+                to_rpm: Some(to),
+                step_rpm: Some(step),
+                direction: Some(direction),
+                harmonics,
+                ..Default::default()
+            };
             if split > 1 {
                 let Some(servers) = target.server.clone().filter(|_| !target.local) else {
                     bail!("--split: needs --server URL[,URL…] (the chunks run on servers)");
-                };
-                let req = SweepRequest {
-                    model: Some(model.load()?),
-                    from_rpm: Some(from),
-                    to_rpm: Some(to),
-                    step_rpm: Some(step),
-                    direction: Some(direction),
-                    harmonics,
-                    ..Default::default()
                 };
                 let (points, summary, reports) = split_sweep(&servers, &req, split)?;
                 for r in &reports {
@@ -516,22 +517,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 return Ok(());
             }
             let target = target.resolve()?;
-            let passes = if direction == "up_down" { 2 } else { 1 };
             let per_pass = if step > 0.0 && to > from {
                 ((to - from) / step + 1e-9).floor() as u64 + 1
             } else {
                 0
             };
             let bar = progress_bar(per_pass * passes, progress);
-            let req = SweepRequest {
-                model: Some(model.load()?),
-                from_rpm: Some(from),
-                to_rpm: Some(to),
-                step_rpm: Some(step),
-                direction: Some(direction),
-                harmonics,
-                ..Default::default()
-            };
             let mut points = Vec::new();
             let stdout = std::io::stdout();
             let cancel = &INTERRUPTED;
