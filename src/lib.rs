@@ -9,5 +9,6 @@
 
 pub mod api;
 pub mod engine;
+pub mod plot;
 pub mod server;
 pub mod service;

@@ -220,3 +220,50 @@ fn fits_from_csv_and_bad_rows() {
     let fit = v["damping_n_s_per_m"].as_f64().unwrap();
     assert!((fit / c - 1.0).abs() < 0.02, "{fit}");
 }
+
+#[test]
+fn plots_are_svg_with_axis_labels() {
+    let s = tmp("s.svg");
+    let o = bearing(&[
+        "sweep",
+        "--local",
+        "--from",
+        "2000",
+        "--to",
+        "2600",
+        "--step",
+        "50",
+        "--plot",
+        s.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let svg = std::fs::read_to_string(&s).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert!(
+        svg.contains("shaft speed [rpm]") && svg.contains("y2 2345 rpm (up)"),
+        "labels missing"
+    );
+    let p = tmp("p.svg");
+    let o = bearing(&[
+        "spectrum",
+        "--local",
+        "--rpm",
+        "4055",
+        "--defect",
+        "--plot",
+        p.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let svg = std::fs::read_to_string(&p).unwrap();
+    assert!(svg.contains("frequency [Hz]") && svg.contains("2VC/2BPFO"));
+    let o = bearing(&[
+        "spectrum",
+        "--local",
+        "--rpm",
+        "4055",
+        "--plot",
+        tmp("p.png").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("only .svg"));
+}

@@ -243,6 +243,9 @@ enum Command {
         /// gateway), then merge them in speed order, checking every seam.
         #[arg(long, default_value_t = 1, value_name = "N")]
         split: usize,
+        /// Draw the frequency–amplitude curves to this SVG file.
+        #[arg(long, value_name = "FILE.svg")]
+        plot: Option<std::path::PathBuf>,
     },
     /// Spectrum of the steady state (line spectrum) or of a measured signal, with peaks
     /// labelled by the characteristic frequencies.
@@ -263,6 +266,9 @@ enum Command {
         /// hann (default), flat_top or rectangular.
         #[arg(long, value_parser = ["hann", "flat_top", "rectangular"])]
         window: Option<String>,
+        /// Draw the spectrum with its labelled peaks to this SVG file.
+        #[arg(long, value_name = "FILE.svg")]
+        plot: Option<std::path::PathBuf>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -475,6 +481,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             csv,
             progress,
             split,
+            plot,
         } => {
             let passes = if direction == "up_down" { 2 } else { 1 };
             let req = SweepRequest {
@@ -491,6 +498,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     bail!("--split: needs --server URL[,URL…] (the chunks run on servers)");
                 };
                 let (points, summary, reports) = split_sweep(&servers, &req, split)?;
+                let summary_for_plot = summary.clone();
                 for r in &reports {
                     eprintln!("{r}");
                 }
@@ -513,6 +521,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 }
                 if let Some(path) = csv {
                     write_sweep_csv(&path, &points)?;
+                }
+                if let Some(path) = &plot {
+                    bearing::plot::sweep(path, &points, &summary_for_plot)?;
                 }
                 return Ok(());
             }
@@ -600,6 +611,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 write_sweep_csv(&path, &points)?;
                 eprintln!("wrote {} rows to {}", points.len(), path.display());
             }
+            if let Some(path) = &plot {
+                bearing::plot::sweep(path, &points, &summary)?;
+                eprintln!("wrote {}", path.display());
+            }
             Ok(())
         }
         Command::Spectrum {
@@ -610,6 +625,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             sample_rate,
             window,
             json,
+            plot,
         } => {
             let target = target.resolve()?;
             let signal = match signal {
@@ -651,6 +667,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                         p.label.as_deref().unwrap_or("-")
                     );
                 }
+            }
+            if let Some(path) = &plot {
+                let title = format!("{} spectrum at {rpm} rpm", r.source);
+                bearing::plot::spectrum(path, &r, &title)?;
+                eprintln!("wrote {}", path.display());
             }
             Ok(())
         }
