@@ -244,3 +244,20 @@ proptest! {
         }
     }
 }
+
+/// The a-posteriori truncation estimate follows the true truncation error: at defective
+/// 4055 rpm it is of the size of |HB(K=8) − RK| (1.9e-3: within a factor 5 either way) and
+/// falls with K; at 1000 rpm, where the natural frequencies sit near harmonic 4–5 of VC and the
+/// defect excites them, it flags K = 8 as too few (> 1e-2).
+#[test]
+fn truncation_estimate_tracks_the_truncation_error() {
+    let (hb, rk) = hb_and_rk(Model::study_defective(), 4055.0, 8, 1024);
+    let err = max_diff(&hb.coefficients, &rk.coefficients);
+    let eta = hb.truncation_estimate.unwrap();
+    println!("4055 rpm: η = {eta:.2e}, |HB − RK| = {err:.2e}");
+    assert!(eta > err / 5.0 && eta < err * 5.0);
+    let fine = solve_kn(&Model::study_defective(), 4055.0, 32, 4096);
+    assert!(fine.truncation_estimate.unwrap() < eta / 5.0);
+    let low = solve_kn(&Model::study_defective(), 1000.0, 8, 1024);
+    assert!(low.truncation_estimate.unwrap() > 1e-2);
+}

@@ -411,4 +411,8 @@ pub struct SolveResponse {
     pub stability: Option<StabilityJson>,
     /// `none`, `cache` or `request`.
     pub warm_start: String,
+    /// HB only: the amplitude the dropped harmonics K+1..2K would have (units of
+    /// `length_scale_m`); above ~1e-2, raise `harmonics`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truncation_estimate: Option<f64>,
 }

@@ -1225,6 +1225,14 @@ fn print_solution(r: &SolveResponse) {
             ay
         );
     }
+    if let Some(te) = r.truncation_estimate {
+        let hint = if te > 1e-2 {
+            " — too few harmonics here: raise --harmonics"
+        } else {
+            ""
+        };
+        println!("\ntruncation estimate {te:.1e} (what harmonics above K would add){hint}");
+    }
     if let Some(st) = &r.stability {
         println!(
             "\nstability: {} (max |Floquet multiplier| = {:.5})",

@@ -70,6 +70,9 @@ pub struct NewtonOutcome {
     pub iterations: usize,
     /// `‖R(z)‖₂` at the final iterate.
     pub residual_norm: f64,
+    /// For a converged run, [`Hb::truncation_estimate`] of the final iterate, from the last
+    /// force evaluation (no extra work).
+    pub truncation_estimate: Option<f64>,
 }
 
 impl NewtonOutcome {
@@ -111,6 +114,9 @@ pub struct Hb {
     x: Vec<f64>,
     y: Vec<f64>,
     out: Samples,
+    /// `buf` holds the force FFT and `out` the stiffness of the last `residual(.., true)`
+    /// (cleared when the Jacobian assembly reuses `buf`).
+    fresh: bool,
 }
 
 impl Hb {
@@ -135,6 +141,7 @@ impl Hb {
             x: vec![0.0; samples],
             y: vec![0.0; samples],
             out: Samples::new(samples),
+            fresh: false,
         }
     }
 
@@ -186,9 +193,14 @@ impl Hb {
     /// stiffness `k̄_d`. Small (≲ 1e-3) where K resolves the orbit; large where a natural
     /// frequency sits above harmonic K (low speeds with a defect) — then raise `harmonics`.
     pub fn truncation_estimate(&mut self, z: &[f64]) -> f64 {
-        let (k, n) = (self.k, self.n);
         let mut r = vec![0.0; self.dim()];
         self.residual(z, &mut r, true);
+        self.truncation_from_buffers()
+    }
+
+    /// The truncation estimate from the buffers of the last `residual(.., true)`.
+    fn truncation_from_buffers(&self) -> f64 {
+        let (k, n) = (self.k, self.n);
         let nf = n as f64;
         let kx = self.out.kxx.iter().sum::<f64>() / nf + self.nd.kbar;
         let ky = self.out.kyy.iter().sum::<f64>() / nf;
@@ -286,6 +298,7 @@ impl Hb {
         let nf = n as f64;
         self.synthesize(z);
         self.grid.eval(&self.x, &self.y, &mut self.out, stiffness);
+        self.fresh = stiffness;
         // Forces: FFT of fx + i fy.
         for i in 0..n {
             self.buf[i] = C64::new(self.out.fx[i], self.out.fy[i]);
@@ -319,6 +332,7 @@ impl Hb {
 
     /// The exact Jacobian from the stiffness samples of the last `residual(.., true)`.
     fn assemble_jacobian(&mut self, j: &mut DMatrix<f64>) {
+        self.fresh = false;
         let (k, n, per) = (self.k, self.n, 2 * self.k + 1);
         let nf = n as f64;
         let (zeta, kbar) = (self.nd.zeta, self.nd.kbar);
@@ -418,6 +432,7 @@ impl Hb {
             termination: t,
             iterations: it,
             residual_norm: rn,
+            truncation_estimate: None,
         };
         if z.iter().any(|v| !v.is_finite()) {
             return done(z, Termination::Diverged, 0, f64::INFINITY);
@@ -439,7 +454,10 @@ impl Hb {
                 return done(z, Termination::Diverged, it, rn);
             }
             if rn <= tol {
-                return done(z, Termination::Converged, it, rn);
+                let te = self.fresh.then(|| self.truncation_from_buffers());
+                let mut o = done(z, Termination::Converged, it, rn);
+                o.truncation_estimate = te;
+                return o;
             }
             if it == opts.max_iterations {
                 return done(z, Termination::MaxIterations, it, rn);

@@ -399,7 +399,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 route: run.route,
                 method: Method::Hb,
                 stability: None,
-                truncation_estimate: None,
+                truncation_estimate: run.out.truncation_estimate,
             }
         }
         Method::Rk | Method::Shooting => {
@@ -471,7 +471,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
             }
         }
     };
-    if sol.method == Method::Hb && sol.converged {
+    if sol.method == Method::Hb && sol.converged && sol.truncation_estimate.is_none() {
         let mut hb = Hb::new(&nd, k, n);
         sol.truncation_estimate = Some(hb.truncation_estimate(&sol.coefficients));
     }
@@ -495,6 +495,7 @@ fn solve_hb(nd: &Nondim, o: &SolverOptions, guess: Option<Guess<'_>>) -> Run {
                 termination: Termination::Converged,
                 iterations: 0,
                 residual_norm: rn,
+                truncation_estimate: None,
             },
             total: 0,
             route: Route::Static,

@@ -287,6 +287,7 @@ impl From<SolveResponse> for pb::SolveResponse {
             frequencies: Some(r.frequencies.into()),
             stability: r.stability.map(Into::into),
             warm_start: r.warm_start,
+            truncation_estimate: r.truncation_estimate,
         }
     }
 }
@@ -309,6 +310,7 @@ impl From<pb::SolveResponse> for SolveResponse {
             frequencies: r.frequencies.map(Into::into).unwrap_or_default(),
             stability: r.stability.map(Into::into),
             warm_start: r.warm_start,
+            truncation_estimate: r.truncation_estimate,
         }
     }
 }

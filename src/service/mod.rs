@@ -54,6 +54,7 @@ pub fn solve_response(spec: &SolveSpec, s: &Solution, warm_start: &str) -> Solve
             multipliers: st.multipliers.iter().map(|&(a, b)| [a, b]).collect(),
         }),
         warm_start: warm_start.into(),
+        truncation_estimate: s.truncation_estimate,
     }
 }
 
