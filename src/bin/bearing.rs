@@ -39,6 +39,21 @@ enum Target {
     Remote(Remote),
 }
 
+impl Target {
+    /// One operation: in-process through the service layer, or POSTed to the server.
+    fn call<Q: serde::Serialize, R: serde::de::DeserializeOwned>(
+        &self,
+        path: &str,
+        req: &Q,
+        local: impl FnOnce(&Q) -> bearing::engine::Result<R>,
+    ) -> anyhow::Result<R> {
+        match self {
+            Target::Local => Ok(local(req)?),
+            Target::Remote(r) => r.post(path, req),
+        }
+    }
+}
+
 impl TargetArgs {
     fn resolve(&self) -> anyhow::Result<Target> {
         match (&self.server, self.local) {
@@ -429,10 +444,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 ..Default::default()
             };
             let run = |req: &SolveRequest| -> anyhow::Result<SolveResponse> {
-                match &target {
-                    Target::Local => Ok(service::solve(req)?),
-                    Target::Remote(r) => r.post("/v1/solve", req),
-                }
+                target.call("/v1/solve", req, service::solve)
             };
             let resp = run(&req)?;
             let timing = match repeat {
@@ -646,10 +658,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 window,
                 ..Default::default()
             };
-            let r: SpectrumResponse = match &target {
-                Target::Local => ops::spectrum(&req)?,
-                Target::Remote(r) => r.post("/v1/spectrum", &req)?,
-            };
+            let r: SpectrumResponse = target.call("/v1/spectrum", &req, ops::spectrum)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
@@ -687,10 +696,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 speed_rpm: Some(rpm),
                 ..Default::default()
             };
-            let r: CompareResponse = match &target {
-                Target::Local => ops::compare(&req)?,
-                Target::Remote(r) => r.post("/v1/compare", &req)?,
-            };
+            let r: CompareResponse = target.call("/v1/compare", &req, ops::compare)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
@@ -732,10 +738,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 step_rpm: Some(step),
                 ..Default::default()
             };
-            let r: ResonanceResponse = match &target {
-                Target::Local => ops::resonance(&req, &AtomicBool::new(false))?,
-                Target::Remote(r) => r.post("/v1/resonance", &req)?,
-            };
+            let r: ResonanceResponse = target.call("/v1/resonance", &req, |q| {
+                ops::resonance(q, &AtomicBool::new(false))
+            })?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
@@ -767,10 +772,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 start: Some(start),
                 ..Default::default()
             };
-            let r: SimulateResponse = match &target {
-                Target::Local => ops::simulate(&req)?,
-                Target::Remote(r) => r.post("/v1/simulate", &req)?,
-            };
+            let r: SimulateResponse = target.call("/v1/simulate", &req, ops::simulate)?;
             if json {
                 println!("{}", serde_json::to_string(&r)?);
                 return Ok(());
@@ -812,10 +814,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 fit_clearance: Some(fit_clearance),
                 ..Default::default()
             };
-            let r: StiffnessFitResponse = match &target {
-                Target::Local => ops::fit_stiffness(&req)?,
-                Target::Remote(r) => r.post("/v1/stiffness/fit", &req)?,
-            };
+            let r: StiffnessFitResponse =
+                target.call("/v1/stiffness/fit", &req, ops::fit_stiffness)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
@@ -849,10 +849,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 displacement_m: cols[1].clone(),
                 mass_kg: Some(mass),
             };
-            let r: DampingFitResponse = match &target {
-                Target::Local => ops::fit_damping(&req)?,
-                Target::Remote(r) => r.post("/v1/damping/fit", &req)?,
-            };
+            let r: DampingFitResponse = target.call("/v1/damping/fit", &req, ops::fit_damping)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
