@@ -198,6 +198,12 @@ impl Hb {
         self.truncation_from_buffers()
     }
 
+    /// The truncation estimate of the orbit last evaluated with its stiffness (by
+    /// [`Hb::monodromy`], [`Hb::newton`]'s final step, …), when the buffers still hold it.
+    pub fn last_truncation_estimate(&self) -> Option<f64> {
+        self.fresh.then(|| self.truncation_from_buffers())
+    }
+
     /// The truncation estimate from the buffers of the last `residual(.., true)`.
     fn truncation_from_buffers(&self) -> f64 {
         let (k, n) = (self.k, self.n);

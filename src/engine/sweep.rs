@@ -622,10 +622,13 @@ fn run_pass(
                 it: usize,
                 rn: f64,
                 branch: usize| {
+        // The monodromy evaluates the orbit's forces and stiffness: the truncation estimate
+        // comes from the same evaluation.
         let st = c.stability(&z, p);
+        let truncation = c.hb.last_truncation_estimate();
+        let stable = st.stable;
         let instability = classify(&st);
         let confirmed = instability.map(|_| integration_leaves(&c.nd(p), &z, k));
-        let z_copy = z.clone();
         let pt = SweepPoint {
             speed_rpm: p,
             pass,
@@ -639,14 +642,14 @@ fn run_pass(
             iterations: it,
             residual_norm: rn,
             reason: None,
-            truncation_estimate: Some(c.hb.truncation_estimate(&z_copy)),
+            truncation_estimate: truncation,
         };
         summary.points += 1;
         observer(&pt);
+        stable
     };
     let r0 = c.hb.residual_norm(&z0);
-    emit(c, summary, observer, p0, z0.clone(), 0, r0, branch);
-    let st0 = c.stability(&z0, p0).stable;
+    let st0 = emit(c, summary, observer, p0, z0.clone(), 0, r0, branch);
     path.push(PathPoint {
         z: z0.clone(),
         p: p0,
@@ -765,8 +768,7 @@ fn run_pass(
                         });
                         branch += 1;
                     }
-                    emit(c, summary, observer, p, z.clone(), its, rn, branch);
-                    let st = c.stability(&z, p).stable;
+                    let st = emit(c, summary, observer, p, z.clone(), its, rn, branch);
                     path.push(PathPoint {
                         z: z.clone(),
                         p,
