@@ -174,6 +174,53 @@ fn spectrum_compare_frequencies_simulate() {
     );
 }
 
+/// `spectrum --csv`: a header with the units, one row per frequency of the spectrum arrays,
+/// the peak labels on their rows; `frequencies` with and without `--local`.
+#[test]
+fn spectrum_csv_and_local_frequencies() {
+    let csv = tmp("spectrum.csv");
+    let o = bearing(&[
+        "spectrum",
+        "--local",
+        "--rpm",
+        "4055",
+        "--defect",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows[0], "frequency_hz,amp_x_delta0,amp_y_delta0,label");
+    let f = v["frequency_hz"].as_array().unwrap();
+    assert_eq!(rows.len(), 1 + f.len());
+    for (i, row) in rows[1..].iter().enumerate() {
+        let c: Vec<&str> = row.split(',').collect();
+        assert_eq!(c.len(), 4, "{row}");
+        // Shortest round-trip text: the CSV holds the JSON's numbers exactly.
+        assert_eq!(c[0].parse::<f64>().unwrap(), f[i].as_f64().unwrap());
+        assert_eq!(c[1].parse::<f64>().unwrap(), v["x"][i].as_f64().unwrap());
+        assert_eq!(c[2].parse::<f64>().unwrap(), v["y"][i].as_f64().unwrap());
+        let k = i + 1;
+        let label = if k == 1 {
+            "VC/BPFO".to_string()
+        } else {
+            format!("{k}VC/{k}BPFO")
+        };
+        assert_eq!(c[3], label, "{row}");
+    }
+    // `frequencies` runs in-process without a target, and with --local the same.
+    let a = bearing(&["frequencies", "--rpm", "4055", "--json"]);
+    let b = bearing(&["frequencies", "--local", "--rpm", "4055", "--json"]);
+    assert!(a.status.success() && b.status.success());
+    assert_eq!(a.stdout, b.stdout);
+    let o = bearing(&["frequencies", "--local", "--rpm=-1"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("speed_rpm"));
+}
+
 #[test]
 fn fits_from_csv_and_bad_rows() {
     // E21 data from K_c = 7.26e9, clearance 2 µm, W_r = 431.49 N, θs = π/4 (noise-free).

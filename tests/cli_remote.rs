@@ -1,13 +1,18 @@
-//! The `bearing` CLI against a running `bearing-server` (REST): the same answers as `--local`,
-//! server errors as one line with the field, `health` for the container's HEALTHCHECK.
+//! The `bearing` CLI against a running `bearing-server`, over REST (`http://`) and gRPC
+//! (`grpc://`, the same port): the same answers as `--local`, server errors as one line with
+//! the field, `health` for the container's HEALTHCHECK.
 
 use std::net::TcpListener;
+use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 struct Server {
     child: Child,
+    /// `http://127.0.0.1:PORT` (REST).
     url: String,
+    /// `grpc://127.0.0.1:PORT` (gRPC, the same listener).
+    grpc: String,
 }
 
 impl Drop for Server {
@@ -18,6 +23,11 @@ impl Drop for Server {
 }
 
 fn start() -> Server {
+    start_with(&[])
+}
+
+/// A server with extra flags (e.g. `--no-cache`).
+fn start_with(flags: &[&str]) -> Server {
     let port = TcpListener::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()
@@ -25,13 +35,18 @@ fn start() -> Server {
         .port();
     let child = Command::new(env!("CARGO_BIN_EXE_bearing-server"))
         .args(["--listen", &format!("127.0.0.1:{port}")])
+        .args(flags)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
     let url = format!("http://127.0.0.1:{port}");
     // The guard kills and reaps the child on every path, the panic below included.
-    let server = Server { child, url };
+    let server = Server {
+        child,
+        url,
+        grpc: format!("grpc://127.0.0.1:{port}"),
+    };
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(20) {
         if bearing(&["health", "--server", &server.url])
@@ -126,13 +141,22 @@ fn split_sweep_over_two_servers_equals_one_sweep() {
     let one = lines(&bearing(
         &[&["sweep", "--server", &a.url][..], &args[..]].concat(),
     ));
-    let list = format!("{},{}", a.url, b.url);
-    let two = lines(&bearing(
-        &[&["sweep", "--server", &list, "--split", "2"][..], &args[..]].concat(),
-    ));
     assert_eq!(one.len(), 14);
+    // The same split over gRPC (grpc:// lists) and over REST.
+    for list in [
+        format!("{},{}", a.url, b.url),
+        format!("{},{}", a.grpc, b.grpc),
+    ] {
+        let two = lines(&bearing(
+            &[&["sweep", "--server", &list, "--split", "2"][..], &args[..]].concat(),
+        ));
+        same_sweep(&one, &two);
+    }
+}
+
+fn same_sweep(one: &[serde_json::Value], two: &[serde_json::Value]) {
     assert_eq!(two.len(), one.len());
-    for (p, q) in one.iter().zip(&two).take(13) {
+    for (p, q) in one.iter().zip(two).take(13) {
         assert_eq!(p["speed_rpm"], q["speed_rpm"]);
         for d in ["x", "y"] {
             for part in ["cos", "sin"] {
@@ -151,4 +175,350 @@ fn split_sweep_over_two_servers_equals_one_sweep() {
         }
     }
     assert_eq!(two[13]["summary"]["points"], 13);
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bearing-cli-remote-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// `bearing ARGS…` twice, once with `--server URL` and once with `--local` (inserted after the
+/// subcommand): the two runs, both asserted successful.
+fn remote_and_local(url: &str, args: &[&str]) -> (Output, Output) {
+    let with = |target: &[&str]| {
+        let o = bearing(&[&args[..1], target, &args[1..]].concat());
+        assert!(
+            o.status.success(),
+            "{args:?} {target:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        o
+    };
+    (with(&["--server", url]), with(&["--local"]))
+}
+
+/// Every JSON document of an output: one pretty-printed document, or NDJSON lines.
+fn documents(o: &Output) -> Vec<serde_json::Value> {
+    let text = String::from_utf8_lossy(&o.stdout);
+    match serde_json::from_str(&text) {
+        Ok(v) => vec![v],
+        Err(_) => text
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect(),
+    }
+}
+
+/// Each subcommand through `url` answers exactly what `--local` answers: JSON, tables and CSV
+/// files. Exact, not to a tolerance: the server runs the same service layer on the same
+/// machine, IEEE arithmetic without fast-math is deterministic, JSON floats round-trip
+/// (serde_json `float_roundtrip`) and proto doubles are the same 64 bits; the server runs with
+/// `--no-cache`, so no warm start changes Newton's path (with the cache a repeat would differ
+/// in `warm_start` and, warm-started, in the last bits).
+fn each_subcommand_equals_local(url: &str) {
+    let o = bearing(&["health", "--server", url]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // A signal for the signal spectrum: x, y of a short local simulation.
+    let sim = bearing(&[
+        "simulate",
+        "--local",
+        "--rpm",
+        "4055",
+        "--defect",
+        "--duration",
+        "0.25",
+    ]);
+    assert!(sim.status.success());
+    let xy: Vec<String> = std::iter::once("x,y".to_string())
+        .chain(
+            String::from_utf8_lossy(&sim.stdout)
+                .lines()
+                .skip(1)
+                .map(|l| {
+                    let f: Vec<&str> = l.split(',').collect();
+                    format!("{},{}", f[1], f[2])
+                }),
+        )
+        .collect();
+    let tag = url.split("://").next().unwrap();
+    let signal = tmp(&format!("signal-{tag}.csv"));
+    std::fs::write(&signal, xy.join("\n")).unwrap();
+    let signal = signal.to_str().unwrap();
+    let json_cases: [&[&str]; 11] = [
+        &[
+            "solve",
+            "--rpm",
+            "4055",
+            "--defect",
+            "--stability",
+            "--json",
+        ],
+        &["solve", "--rpm", "2345", "--method", "shooting", "--json"],
+        &[
+            "sweep",
+            "--from",
+            "2300",
+            "--to",
+            "2400",
+            "--step",
+            "50",
+            "--direction",
+            "up_down",
+            "--json",
+        ],
+        &["spectrum", "--rpm", "4055", "--defect", "--json"],
+        &[
+            "spectrum",
+            "--rpm",
+            "4055",
+            "--signal",
+            signal,
+            "--sample-rate",
+            "16384",
+            "--json",
+        ],
+        &["compare", "--rpm", "4055", "--json"],
+        &[
+            "resonance",
+            "--from",
+            "2200",
+            "--to",
+            "2500",
+            "--step",
+            "50",
+            "--json",
+        ],
+        &[
+            "simulate",
+            "--rpm",
+            "4055",
+            "--defect",
+            "--duration",
+            "0.05",
+            "--json",
+        ],
+        &["frequencies", "--rpm", "4055", "--defect", "--json"],
+        &[
+            "fit-stiffness",
+            "tests/data/load_test.csv",
+            "--fit-clearance",
+            "--json",
+        ],
+        &["fit-damping", "tests/data/free_decay.csv", "--json"],
+    ];
+    for args in json_cases {
+        let (r, l) = remote_and_local(url, args);
+        let (r, l) = (documents(&r), documents(&l));
+        assert!(!r.is_empty());
+        assert_eq!(r, l, "{url} {args:?}");
+    }
+    // The readable tables too, byte for byte.
+    let table_cases: [&[&str]; 6] = [
+        &["solve", "--rpm", "4055", "--defect"],
+        &["spectrum", "--rpm", "4055", "--defect"],
+        &["compare", "--rpm", "4055"],
+        &[
+            "resonance",
+            "--from",
+            "2200",
+            "--to",
+            "2500",
+            "--step",
+            "50",
+        ],
+        &["frequencies", "--rpm", "4055"],
+        &["fit-damping", "tests/data/free_decay.csv"],
+    ];
+    for args in table_cases {
+        let (r, l) = remote_and_local(url, args);
+        assert_eq!(
+            String::from_utf8_lossy(&r.stdout),
+            String::from_utf8_lossy(&l.stdout),
+            "{url} {args:?}"
+        );
+    }
+    // CSV files: a header with units and one row per point / per frequency, equal to local.
+    let csv_pair = |args: &[&str], name: &str| -> (String, String) {
+        let (r, l) = (
+            tmp(&format!("{name}-{tag}-remote.csv")),
+            tmp(&format!("{name}-{tag}-local.csv")),
+        );
+        for (target, path) in [(&["--server", url][..], &r), (&["--local"][..], &l)] {
+            let p = path.to_str().unwrap();
+            let o = bearing(&[&args[..1], target, &args[1..], &["--csv", p]].concat());
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        }
+        (
+            std::fs::read_to_string(r).unwrap(),
+            std::fs::read_to_string(l).unwrap(),
+        )
+    };
+    let (r, l) = csv_pair(
+        &["sweep", "--from", "2300", "--to", "2400", "--step", "50"],
+        "sweep",
+    );
+    assert_eq!(r, l);
+    let rows: Vec<&str> = r.lines().collect();
+    assert!(
+        rows[0].starts_with("speed_rpm,pass,converged,stable") && rows[0].contains("amp_y2_delta0")
+    );
+    assert_eq!(rows.len(), 1 + 3, "{r}");
+    assert!(rows[1].starts_with("2300,up,true,") && rows[3].starts_with("2400,up,true,"));
+    let (r, l) = csv_pair(&["spectrum", "--rpm", "4055", "--defect"], "spectrum");
+    assert_eq!(r, l);
+    let rows: Vec<&str> = r.lines().collect();
+    assert_eq!(rows[0], "frequency_hz,amp_x_delta0,amp_y_delta0,label");
+    // The line spectrum: one row per harmonic k·VC, k = 1..8 (the default K).
+    assert_eq!(rows.len(), 1 + 8, "{r}");
+    assert!(
+        rows[1].ends_with(",VC/BPFO") && rows[2].ends_with(",2VC/2BPFO"),
+        "{r}"
+    );
+    let (r, l) = csv_pair(
+        &[
+            "spectrum",
+            "--rpm",
+            "4055",
+            "--signal",
+            signal,
+            "--sample-rate",
+            "16384",
+        ],
+        "signal",
+    );
+    assert_eq!(r, l);
+    assert!(r.starts_with("frequency_hz,amp_x_signal,amp_y_signal,label\n"));
+    // 0.25 s at 16384 Hz: 4096 samples, bins 0..=2048 at 4 Hz.
+    assert_eq!(r.lines().count(), 1 + 2049);
+    assert!(r.lines().any(|l| l.ends_with(",VC/BPFO")), "{r}");
+    // simulate's CSV (to stdout without --csv).
+    let (r, l) = remote_and_local(
+        url,
+        &[
+            "simulate",
+            "--rpm",
+            "4055",
+            "--defect",
+            "--duration",
+            "0.05",
+        ],
+    );
+    assert_eq!(r.stdout, l.stdout);
+    assert!(String::from_utf8_lossy(&r.stdout).starts_with("time_s,x_m,y_m\n"));
+}
+
+#[test]
+fn every_subcommand_over_rest_equals_local() {
+    let s = start_with(&["--no-cache"]);
+    each_subcommand_equals_local(&s.url);
+}
+
+#[test]
+fn every_subcommand_over_grpc_equals_local() {
+    let s = start_with(&["--no-cache"]);
+    each_subcommand_equals_local(&s.grpc);
+}
+
+/// One line on stderr and exit 1.
+fn one_line_error(o: &Output) -> String {
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    let e = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(e.lines().count(), 1, "{e}");
+    e
+}
+
+#[test]
+fn grpc_errors_are_one_line_with_the_field_and_the_code() {
+    let s = start();
+    let model = tmp("two-balls.json");
+    std::fs::write(&model, r#"{"bearing": {"balls": 2}}"#).unwrap();
+    let model = model.to_str().unwrap();
+    for args in [
+        &["solve", "--rpm", "4055", "--model", model][..],
+        &[
+            "sweep", "--from", "2300", "--to", "2400", "--step", "50", "--model", model,
+        ][..],
+        &["compare", "--rpm", "4055", "--model", model][..],
+    ] {
+        let e = one_line_error(&bearing(
+            &[&args[..1], &["--server", &s.grpc], &args[1..]].concat(),
+        ));
+        assert!(
+            e.contains("model.bearing.balls: must be in 3..=64, got 2")
+                && e.contains("(gRPC INVALID_ARGUMENT)"),
+            "{e}"
+        );
+    }
+    // The field named once, not twice (the status message carries it too).
+    let e = one_line_error(&bearing(&["solve", "--server", &s.grpc, "--rpm=-4"]));
+    assert!(
+        e.contains("speed_rpm") && e.contains("INVALID_ARGUMENT"),
+        "{e}"
+    );
+    assert_eq!(e.matches("speed_rpm").count(), 1, "{e}");
+    // The simulate duration's limit.
+    let e = one_line_error(&bearing(&[
+        "simulate",
+        "--server",
+        &s.grpc,
+        "--rpm",
+        "4055",
+        "--duration",
+        "25",
+    ]));
+    assert!(
+        e.contains("duration_s") && e.contains("INVALID_ARGUMENT"),
+        "{e}"
+    );
+    // Unsupported schemes and malformed gRPC URLs say what is accepted.
+    for url in [
+        "ftp://127.0.0.1:1",
+        "127.0.0.1:8080",
+        "grpc://127.0.0.1:1/v1",
+    ] {
+        let e = one_line_error(&bearing(&["solve", "--server", url, "--rpm", "4055"]));
+        assert!(e.contains("grpc://HOST:PORT"), "{url}: {e}");
+    }
+    // health over gRPC: up, then nobody listening.
+    let o = bearing(&["health", "--server", &s.grpc]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("serving (grpc.health.v1)"));
+    let port = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let dead = format!("grpc://127.0.0.1:{port}");
+    one_line_error(&bearing(&[
+        "health",
+        "--server",
+        &dead,
+        "--timeout-ms",
+        "300",
+    ]));
+    one_line_error(&bearing(&["solve", "--server", &dead, "--rpm", "4055"]));
+}
+
+/// A simulate reply beyond tonic's default 4 MiB receive limit (20 s at 20 kHz: 400 001
+/// samples, about 20 MB of JSON, some 9.6 MB of proto) arrives whole over gRPC.
+#[test]
+fn a_long_simulate_over_grpc_exceeds_the_default_message_limit() {
+    let s = start();
+    let o = bearing(&[
+        "simulate",
+        "--server",
+        &s.grpc,
+        "--rpm",
+        "4055",
+        "--duration",
+        "20",
+        "--sample-rate",
+        "20000",
+        "--json",
+    ]);
+    let v = json(&o);
+    let n = v["time_s"].as_array().unwrap().len();
+    assert!(n >= 400_000, "{n}");
+    assert_eq!(v["x_m"].as_array().unwrap().len(), n);
 }

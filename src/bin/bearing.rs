@@ -3,8 +3,9 @@
 
 use anyhow::{bail, Context};
 use bearing::api::ops::*;
-use bearing::api::{DefectJson, ModelJson, SolveRequest, SolveResponse};
-use bearing::engine::kinematics::Frequencies;
+use bearing::api::{DefectJson, FrequenciesJson, ModelJson, SolveRequest, SolveResponse};
+use bearing::server::convert::FrequenciesRequest;
+use bearing::server::proto::v1 as pb;
 use bearing::service;
 use bearing::service::ops;
 use clap::{Args, Parser, Subcommand};
@@ -23,13 +24,14 @@ struct Cli {
     command: Command,
 }
 
-/// Where the work runs: in-process (`--local`) or on a server (`--server URL`, REST).
+/// Where the work runs: in-process (`--local`) or on a server (`--server URL`, REST or gRPC).
 #[derive(Args, Clone)]
 struct TargetArgs {
     /// Run the engine in-process.
     #[arg(long, conflicts_with = "server")]
     local: bool,
-    /// The server's base URL, e.g. http://127.0.0.1:8080 (REST).
+    /// The server's URL: http://HOST:PORT (REST) or grpc://HOST:PORT (gRPC), same port.
+    /// `sweep --split` takes a comma-separated list.
     #[arg(long, env = "BEARING_SERVER", value_name = "URL")]
     server: Option<String>,
 }
@@ -40,8 +42,9 @@ enum Target {
 }
 
 impl Target {
-    /// One operation: in-process through the service layer, or POSTed to the server.
-    fn call<Q: serde::Serialize, R: serde::de::DeserializeOwned>(
+    /// One operation: in-process through the service layer, or sent to the server (POSTed
+    /// to `path` over REST, the matching RPC over gRPC).
+    fn call<Q: Rpc<R>, R: serde::de::DeserializeOwned>(
         &self,
         path: &str,
         req: &Q,
@@ -67,23 +70,62 @@ impl TargetArgs {
     }
 }
 
-/// A REST client of `bearing-server`: JSON in, JSON out, server errors as one line.
-struct Remote {
-    base: String,
-    http: reqwest::blocking::Client,
+/// A client of `bearing-server`: REST for `http://` and `https://` URLs, gRPC for `grpc://`
+/// ones. Either way it takes and returns the API's wire (JSON) types, so every table, JSON and
+/// CSV output is the same whichever transport; server errors come back as one line.
+enum Remote {
+    Rest(Rest),
+    // Boxed: the runtime makes it large.
+    Grpc(Box<Grpc>),
 }
 
 impl Remote {
     fn new(url: &str) -> anyhow::Result<Remote> {
+        match url.split_once("://").map(|(scheme, _)| scheme) {
+            Some("http" | "https") => Ok(Remote::Rest(Rest::new(url)?)),
+            Some("grpc") => Ok(Remote::Grpc(Box::new(Grpc::new(url)?))),
+            _ => bail!(
+                "--server: unsupported URL {url:?}: use http://HOST:PORT or https://HOST:PORT (REST) or grpc://HOST:PORT (gRPC)"
+            ),
+        }
+    }
+
+    /// One unary operation: POSTed to `path` (REST) or the matching RPC (gRPC).
+    fn post<Q: Rpc<R>, R: serde::de::DeserializeOwned>(
+        &self,
+        path: &str,
+        req: &Q,
+    ) -> anyhow::Result<R> {
+        match self {
+            Remote::Rest(r) => r.post(path, req),
+            Remote::Grpc(g) => g.call(req.clone()),
+        }
+    }
+
+    /// A sweep, each point to `on_point` as it arrives; the summary at the end.
+    fn sweep(
+        &self,
+        req: &SweepRequest,
+        on_point: &mut dyn FnMut(SweepPointJson),
+    ) -> anyhow::Result<SweepSummaryJson> {
+        match self {
+            Remote::Rest(r) => r.sweep(req, on_point),
+            Remote::Grpc(g) => g.sweep(req, on_point),
+        }
+    }
+}
+
+/// A REST client: JSON in, JSON out, server errors as one line.
+struct Rest {
+    base: String,
+    http: reqwest::blocking::Client,
+}
+
+impl Rest {
+    fn new(url: &str) -> anyhow::Result<Rest> {
         let base = url.trim_end_matches('/').to_string();
-        if base.starts_with("grpc://") {
-            bail!("--server: grpc:// URLs are not supported by this CLI yet; use the server's http:// URL (same port)");
-        }
-        if !(base.starts_with("http://") || base.starts_with("https://")) {
-            bail!("--server: must start with http:// or https://, got {url:?}");
-        }
         let http = reqwest::blocking::Client::builder().timeout(None).build()?;
-        Ok(Remote { base, http })
+        Ok(Rest { base, http })
     }
 
     fn send(
@@ -115,9 +157,7 @@ impl Remote {
         resp.json()
             .with_context(|| format!("decoding the answer of {path}"))
     }
-}
 
-impl Remote {
     /// Streams `/v1/sweep`: each NDJSON point line to `on_point` as it arrives.
     fn sweep(
         &self,
@@ -152,6 +192,207 @@ impl Remote {
         }
         bail!("the sweep stream ended before its summary ({n} points received)")
     }
+}
+
+type GrpcClient = pb::bearing_dynamics_client::BearingDynamicsClient<tonic::transport::Channel>;
+
+/// The largest gRPC reply the CLI accepts [bytes]. tonic's default of 4 MiB is below a long
+/// simulate reply (the server allows 400 000 samples, about 9.6 MB), so raise it well above.
+const GRPC_MAX_MESSAGE_BYTES: usize = 64 << 20;
+
+/// A gRPC client (`grpc://HOST:PORT`, plaintext HTTP/2) on a small tokio runtime of its own,
+/// so the CLI stays synchronous. One worker thread drives the connection; the calls block on
+/// it (`sweep --split` calls one client from several threads, which a current-thread runtime
+/// would serialise).
+struct Grpc {
+    rt: tokio::runtime::Runtime,
+    client: GrpcClient,
+}
+
+/// `grpc://HOST:PORT` as the `http://HOST:PORT` endpoint tonic dials.
+fn grpc_endpoint(url: &str) -> anyhow::Result<tonic::transport::Endpoint> {
+    let authority = url
+        .strip_prefix("grpc://")
+        .unwrap_or(url)
+        .trim_end_matches('/');
+    if authority.is_empty() || authority.contains('/') {
+        bail!("--server: a gRPC URL is grpc://HOST:PORT (no path), got {url:?}");
+    }
+    tonic::transport::Endpoint::from_shared(format!("http://{authority}"))
+        .with_context(|| format!("--server: {url:?} is not a valid grpc://HOST:PORT URL"))
+}
+
+fn grpc_runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .context("starting the gRPC client's runtime")
+}
+
+impl Grpc {
+    fn new(url: &str) -> anyhow::Result<Grpc> {
+        let endpoint = grpc_endpoint(url)?.connect_timeout(std::time::Duration::from_secs(10));
+        let rt = grpc_runtime()?;
+        let channel = rt
+            .block_on(endpoint.connect())
+            .with_context(|| format!("connecting to {url}"))?;
+        let client = GrpcClient::new(channel).max_decoding_message_size(GRPC_MAX_MESSAGE_BYTES);
+        Ok(Grpc { rt, client })
+    }
+
+    fn call<Q: Rpc<R>, R>(&self, req: Q) -> anyhow::Result<R> {
+        self.rt
+            .block_on(req.rpc(self.client.clone()))
+            .map_err(|s| anyhow::anyhow!(grpc_error(&s)))
+    }
+
+    /// The `Sweep` server stream: each point to `on_point` as it arrives. Ctrl-C (checked at
+    /// least every 100 ms) drops the stream, which cancels the call; the points kept are the
+    /// caller's.
+    fn sweep(
+        &self,
+        req: &SweepRequest,
+        on_point: &mut dyn FnMut(SweepPointJson),
+    ) -> anyhow::Result<SweepSummaryJson> {
+        use bearing::server::convert::SweepLine;
+        let mut client = self.client.clone();
+        self.rt.block_on(async {
+            let mut stream = client
+                .sweep(pb::SweepRequest::from(req.clone()))
+                .await
+                .map_err(|s| anyhow::anyhow!(grpc_error(&s)))?
+                .into_inner();
+            let mut n = 0usize;
+            loop {
+                if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                    bail!("interrupted");
+                }
+                let next = tokio::select! {
+                    m = stream.message() => m,
+                    () = tokio::time::sleep(std::time::Duration::from_millis(100)) => continue,
+                };
+                match next {
+                    Err(s) => bail!("the sweep stopped after {n} points: {}", grpc_error(&s)),
+                    Ok(None) => {
+                        bail!("the sweep stream ended before its summary ({n} points received)")
+                    }
+                    Ok(Some(ev)) => match ev.event.map(SweepLine::from) {
+                        Some(SweepLine::Point(p)) => {
+                            on_point(p);
+                            n += 1;
+                        }
+                        Some(SweepLine::Summary(s)) => return Ok(s.summary),
+                        None => bail!("a sweep event with neither a point nor a summary"),
+                    },
+                }
+            }
+        })
+    }
+}
+
+/// A request type with its gRPC method: the wire request converted to proto, the reply back to
+/// the wire response `R` (src/server/convert.rs holds both directions).
+trait Rpc<R>: serde::Serialize + Clone {
+    async fn rpc(self, client: GrpcClient) -> Result<R, tonic::Status>;
+}
+
+macro_rules! rpcs {
+    ($($req:ty => $pb:ty, $method:ident -> $resp:ty;)*) => {$(
+        impl Rpc<$resp> for $req {
+            async fn rpc(self, mut client: GrpcClient) -> Result<$resp, tonic::Status> {
+                Ok(client.$method(<$pb>::from(self)).await?.into_inner().into())
+            }
+        }
+    )*};
+}
+
+rpcs! {
+    SolveRequest => pb::SolveRequest, solve -> SolveResponse;
+    FrequenciesRequest => pb::FrequenciesRequest, frequencies -> FrequenciesJson;
+    SpectrumRequest => pb::SpectrumRequest, spectrum -> SpectrumResponse;
+    CompareRequest => pb::CompareRequest, compare -> CompareResponse;
+    ResonanceRequest => pb::ResonanceRequest, resonance -> ResonanceResponse;
+    SimulateRequest => pb::SimulateRequest, simulate -> SimulateResponse;
+    StiffnessFitRequest => pb::FitStiffnessRequest, fit_stiffness -> StiffnessFitResponse;
+    DampingFitRequest => pb::FitDampingRequest, fit_damping -> DampingFitResponse;
+}
+
+/// A gRPC status as one line, like the REST errors: the server puts `"field: message"` in the
+/// status message and the field in the `x-error-field` metadata (src/server/error.rs).
+fn grpc_error(s: &tonic::Status) -> String {
+    let message = s.message().replace(['\r', '\n'], " ");
+    let code = grpc_code_name(s.code());
+    match s
+        .metadata()
+        .get("x-error-field")
+        .and_then(|v| v.to_str().ok())
+    {
+        Some(f) => {
+            let m = message
+                .strip_prefix(f)
+                .and_then(|m| m.strip_prefix(": "))
+                .unwrap_or(&message);
+            format!("{f}: {m} (gRPC {code})")
+        }
+        None if message.is_empty() => format!("gRPC {code}"),
+        None => format!("{message} (gRPC {code})"),
+    }
+}
+
+/// The canonical name of a gRPC status code (as grpc-status documents them).
+fn grpc_code_name(c: tonic::Code) -> &'static str {
+    use tonic::Code;
+    match c {
+        Code::Ok => "OK",
+        Code::Cancelled => "CANCELLED",
+        Code::Unknown => "UNKNOWN",
+        Code::InvalidArgument => "INVALID_ARGUMENT",
+        Code::DeadlineExceeded => "DEADLINE_EXCEEDED",
+        Code::NotFound => "NOT_FOUND",
+        Code::AlreadyExists => "ALREADY_EXISTS",
+        Code::PermissionDenied => "PERMISSION_DENIED",
+        Code::ResourceExhausted => "RESOURCE_EXHAUSTED",
+        Code::FailedPrecondition => "FAILED_PRECONDITION",
+        Code::Aborted => "ABORTED",
+        Code::OutOfRange => "OUT_OF_RANGE",
+        Code::Unimplemented => "UNIMPLEMENTED",
+        Code::Internal => "INTERNAL",
+        Code::Unavailable => "UNAVAILABLE",
+        Code::DataLoss => "DATA_LOSS",
+        Code::Unauthenticated => "UNAUTHENTICATED",
+    }
+}
+
+/// `bearing health` over gRPC: the standard `grpc.health.v1` check of the server as a whole
+/// and of the `BearingDynamics` service, each within `timeout`.
+fn grpc_health(url: &str, timeout: std::time::Duration) -> anyhow::Result<()> {
+    use tonic_health::pb::HealthCheckRequest;
+    use tonic_health::pb::{health_check_response::ServingStatus, health_client::HealthClient};
+    let endpoint = grpc_endpoint(url)?
+        .connect_timeout(timeout)
+        .timeout(timeout);
+    let rt = grpc_runtime()?;
+    rt.block_on(async {
+        let channel = endpoint
+            .connect()
+            .await
+            .with_context(|| format!("connecting to {url}"))?;
+        let mut health = HealthClient::new(channel);
+        for service in ["", pb::bearing_dynamics_server::SERVICE_NAME] {
+            let r = health
+                .check(HealthCheckRequest {
+                    service: service.to_string(),
+                })
+                .await
+                .map_err(|s| anyhow::anyhow!("{url}: health of {service:?}: {}", grpc_error(&s)))?;
+            let status = r.into_inner().status();
+            if status != ServingStatus::Serving {
+                bail!("{url}: {service:?} is {}", status.as_str_name());
+            }
+        }
+        Ok(())
+    })
 }
 
 /// `{"error": {"code", "message", "field"}}` as one line.
@@ -287,6 +528,10 @@ enum Command {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+        /// Write one row per frequency to this CSV file (amplitudes x and y with their units
+        /// in the header, the peak label).
+        #[arg(long, value_name = "FILE.csv")]
+        csv: Option<std::path::PathBuf>,
     },
     /// Healthy vs defective at one speed: amplitudes at VC = BPFO and 2VC = 2BPFO.
     Compare {
@@ -384,17 +629,21 @@ enum Command {
         shell: clap_complete::Shell,
     },
     /// Is the server up and ready? Exit 0 when `/healthz` and `/readyz` both answer 200
-    /// (used by the container's HEALTHCHECK).
+    /// (used by the container's HEALTHCHECK), or for a grpc:// URL when the grpc.health.v1
+    /// check answers SERVING for the server and for bearing.v1.BearingDynamics.
     Health {
-        /// The server's base URL.
+        /// The server's URL: http://HOST:PORT (REST) or grpc://HOST:PORT (gRPC).
         #[arg(long, env = "BEARING_SERVER", default_value = "http://127.0.0.1:8080")]
         server: String,
         /// Give up after this many milliseconds.
         #[arg(long, default_value_t = 2000)]
         timeout_ms: u64,
     },
-    /// Characteristic frequencies (E1–E5) at one speed.
+    /// Characteristic frequencies (E1–E5) at one speed: in-process unless `--server` (or
+    /// BEARING_SERVER) names a server.
     Frequencies {
+        #[command(flatten)]
+        target: TargetArgs,
         /// Shaft speed [rpm].
         #[arg(long)]
         rpm: f64,
@@ -638,6 +887,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             window,
             json,
             plot,
+            csv,
         } => {
             let target = target.resolve()?;
             let signal = match signal {
@@ -659,6 +909,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 ..Default::default()
             };
             let r: SpectrumResponse = target.call("/v1/spectrum", &req, ops::spectrum)?;
+            if let Some(path) = &csv {
+                write_spectrum_csv(path, &r)?;
+                eprintln!("wrote {} rows to {}", r.frequency_hz.len(), path.display());
+            }
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
@@ -869,9 +1123,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Health { server, timeout_ms } => {
+            let timeout = std::time::Duration::from_millis(timeout_ms);
+            match server.split_once("://").map(|(scheme, _)| scheme) {
+                Some("grpc") => {
+                    grpc_health(&server, timeout)?;
+                    println!("{server}: serving (grpc.health.v1)");
+                    return Ok(());
+                }
+                Some("http" | "https") => {}
+                _ => bail!("--server: unsupported URL {server:?}: use http://HOST:PORT or https://HOST:PORT (REST) or grpc://HOST:PORT (gRPC)"),
+            }
             let base = server.trim_end_matches('/');
             let http = reqwest::blocking::Client::builder()
-                .timeout(std::time::Duration::from_millis(timeout_ms))
+                .timeout(timeout)
                 .build()?;
             for path in ["/healthz", "/readyz"] {
                 let url = format!("{base}{path}");
@@ -886,15 +1150,26 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("{base}: healthy and ready");
             Ok(())
         }
-        Command::Frequencies { rpm, model, json } => {
-            let m = model.load()?.to_engine()?;
-            bearing::engine::model::validate_speed("rpm", rpm)?;
-            let f = Frequencies::new(&m.bearing, rpm);
+        Command::Frequencies {
+            target,
+            rpm,
+            model,
+            json,
+        } => {
+            // A closed-form result: without a server it runs in-process, as it always has.
+            let target = match (&target.server, target.local) {
+                (Some(_), false) => target.resolve()?,
+                _ => Target::Local,
+            };
+            let req = FrequenciesRequest {
+                model: Some(model.load()?),
+                speed_rpm: Some(rpm),
+            };
+            let f: FrequenciesJson = target.call("/v1/frequencies", &req, |q| {
+                service::frequencies(q.model.as_ref(), q.speed_rpm)
+            })?;
             if json {
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&bearing::api::FrequenciesJson::from(&f))?
-                );
+                println!("{}", serde_json::to_string_pretty(&f)?);
             } else {
                 print_frequencies(&f);
             }
@@ -1251,13 +1526,67 @@ fn print_solution(r: &SolveResponse) {
     }
 }
 
-fn print_frequencies(f: &Frequencies) {
-    println!(
-        "cage ratio B = {:.6} ({:?})",
-        f.cage_ratio, f.cage_ratio_form
-    );
+fn print_frequencies(f: &FrequenciesJson) {
+    println!("cage ratio B = {:.6} ({})", f.cage_ratio, f.cage_ratio_form);
     println!("{:<6} {:>10} {:>8}", "", "Hz", "order");
-    for (n, hz, o) in f.table() {
-        println!("{n:<6} {hz:>10.3} {o:>8.4}");
+    let order = |hz: f64| {
+        if f.shaft_hz > 0.0 {
+            hz / f.shaft_hz
+        } else {
+            0.0
+        }
+    };
+    for (n, hz) in [
+        ("1X", f.shaft_hz),
+        ("FTF", f.cage_hz),
+        ("VC", f.vc_hz),
+        ("BPFO", f.bpfo_hz),
+        ("BPFI", f.bpfi_hz),
+        ("BSF", f.bsf_hz),
+    ] {
+        println!("{n:<6} {hz:>10.3} {:>8.4}", order(hz));
     }
+}
+
+/// A spectrum as CSV: one row per frequency of the spectrum arrays, the amplitudes in the
+/// response's units (`delta0` for a line spectrum, `signal` — the signal's own units — for a
+/// measured one), and the label of each peak on the row of the frequency nearest to it.
+fn write_spectrum_csv(path: &std::path::Path, r: &SpectrumResponse) -> anyhow::Result<()> {
+    let mut labels: Vec<Vec<&str>> = vec![Vec::new(); r.frequency_hz.len()];
+    for p in &r.peaks {
+        let nearest = r
+            .frequency_hz
+            .iter()
+            .enumerate()
+            .min_by(|a, b| {
+                (a.1 - p.frequency_hz)
+                    .abs()
+                    .total_cmp(&(b.1 - p.frequency_hz).abs())
+            })
+            .map(|(i, _)| i);
+        if let (Some(label), Some(i)) = (p.label.as_deref(), nearest) {
+            if !labels[i].contains(&label) {
+                labels[i].push(label);
+            }
+        }
+    }
+    let mut w =
+        csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))?;
+    w.write_record([
+        "frequency_hz".to_string(),
+        format!("amp_x_{}", r.units),
+        format!("amp_y_{}", r.units),
+        "label".to_string(),
+    ])?;
+    let value = |v: &[f64], i: usize| v.get(i).map_or(String::new(), f64::to_string);
+    for (i, f) in r.frequency_hz.iter().enumerate() {
+        w.write_record([
+            f.to_string(),
+            value(&r.x, i),
+            value(&r.y, i),
+            labels[i].join(" "),
+        ])?;
+    }
+    w.flush()?;
+    Ok(())
 }
