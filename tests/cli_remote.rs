@@ -392,6 +392,15 @@ fn each_subcommand_equals_local(url: &str) {
     // 0.25 s at 16384 Hz: 4096 samples, bins 0..=2048 at 4 Hz.
     assert_eq!(r.lines().count(), 1 + 2049);
     assert!(r.lines().any(|l| l.ends_with(",VC/BPFO")), "{r}");
+    // The progress bar is fed by the stream: in a pipe only with --progress (plain lines).
+    let sweep = [
+        "sweep", "--server", url, "--from", "2300", "--to", "2400", "--step", "50",
+    ];
+    let o = bearing(&[&sweep[..], &["--progress"]].concat());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && e.contains("/3 points"), "{e}");
+    let o = bearing(&sweep);
+    assert!(o.status.success() && o.stderr.is_empty());
     // simulate's CSV (to stdout without --csv).
     let (r, l) = remote_and_local(
         url,
