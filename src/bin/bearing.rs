@@ -236,7 +236,7 @@ impl Grpc {
         let rt = grpc_runtime()?;
         let channel = rt
             .block_on(endpoint.connect())
-            .with_context(|| format!("connecting to {url}"))?;
+            .map_err(|e| anyhow::anyhow!("connecting to {url}: {}", error_chain(&e)))?;
         let client = GrpcClient::new(channel).max_decoding_message_size(GRPC_MAX_MESSAGE_BYTES);
         Ok(Grpc { rt, client })
     }
@@ -289,6 +289,21 @@ impl Grpc {
             }
         })
     }
+}
+
+/// An error and its sources as one line, each message once (tonic's transport errors repeat
+/// theirs: "tcp connect error: tcp connect error: Connection refused").
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut next = Some(e);
+    while let Some(err) = next {
+        let m = err.to_string();
+        if parts.last() != Some(&m) {
+            parts.push(m);
+        }
+        next = err.source();
+    }
+    parts.join(": ")
 }
 
 /// A request type with its gRPC method: the wire request converted to proto, the reply back to
@@ -377,18 +392,25 @@ fn grpc_health(url: &str, timeout: std::time::Duration) -> anyhow::Result<()> {
         let channel = endpoint
             .connect()
             .await
-            .with_context(|| format!("connecting to {url}"))?;
+            .map_err(|e| anyhow::anyhow!("connecting to {url}: {}", error_chain(&e)))?;
         let mut health = HealthClient::new(channel);
         for service in ["", pb::bearing_dynamics_server::SERVICE_NAME] {
+            let name = if service.is_empty() {
+                "the server"
+            } else {
+                service
+            };
             let r = health
                 .check(HealthCheckRequest {
                     service: service.to_string(),
                 })
                 .await
-                .map_err(|s| anyhow::anyhow!("{url}: health of {service:?}: {}", grpc_error(&s)))?;
+                .map_err(|s| {
+                    anyhow::anyhow!("{url}: health check of {name}: {}", grpc_error(&s))
+                })?;
             let status = r.into_inner().status();
             if status != ServingStatus::Serving {
-                bail!("{url}: {service:?} is {}", status.as_str_name());
+                bail!("{url}: {name} is {}", status.as_str_name());
             }
         }
         Ok(())
