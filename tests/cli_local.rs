@@ -262,8 +262,8 @@ fn plots_are_svg_with_axis_labels() {
         "--rpm",
         "4055",
         "--plot",
-        tmp("p.png").to_str().unwrap(),
+        tmp("p.pdf").to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("only .svg"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--plot"));
 }

@@ -154,6 +154,22 @@ impl Remote {
     }
 }
 
+/// `--plot FILE`: refuse an unknown extension before any computation.
+fn check_plot_path(path: Option<&std::path::Path>) -> anyhow::Result<()> {
+    if let Some(p) = path {
+        bearing::plot::check_path(p)?;
+    }
+    Ok(())
+}
+
+/// Half the radial clearance [m] of the model, for the plots' clearance circle (`None` at zero
+/// clearance, without a plot, or for a model the engine rejects: the solve reports that).
+fn plot_delta0(plot: Option<&std::path::Path>, model: &ModelJson) -> Option<f64> {
+    plot?;
+    let d = model.to_engine().ok()?.delta0();
+    (d > 0.0).then_some(d)
+}
+
 /// `{"error": {"code", "message", "field"}}` as one line.
 fn server_error(status: u16, body: &str) -> String {
     let v: serde_json::Value = serde_json::from_str(body).unwrap_or(serde_json::Value::Null);
@@ -222,6 +238,9 @@ enum Command {
         /// Print the /v1/solve JSON response.
         #[arg(long)]
         json: bool,
+        /// Draw the orbit and the time response (from the coefficients) to this SVG or PNG file.
+        #[arg(long, value_name = "FILE.svg|FILE.png")]
+        plot: Option<std::path::PathBuf>,
     },
     /// Run-up / run-down sweep by arclength continuation (folds, jumps, resonances).
     Sweep {
@@ -258,8 +277,8 @@ enum Command {
         /// gateway), then merge them in speed order, checking every seam.
         #[arg(long, default_value_t = 1, value_name = "N")]
         split: usize,
-        /// Draw the frequency–amplitude curves to this SVG file.
-        #[arg(long, value_name = "FILE.svg")]
+        /// Draw the frequency–amplitude curves to this SVG or PNG file.
+        #[arg(long, value_name = "FILE.svg|FILE.png")]
         plot: Option<std::path::PathBuf>,
     },
     /// Spectrum of the steady state (line spectrum) or of a measured signal, with peaks
@@ -281,8 +300,8 @@ enum Command {
         /// hann (default), flat_top or rectangular.
         #[arg(long, value_parser = ["hann", "flat_top", "rectangular"])]
         window: Option<String>,
-        /// Draw the spectrum with its labelled peaks to this SVG file.
-        #[arg(long, value_name = "FILE.svg")]
+        /// Draw the spectrum with its labelled peaks to this SVG or PNG file.
+        #[arg(long, value_name = "FILE.svg|FILE.png")]
         plot: Option<std::path::PathBuf>,
         /// Print JSON.
         #[arg(long)]
@@ -300,6 +319,10 @@ enum Command {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+        /// Draw the amplitudes as grouped bars (healthy beside defective) to this SVG or PNG
+        /// file.
+        #[arg(long, value_name = "FILE.svg|FILE.png")]
+        plot: Option<std::path::PathBuf>,
     },
     /// Linearised resonance estimates (E17–E20) beside the nonlinear peaks of a sweep.
     Resonance {
@@ -344,6 +367,9 @@ enum Command {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+        /// Draw the time response and the orbit to this SVG or PNG file.
+        #[arg(long, value_name = "FILE.svg|FILE.png")]
+        plot: Option<std::path::PathBuf>,
     },
     /// Contact stiffness K_c from a static load test (E21), with E22 beside it. CSV columns
     /// load_n, displacement_m.
@@ -432,10 +458,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             stability,
             repeat,
             json,
+            plot,
         } => {
             let target = target.resolve()?;
+            check_plot_path(plot.as_deref())?;
+            let model = model.load()?;
+            let delta0 = plot_delta0(plot.as_deref(), &model);
             let req = SolveRequest {
-                model: Some(model.load()?),
+                model: Some(model),
                 speed_rpm: Some(rpm),
                 harmonics,
                 samples,
@@ -476,6 +506,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     );
                 }
             }
+            if let Some(path) = &plot {
+                bearing::plot::solve(path, &resp, delta0)?;
+                eprintln!("wrote {}", path.display());
+            }
             if !resp.converged {
                 std::process::exit(2);
             }
@@ -495,6 +529,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             split,
             plot,
         } => {
+            check_plot_path(plot.as_deref())?;
             let passes = if direction == "up_down" { 2 } else { 1 };
             let req = SweepRequest {
                 model: Some(model.load()?),
@@ -640,6 +675,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             plot,
         } => {
             let target = target.resolve()?;
+            check_plot_path(plot.as_deref())?;
             let signal = match signal {
                 Some(path) => {
                     let cols = read_csv(&path, &["x", "y"])?;
@@ -689,8 +725,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             rpm,
             model,
             json,
+            plot,
         } => {
             let target = target.resolve()?;
+            check_plot_path(plot.as_deref())?;
             let req = CompareRequest {
                 model: Some(model.load()?),
                 speed_rpm: Some(rpm),
@@ -719,6 +757,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                         );
                     }
                 }
+            }
+            if let Some(path) = &plot {
+                bearing::plot::compare(path, &r)?;
+                eprintln!("wrote {}", path.display());
             }
             Ok(())
         }
@@ -762,10 +804,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             start,
             csv,
             json,
+            plot,
         } => {
             let target = target.resolve()?;
+            check_plot_path(plot.as_deref())?;
+            let model = model.load()?;
+            let delta0 = plot_delta0(plot.as_deref(), &model);
             let req = SimulateRequest {
-                model: Some(model.load()?),
+                model: Some(model),
                 speed_rpm: Some(rpm),
                 sample_rate_hz: Some(sample_rate),
                 duration_s: Some(duration),
@@ -773,6 +819,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 ..Default::default()
             };
             let r: SimulateResponse = target.call("/v1/simulate", &req, ops::simulate)?;
+            if let Some(path) = &plot {
+                bearing::plot::simulate(path, &r, rpm, delta0)?;
+                eprintln!("wrote {}", path.display());
+            }
             if json {
                 println!("{}", serde_json::to_string(&r)?);
                 return Ok(());
