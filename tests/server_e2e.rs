@@ -1325,3 +1325,148 @@ async fn graceful_shutdown_ends_a_sweep_in_flight_after_its_current_point() {
     assert!(!points.is_empty() && points.iter().all(|p| p["speed_rpm"].is_number()));
     assert_eq!(error_of(last).0, "unavailable", "{last}");
 }
+
+// ---- Found by the soak test (bench/soak.py) ----
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_json_array_is_not_a_request() {
+    // serde's derived structs also take an array of their fields in order; the API takes
+    // objects only (this one used to be solved at 3000 rpm).
+    let s = TestServer::start(no_cache()).await;
+    let body = json!([null, 3000.0, null, null, null, null, null, null, null, null]);
+    let (st, _, v) = s.post("/v1/solve", &body).await;
+    assert_eq!(st, 400, "{v}");
+    assert_eq!(error_of(&v).0, "invalid_argument");
+    let msg = v["error"]["message"].as_str().unwrap();
+    assert!(msg.contains("must be a JSON object, got an array"), "{msg}");
+    s.stop().await.unwrap();
+}
+
+/// One raw HTTP/1.1 exchange on `conn`: (status, lower-case head, body).
+async fn raw_exchange(conn: &mut tokio::net::TcpStream, request: &str) -> (u16, String, String) {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    conn.write_all(request.as_bytes()).await.unwrap();
+    let mut buf = Vec::new();
+    let mut chunk = [0u8; 4096];
+    let head_end = loop {
+        if let Some(i) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
+            break i + 4;
+        }
+        let n = conn.read(&mut chunk).await.unwrap();
+        assert!(n > 0, "connection closed before a response");
+        buf.extend_from_slice(&chunk[..n]);
+    };
+    let head = String::from_utf8_lossy(&buf[..head_end]).to_ascii_lowercase();
+    let len: usize = head
+        .lines()
+        .find_map(|l| l.strip_prefix("content-length:"))
+        .map_or(0, |v| v.trim().parse().unwrap());
+    while buf.len() < head_end + len {
+        let n = conn.read(&mut chunk).await.unwrap();
+        assert!(n > 0, "connection closed inside the body");
+        buf.extend_from_slice(&chunk[..n]);
+    }
+    let status = head[9..12].parse().unwrap();
+    let body = String::from_utf8_lossy(&buf[head_end..head_end + len]).into_owned();
+    (status, head, body)
+}
+
+fn post_raw(path: &str, content_type: &str, body: &str) -> String {
+    format!(
+        "POST {path} HTTP/1.1\r\nhost: t\r\ncontent-type: {content_type}\r\ncontent-length: {}\r\n\r\n{body}",
+        body.len()
+    )
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_answer_before_the_body_is_read_says_connection_close() {
+    // A 415 or 404 is written without reading the body, after which hyper ends the connection;
+    // without `Connection: close` a keep-alive client sent its next request into the closed
+    // socket (a broken pipe under the soak). A 400 reads the body: the connection stays.
+    let s = TestServer::start(no_cache()).await;
+    let body = r#"{"speed_rpm": 3000}"#;
+    for (path, ct, want) in [
+        ("/v1/solve", "text/plain", 415),
+        ("/v1/nope", "application/json", 404),
+    ] {
+        let mut c = tokio::net::TcpStream::connect(s.addr).await.unwrap();
+        let (st, head, _) = raw_exchange(&mut c, &post_raw(path, ct, body)).await;
+        assert_eq!(st, want, "{head}");
+        assert!(head.contains("connection: close"), "{path}: {head}");
+    }
+    let mut c = tokio::net::TcpStream::connect(s.addr).await.unwrap();
+    let bad = post_raw("/v1/solve", "application/json", r#"{"speed_rpm": -1}"#);
+    let (st, head, _) = raw_exchange(&mut c, &bad).await;
+    assert_eq!(st, 400);
+    assert!(!head.contains("connection: close"), "{head}");
+    let (st, _, v) = raw_exchange(
+        &mut c,
+        &post_raw("/v1/frequencies", "application/json", body),
+    )
+    .await;
+    assert_eq!(st, 200, "the connection was not reusable: {v}");
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_requests_are_400_even_when_the_pool_is_full() {
+    // The checks that need no computation run before the pool: a bad request is its 400, not a
+    // 503 that a retry turns into the 400 (spectrum, compare, resonance, simulate and the fits
+    // were only checked on the pool).
+    let s = TestServer::start(Config {
+        workers: 1,
+        queue_depth: 0,
+        ..no_cache()
+    })
+    .await;
+    let busy = {
+        let http = s.http.clone();
+        let url = s.url("/v1/solve");
+        tokio::spawn(async move { http.post(url).json(&slow(4055.0)).send().await.unwrap() })
+    };
+    s.wait_in_flight(1).await;
+    let cases = [
+        (
+            "/v1/spectrum",
+            json!({"speed_rpm": 3000, "window": "hamming"}),
+            "window",
+        ),
+        (
+            "/v1/spectrum",
+            json!({"speed_rpm": 3000, "signal": {"sample_rate_hz": 1000.0, "x": [1.0, 2.0], "y": [1.0]}}),
+            "signal.x",
+        ),
+        ("/v1/compare", json!({"speed_rpm": -1}), "speed_rpm"),
+        ("/v1/resonance", json!({"step_rpm": 0}), "step_rpm"),
+        (
+            "/v1/simulate",
+            json!({"speed_rpm": 3000, "duration_s": 100}),
+            "duration_s",
+        ),
+        (
+            "/v1/simulate",
+            json!({"speed_rpm": 3000, "start": "moving"}),
+            "start",
+        ),
+        (
+            "/v1/stiffness/fit",
+            json!({"measurements": [{"load_n": 100.0, "displacement_m": 1e-5}]}),
+            "measurements",
+        ),
+        (
+            "/v1/damping/fit",
+            json!({"time_s": [0.0, 1.0, 2.0], "displacement_m": [1.0, 2.0]}),
+            "displacement_m",
+        ),
+    ];
+    for (path, body, field) in cases {
+        let (st, _, v) = s.post(path, &body).await;
+        assert_eq!(st, 400, "{path} {body}: {v}");
+        assert_eq!(error_of(&v), ("invalid_argument", Some(field)), "{path}");
+    }
+    // A good one is shed: the pool was full all along.
+    let (st, _, v) = s.post("/v1/spectrum", &json!({"speed_rpm": 3000})).await;
+    assert_eq!(st, 503, "{v}");
+    assert_eq!(busy.await.unwrap().status().as_u16(), 200);
+    s.stop().await.unwrap();
+}

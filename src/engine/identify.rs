@@ -492,6 +492,58 @@ pub struct DecayFitSpec {
     pub mass_kg: f64,
 }
 
+impl DecayFitSpec {
+    /// The checks of [`fit_decay`] that need no peak search (lengths, finite and increasing
+    /// times, finite displacements, the mass), on their own so that a caller can make them
+    /// before queueing the work.
+    pub fn validate(&self) -> Result<()> {
+        let (t, x) = (&self.time_s, &self.displacement_m);
+        if t.len() < 3 {
+            return Err(EngineError::invalid(
+                "time_s",
+                format!("must have at least 3 samples, got {}", t.len()),
+            ));
+        }
+        if x.len() != t.len() {
+            return Err(EngineError::invalid(
+                "displacement_m",
+                format!(
+                    "must have the same length as time_s ({}), got {}",
+                    t.len(),
+                    x.len()
+                ),
+            ));
+        }
+        for (field, v) in [("time_s", t), ("displacement_m", x)] {
+            if let Some((i, s)) = v.iter().enumerate().find(|(_, s)| !s.is_finite()) {
+                return Err(EngineError::invalid(
+                    field,
+                    format!("must contain only finite numbers, got {s} at index {i}"),
+                ));
+            }
+        }
+        if let Some(i) = (1..t.len()).find(|&i| t[i] <= t[i - 1]) {
+            return Err(EngineError::invalid(
+                "time_s",
+                format!(
+                    "must be strictly increasing, got time_s[{i}] = {} <= time_s[{}] = {}",
+                    t[i],
+                    i - 1,
+                    t[i - 1]
+                ),
+            ));
+        }
+        let m = self.mass_kg;
+        if !(m.is_finite() && m > 0.0) {
+            return Err(EngineError::invalid(
+                "mass_kg",
+                format!("must be a finite number > 0, got {m}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The result of [`fit_decay`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct DecayFit {
@@ -626,49 +678,8 @@ fn decay_peaks(t: &[f64], x: &[f64]) -> Vec<(f64, f64)> {
 /// increasing; `displacement_m` of a different length, non-finite, or with fewer than 3
 /// complete positive peaks; `mass_kg` not a positive finite number.
 pub fn fit_decay(spec: &DecayFitSpec) -> Result<DecayFit> {
-    let (t, x) = (&spec.time_s, &spec.displacement_m);
-    if t.len() < 3 {
-        return Err(EngineError::invalid(
-            "time_s",
-            format!("must have at least 3 samples, got {}", t.len()),
-        ));
-    }
-    if x.len() != t.len() {
-        return Err(EngineError::invalid(
-            "displacement_m",
-            format!(
-                "must have the same length as time_s ({}), got {}",
-                t.len(),
-                x.len()
-            ),
-        ));
-    }
-    for (field, v) in [("time_s", t), ("displacement_m", x)] {
-        if let Some((i, s)) = v.iter().enumerate().find(|(_, s)| !s.is_finite()) {
-            return Err(EngineError::invalid(
-                field,
-                format!("must contain only finite numbers, got {s} at index {i}"),
-            ));
-        }
-    }
-    if let Some(i) = (1..t.len()).find(|&i| t[i] <= t[i - 1]) {
-        return Err(EngineError::invalid(
-            "time_s",
-            format!(
-                "must be strictly increasing, got time_s[{i}] = {} <= time_s[{}] = {}",
-                t[i],
-                i - 1,
-                t[i - 1]
-            ),
-        ));
-    }
-    let m = spec.mass_kg;
-    if !(m.is_finite() && m > 0.0) {
-        return Err(EngineError::invalid(
-            "mass_kg",
-            format!("must be a finite number > 0, got {m}"),
-        ));
-    }
+    spec.validate()?;
+    let (t, x, m) = (&spec.time_s, &spec.displacement_m, spec.mass_kg);
     let peaks = decay_peaks(t, x);
     let np = peaks.len();
     if np < 3 {

@@ -465,6 +465,30 @@ fn signal_peaks(
     peaks
 }
 
+/// The checks [`signal_spectrum`] makes of its signal (lengths, finite samples, sample rate),
+/// on their own so that a caller can make them before queueing the work.
+pub fn validate_signal(x: &[f64], y: &[f64], sample_rate_hz: f64) -> Result<()> {
+    check_signal("signal.x", x)?;
+    if y.len() != x.len() {
+        return Err(EngineError::invalid(
+            "signal.y",
+            format!(
+                "must have the same length as signal.x ({}), got {}",
+                x.len(),
+                y.len()
+            ),
+        ));
+    }
+    check_signal("signal.y", y)?;
+    if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
+        return Err(EngineError::invalid(
+            "signal.sample_rate_hz",
+            format!("must be a finite number > 0, got {sample_rate_hz}"),
+        ));
+    }
+    Ok(())
+}
+
 /// The amplitude spectrum of a sampled time series of both directions (MODEL.md §7).
 ///
 /// Steps: remove each direction's mean; multiply by `window`; FFT (any length); single-sided
@@ -492,24 +516,7 @@ pub fn signal_spectrum(
     speed_rpm: f64,
     window: Window,
 ) -> Result<Spectrum> {
-    check_signal("signal.x", x)?;
-    if y.len() != x.len() {
-        return Err(EngineError::invalid(
-            "signal.y",
-            format!(
-                "must have the same length as signal.x ({}), got {}",
-                x.len(),
-                y.len()
-            ),
-        ));
-    }
-    check_signal("signal.y", y)?;
-    if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
-        return Err(EngineError::invalid(
-            "signal.sample_rate_hz",
-            format!("must be a finite number > 0, got {sample_rate_hz}"),
-        ));
-    }
+    validate_signal(x, y, sample_rate_hz)?;
     validate_speed("speed_rpm", speed_rpm)?;
     bearing.validate("model.bearing")?;
 

@@ -74,7 +74,7 @@ use std::sync::Arc;
 use std::time::Duration;
 use tokio::net::TcpListener;
 use tower_http::cors::{AllowOrigin, CorsLayer};
-use tower_http::trace::{DefaultMakeSpan, DefaultOnResponse, TraceLayer};
+use tower_http::trace::{DefaultMakeSpan, DefaultOnFailure, DefaultOnResponse, TraceLayer};
 
 /// Server settings (the binary's flags).
 #[derive(Debug, Clone)]
@@ -212,7 +212,8 @@ pub async fn app(
         .into_axum_router();
     let mut app = rest::router(state.clone())
         .merge(grpc)
-        .fallback(rest::not_found);
+        .fallback(rest::not_found)
+        .layer(axum::middleware::from_fn(rest::close_if_body_unread));
     if let Some(c) = cors(&state.config.cors_origins) {
         app = app.layer(c);
     }
@@ -223,7 +224,10 @@ pub async fn app(
                 DefaultOnResponse::new()
                     .level(tracing::Level::INFO)
                     .latency_unit(tower_http::LatencyUnit::Micros),
-            ),
+            )
+            // Every 5xx would be a second line at ERROR, a shed 503 or a 504 included (two per
+            // request under overload); `ops::track` logs the internal errors at ERROR itself.
+            .on_failure(DefaultOnFailure::new().level(tracing::Level::DEBUG)),
     );
     Ok((app, reporter))
 }

@@ -62,8 +62,12 @@ where
         .metrics
         .observe_request(operation, transport, code, t0.elapsed());
     if let Err(e) = &r {
-        match e.http_status().as_u16() {
-            500.. => tracing::error!(operation, transport = transport.as_str(), error = %e),
+        // Shedding (503), deadlines (504) and shutdown (503) are the load's normal answers, as
+        // 4xx are the client's: debug. Only a fault of the server (500) is an error.
+        match e {
+            ServerError::Internal(_) => {
+                tracing::error!(operation, transport = transport.as_str(), error = %e)
+            }
             _ => tracing::debug!(operation, transport = transport.as_str(), error = %e),
         }
     }
@@ -189,7 +193,9 @@ pub async fn sweep(
     job.started().await
 }
 
-/// Runs a unary operation's CPU work on the pool under `deadline`.
+/// Runs a unary operation's CPU work on the pool under `deadline`. (Each operation first makes
+/// the checks that need no computation, here on the runtime: a bad request is a 400 even when
+/// the pool is full, not a 503 that a retry turns into the 400.)
 async fn on_pool<T, F>(state: &AppState, deadline: Deadline, f: F) -> Result<T, ServerError>
 where
     F: FnOnce(&JobCtx) -> crate::engine::Result<T> + Send + 'static,
@@ -207,6 +213,7 @@ pub async fn spectrum(
     req: SpectrumRequest,
     deadline: Deadline,
 ) -> Result<SpectrumResponse, ServerError> {
+    service::validate_spectrum(&req)?;
     on_pool(state, deadline, move |_| service::spectrum(&req)).await
 }
 
@@ -216,6 +223,7 @@ pub async fn compare(
     req: CompareRequest,
     deadline: Deadline,
 ) -> Result<CompareResponse, ServerError> {
+    service::validate_compare(&req)?;
     on_pool(state, deadline, move |_| service::compare(&req)).await
 }
 
@@ -226,6 +234,7 @@ pub async fn resonance(
     req: ResonanceRequest,
     deadline: Deadline,
 ) -> Result<ResonanceResponse, ServerError> {
+    service::validate_resonance(&req)?;
     on_pool(state, deadline, move |ctx| {
         service::resonance(&req, &ctx.cancel_flag())
     })
@@ -238,6 +247,7 @@ pub async fn fit_stiffness(
     req: StiffnessFitRequest,
     deadline: Deadline,
 ) -> Result<StiffnessFitResponse, ServerError> {
+    service::validate_fit_stiffness(&req)?;
     on_pool(state, deadline, move |_| service::fit_stiffness(&req)).await
 }
 
@@ -247,6 +257,7 @@ pub async fn fit_damping(
     req: DampingFitRequest,
     deadline: Deadline,
 ) -> Result<DampingFitResponse, ServerError> {
+    service::validate_fit_damping(&req)?;
     on_pool(state, deadline, move |_| service::fit_damping(&req)).await
 }
 
@@ -256,5 +267,6 @@ pub async fn simulate(
     req: SimulateRequest,
     deadline: Deadline,
 ) -> Result<SimulateResponse, ServerError> {
+    service::validate_simulate(&req)?;
     on_pool(state, deadline, move |_| service::simulate(&req)).await
 }

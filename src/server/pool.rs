@@ -326,6 +326,8 @@ impl Pool {
         // The runtime's timer bounds the worker's waits for a client that stops reading.
         let rt = tokio::runtime::Handle::try_current().ok();
         let due = deadline.at();
+        let undelivered: Arc<Mutex<Option<ServerError>>> = Arc::default();
+        let slot = undelivered.clone();
         let (st, _) = self.submit(deadline, move |ctx| {
             let r = match ctx {
                 Ok(ctx) => {
@@ -346,10 +348,16 @@ impl Pool {
                 Err(e) => Err(e),
             };
             move || {
+                // The error must be the stream's last item even when the channel is full (a
+                // client reading slowly, the deadline passed): then it waits in `slot`, which
+                // the stream yields once the items ahead of it are read (it is written before
+                // `tx` drops, so before the stream can see the channel closed). No waiting
+                // here: a client that stopped reading must not hold the worker. A client that
+                // has gone reads nothing.
                 if let Err(e) = r {
-                    // The client may be gone already (or stalled past the deadline, when the
-                    // stream reports the deadline itself); nothing more to do then.
-                    let _ = send_until(&tx, Err(e), due, rt.as_ref());
+                    if let Err(mpsc::error::TrySendError::Full(Err(e))) = tx.try_send(Err(e)) {
+                        *slot.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                    }
                 }
             }
         })?;
@@ -360,6 +368,8 @@ impl Pool {
                 deadline.at(),
             ))),
             budget_ms: deadline.budget_ms(),
+            due: deadline.at(),
+            undelivered,
             done: false,
             head: None,
         })
@@ -418,6 +428,10 @@ pub struct JobStream<T> {
     waiting: Waiting,
     deadline: Pin<Box<tokio::time::Sleep>>,
     budget_ms: u64,
+    /// The deadline's instant (the timer above only knows it has passed once it was polled).
+    due: Instant,
+    /// The job's error when the channel was full as it ended: the last item.
+    undelivered: Arc<Mutex<Option<ServerError>>>,
     done: bool,
     /// The first item, taken by [`JobStream::started`] and yielded first.
     head: Option<T>,
@@ -453,6 +467,18 @@ impl<T> std::fmt::Debug for JobStream<T> {
     }
 }
 
+impl<T> JobStream<T> {
+    /// A job stopped on its flag after the deadline reports the deadline.
+    fn settle(&self, e: ServerError) -> ServerError {
+        match e {
+            ServerError::Engine(EngineError::Cancelled) if Instant::now() >= self.due => {
+                ServerError::DeadlineExceeded(self.budget_ms)
+            }
+            e => e,
+        }
+    }
+}
+
 impl<T> futures_core::Stream for JobStream<T> {
     type Item = Result<T, ServerError>;
 
@@ -467,17 +493,16 @@ impl<T> futures_core::Stream for JobStream<T> {
             Poll::Ready(Some(Ok(item))) => return Poll::Ready(Some(Ok(item))),
             Poll::Ready(Some(Err(e))) => {
                 self.done = true;
-                let e = match e {
-                    ServerError::Engine(EngineError::Cancelled) if self.deadline.is_elapsed() => {
-                        ServerError::DeadlineExceeded(self.budget_ms)
-                    }
-                    e => e,
-                };
-                return Poll::Ready(Some(Err(e)));
+                return Poll::Ready(Some(Err(self.settle(e))));
             }
             Poll::Ready(None) => {
                 self.done = true;
-                return Poll::Ready(None);
+                let last = self
+                    .undelivered
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .take();
+                return Poll::Ready(last.map(|e| Err(self.settle(e))));
             }
             Poll::Pending => {}
         }
@@ -687,6 +712,58 @@ mod tests {
             Ok(3)
         );
         drop(s);
+    }
+
+    #[tokio::test]
+    async fn a_stream_job_failing_with_the_channel_full_still_ends_with_its_error() {
+        // The job fills the channel, the deadline passes, it returns its error: the stream,
+        // read only then, yields the item and then the error (it used to end without it, so a
+        // sweep past its deadline could end with neither summary nor error line).
+        let p = pool(1, 0);
+        let mut s = p
+            .stream(Deadline::after(Duration::from_millis(30)), 1, |_, out| {
+                out.send(1);
+                std::thread::sleep(Duration::from_millis(60));
+                Err(ServerError::DeadlineExceeded(30))
+            })
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(150));
+        assert_eq!(next(&mut s).await.unwrap().unwrap(), 1);
+        let last = next(&mut s).await;
+        assert!(
+            matches!(last, Some(Err(ServerError::DeadlineExceeded(30)))),
+            "{last:?}"
+        );
+        assert!(next(&mut s).await.is_none());
+    }
+
+    #[tokio::test]
+    async fn a_stream_job_that_starts_after_its_deadline_reports_the_deadline() {
+        // Queued behind a busy worker past its deadline, never polled meanwhile (so its timer
+        // never fired): the job is skipped with `Cancelled`, which the stream must report as
+        // the deadline (it reported `Cancelled`, a REST 499).
+        let p = pool(1, 1);
+        let busy = {
+            let p = p.clone();
+            tokio::spawn(async move {
+                p.run(Deadline::after(Duration::from_secs(10)), |_| {
+                    std::thread::sleep(Duration::from_millis(100));
+                    Ok(())
+                })
+                .await
+            })
+        };
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        let s = p
+            .stream(Deadline::after(Duration::from_millis(10)), 1, |_, out| {
+                out.send(1);
+                Ok(())
+            })
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(200));
+        let r = s.started().await;
+        assert!(matches!(r, Err(ServerError::DeadlineExceeded(10))), "{r:?}");
+        assert!(busy.await.unwrap().is_ok());
     }
 
     #[tokio::test]

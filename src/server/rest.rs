@@ -46,8 +46,26 @@ fn is_json(headers: &HeaderMap) -> bool {
     mime == "application/json" || (mime.starts_with("application/") && mime.ends_with("+json"))
 }
 
-/// Decodes JSON, naming the field of the first error (`model.bearing.balls`).
+/// Decodes JSON, naming the field of the first error (`model.bearing.balls`). The body must be
+/// a JSON object: serde's derived structs would also take an array of the fields in order
+/// (`[null, 3000, null, …]` as a solve), which the API does not define.
 pub fn decode_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ServerError> {
+    let first = bytes.iter().find(|b| !b.is_ascii_whitespace());
+    if first.is_some_and(|&b| b != b'{') {
+        if let Ok(v) = serde_json::from_slice::<serde_json::Value>(bytes) {
+            let kind = match v {
+                serde_json::Value::Array(_) => "an array",
+                serde_json::Value::String(_) => "a string",
+                serde_json::Value::Number(_) => "a number",
+                serde_json::Value::Bool(_) => "a boolean",
+                serde_json::Value::Null | serde_json::Value::Object(_) => "null",
+            };
+            return Err(ServerError::bad_request(
+                None,
+                format!("invalid request: the body must be a JSON object, got {kind}"),
+            ));
+        }
+    }
     let mut de = serde_json::Deserializer::from_slice(bytes);
     let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
@@ -489,6 +507,63 @@ impl<T: serde::Serialize> futures_core::Stream for NdjsonBody<T> {
         let mut line = line;
         line.push(b'\n');
         Poll::Ready(Some(Ok(Bytes::from(line))))
+    }
+}
+
+/// HTTP/1: a response written before its request's body was read to the end (415, 404, 405, 413
+/// and any other early rejection) ends the connection, since hyper cannot find the next request
+/// after an unread body. Say so with `Connection: close`; without it a keep-alive client sends
+/// its next request into the closed socket and loses it (a broken pipe or "connection closed
+/// without response"). Requests without a body and HTTP/2 (gRPC) pass untouched.
+pub async fn close_if_body_unread(req: Request, next: axum::middleware::Next) -> Response {
+    let h = req.headers();
+    let has_body = h.contains_key(header::TRANSFER_ENCODING)
+        || h.get(header::CONTENT_LENGTH)
+            .and_then(|v| v.to_str().ok())
+            .is_some_and(|v| v.trim() != "0");
+    if req.version() > axum::http::Version::HTTP_11 || !has_body {
+        return next.run(req).await;
+    }
+    let ended = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = ended.clone();
+    let req = req.map(|inner| axum::body::Body::new(EndTracked { inner, ended: flag }));
+    let mut res = next.run(req).await;
+    if !ended.load(Ordering::Acquire) {
+        res.headers_mut().insert(
+            header::CONNECTION,
+            axum::http::HeaderValue::from_static("close"),
+        );
+    }
+    res
+}
+
+/// A request body that raises `ended` once it has been read to its end.
+struct EndTracked {
+    inner: axum::body::Body,
+    ended: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl http_body::Body for EndTracked {
+    type Data = Bytes;
+    type Error = axum::Error;
+
+    fn poll_frame(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<Option<Result<http_body::Frame<Bytes>, axum::Error>>> {
+        let r = std::pin::Pin::new(&mut self.inner).poll_frame(cx);
+        if matches!(r, std::task::Poll::Ready(None)) || self.inner.is_end_stream() {
+            self.ended.store(true, Ordering::Release);
+        }
+        r
+    }
+
+    fn is_end_stream(&self) -> bool {
+        self.inner.is_end_stream()
+    }
+
+    fn size_hint(&self) -> http_body::SizeHint {
+        self.inner.size_hint()
     }
 }
 

@@ -214,6 +214,32 @@ fn spectrum_json(
     }
 }
 
+/// The checks of [`spectrum`] that need no solve (the transports make them before queueing it,
+/// so a bad request is a 400 even when the server is busy).
+pub fn validate_spectrum(req: &SpectrumRequest) -> Result<()> {
+    let model = model_of(&req.model)?;
+    let rpm = required("speed_rpm", req.speed_rpm, "shaft speed in rpm")?;
+    validate_speed("speed_rpm", rpm)?;
+    parse_window(req.window.as_deref())?;
+    match &req.signal {
+        Some(sig) => spectrum::validate_signal(&sig.x, &sig.y, sig.sample_rate_hz),
+        None => {
+            let mut spec = SolveSpec::new(model, rpm);
+            spec.options = line_options(req)?;
+            spec.validate()
+        }
+    }
+}
+
+fn line_options(req: &SpectrumRequest) -> Result<crate::engine::model::SolverOptions> {
+    SolverJson {
+        harmonics: req.harmonics,
+        samples: req.samples,
+        ..Default::default()
+    }
+    .to_engine()
+}
+
 /// `Spectrum`: of a measured signal, or the line spectrum of the HB steady state.
 pub fn spectrum(req: &SpectrumRequest) -> Result<SpectrumResponse> {
     let model = model_of(&req.model)?;
@@ -235,12 +261,7 @@ pub fn spectrum(req: &SpectrumRequest) -> Result<SpectrumResponse> {
         }
         None => {
             let mut spec = SolveSpec::new(model, rpm);
-            spec.options = SolverJson {
-                harmonics: req.harmonics,
-                samples: req.samples,
-                ..Default::default()
-            }
-            .to_engine()?;
+            spec.options = line_options(req)?;
             let sol = solve::solve(&spec, None)?;
             if !sol.converged {
                 return Err(EngineError::Numerical(format!(
@@ -265,14 +286,14 @@ fn harmonic_json(h: &HarmonicComparison) -> HarmonicComparisonJson {
     }
 }
 
-/// `Compare`: healthy vs defective at one speed.
-pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
+/// The inputs of [`compare`], checked: the defective model, the speed, the options.
+fn compare_inputs(
+    req: &CompareRequest,
+) -> Result<(Model, f64, crate::engine::model::SolverOptions)> {
     let mut defective = model_of(&req.model)?;
     if defective.defect.is_none() {
         defective.defect = Some(crate::engine::Defect::default());
     }
-    let mut healthy = defective.clone();
-    healthy.defect = None;
     let rpm = required("speed_rpm", req.speed_rpm, "shaft speed in rpm")?;
     validate_speed("speed_rpm", rpm)?;
     let options = SolverJson {
@@ -281,6 +302,22 @@ pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
         ..Default::default()
     }
     .to_engine()?;
+    Ok((defective, rpm, options))
+}
+
+/// The checks of [`compare`] that need no solve.
+pub fn validate_compare(req: &CompareRequest) -> Result<()> {
+    let (model, rpm, options) = compare_inputs(req)?;
+    let mut spec = SolveSpec::new(model, rpm);
+    spec.options = options;
+    spec.validate()
+}
+
+/// `Compare`: healthy vs defective at one speed.
+pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
+    let (defective, rpm, options) = compare_inputs(req)?;
+    let mut healthy = defective.clone();
+    healthy.defect = None;
     let run = |m: Model| {
         let mut s = SolveSpec::new(m, rpm);
         s.options = options.clone();
@@ -303,18 +340,27 @@ pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
     })
 }
 
-/// `Resonance`: E17–E20 and the nonlinear peaks of a sweep (default 1000→6000 rpm, 25 rpm,
-/// up and down).
-pub fn resonance(req: &ResonanceRequest, cancel: &AtomicBool) -> Result<ResonanceResponse> {
-    let sreq = SweepRequest {
+/// The sweep of [`resonance`], checked.
+fn resonance_spec(req: &ResonanceRequest) -> Result<SweepSpec> {
+    sweep_spec(&SweepRequest {
         model: req.model.clone(),
         from_rpm: Some(req.from_rpm.unwrap_or(1000.0)),
         to_rpm: Some(req.to_rpm.unwrap_or(6000.0)),
         step_rpm: Some(req.step_rpm.unwrap_or(25.0)),
         direction: Some(req.direction.clone().unwrap_or_else(|| "up_down".into())),
         ..Default::default()
-    };
-    let spec = sweep_spec(&sreq)?;
+    })
+}
+
+/// The checks of [`resonance`] that need no solve.
+pub fn validate_resonance(req: &ResonanceRequest) -> Result<()> {
+    resonance_spec(req).map(|_| ())
+}
+
+/// `Resonance`: E17–E20 and the nonlinear peaks of a sweep (default 1000→6000 rpm, 25 rpm,
+/// up and down).
+pub fn resonance(req: &ResonanceRequest, cancel: &AtomicBool) -> Result<ResonanceResponse> {
+    let spec = resonance_spec(req)?;
     let s = sweep::sweep(&spec, &mut |_p: &SweepPoint| {}, cancel)?;
     let j = summary_json(&s);
     Ok(ResonanceResponse {
@@ -324,10 +370,14 @@ pub fn resonance(req: &ResonanceRequest, cancel: &AtomicBool) -> Result<Resonanc
     })
 }
 
-/// `FitStiffness`: E21 least squares with E22 beside it.
-pub fn fit_stiffness(req: &StiffnessFitRequest) -> Result<StiffnessFitResponse> {
+/// The checks of [`fit_stiffness`] that need no fit.
+pub fn validate_fit_stiffness(req: &StiffnessFitRequest) -> Result<()> {
+    stiffness_spec(req).validate()
+}
+
+fn stiffness_spec(req: &StiffnessFitRequest) -> StiffnessFitSpec {
     let d = StiffnessFitSpec::default();
-    let spec = StiffnessFitSpec {
+    StiffnessFitSpec {
         measurements: req
             .measurements
             .iter()
@@ -343,8 +393,12 @@ pub fn fit_stiffness(req: &StiffnessFitRequest) -> Result<StiffnessFitResponse> 
         balls_in_contact: req.balls_in_contact.unwrap_or(d.balls_in_contact),
         ball_diameter_m: req.ball_diameter_m.unwrap_or(d.ball_diameter_m),
         contact_angle_rad: req.contact_angle_rad.unwrap_or(d.contact_angle_rad),
-    };
-    let f = identify::fit_stiffness(&spec)?;
+    }
+}
+
+/// `FitStiffness`: E21 least squares with E22 beside it.
+pub fn fit_stiffness(req: &StiffnessFitRequest) -> Result<StiffnessFitResponse> {
+    let f = identify::fit_stiffness(&stiffness_spec(req))?;
     Ok(StiffnessFitResponse {
         contact_stiffness_n_per_m1_5: f.contact_stiffness_n_per_m1_5,
         ci95: f.ci95,
@@ -358,13 +412,22 @@ pub fn fit_stiffness(req: &StiffnessFitRequest) -> Result<StiffnessFitResponse> 
     })
 }
 
-/// `FitDamping`: E23 over all peaks of a free decay.
-pub fn fit_damping(req: &DampingFitRequest) -> Result<DampingFitResponse> {
-    let f = identify::fit_decay(&DecayFitSpec {
+fn decay_spec(req: &DampingFitRequest) -> DecayFitSpec {
+    DecayFitSpec {
         time_s: req.time_s.clone(),
         displacement_m: req.displacement_m.clone(),
         mass_kg: req.mass_kg.unwrap_or(22.0),
-    })?;
+    }
+}
+
+/// The checks of [`fit_damping`] that need no peak search.
+pub fn validate_fit_damping(req: &DampingFitRequest) -> Result<()> {
+    decay_spec(req).validate()
+}
+
+/// `FitDamping`: E23 over all peaks of a free decay.
+pub fn fit_damping(req: &DampingFitRequest) -> Result<DampingFitResponse> {
+    let f = identify::fit_decay(&decay_spec(req))?;
     Ok(DampingFitResponse {
         damping_n_s_per_m: f.damping_n_s_per_m,
         ci95: f.ci95,
@@ -379,9 +442,9 @@ pub fn fit_damping(req: &DampingFitRequest) -> Result<DampingFitResponse> {
 /// Output samples a simulation may return (20 s at 16384 Hz, x and y).
 pub const MAX_SIMULATE_SAMPLES: f64 = 400_000.0;
 
-/// `Simulate`: an RK time series at the requested sample rate (the integrator's own steps are
-/// adaptive; output times are step boundaries, so no interpolation error is added).
-pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
+/// The inputs of [`simulate`], checked: model, speed, sample rate, duration, and whether it
+/// starts from the steady state (`start: "steady"`, the default) or from rest.
+fn simulate_inputs(req: &SimulateRequest) -> Result<(Model, f64, f64, f64, bool)> {
     let model = model_of(&req.model)?;
     let rpm = required("speed_rpm", req.speed_rpm, "shaft speed in rpm")?;
     validate_speed("speed_rpm", rpm)?;
@@ -408,28 +471,43 @@ pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
             ),
         ));
     }
-    let spec = SolveSpec::new(model, rpm);
-    let nd = crate::engine::model::Nondim::new(&spec.model, rpm);
-    let start = match req.start.as_deref() {
-        None | Some("steady") => {
-            let s = solve::solve(&spec, None)?;
-            if s.converged {
-                s.initial_state()
-            } else {
-                let st = solve::static_equilibrium(&nd, 1024);
-                [st.z[0], st.z[1], 0.0, 0.0]
-            }
-        }
-        Some("rest") => {
-            let st = solve::static_equilibrium(&nd, 1024);
-            [st.z[0], st.z[1], 0.0, 0.0]
-        }
+    let from_steady = match req.start.as_deref() {
+        None | Some("steady") => true,
+        Some("rest") => false,
         Some(o) => {
             return Err(EngineError::invalid(
                 "start",
                 format!("must be \"steady\" or \"rest\", got {o:?}"),
             ))
         }
+    };
+    Ok((model, rpm, fs, dur, from_steady))
+}
+
+/// The checks of [`simulate`] that need no integration.
+pub fn validate_simulate(req: &SimulateRequest) -> Result<()> {
+    simulate_inputs(req).map(|_| ())
+}
+
+/// `Simulate`: an RK time series at the requested sample rate (the integrator's own steps are
+/// adaptive; output times are step boundaries, so no interpolation error is added).
+pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
+    let (model, rpm, fs, dur, from_steady) = simulate_inputs(req)?;
+    let spec = SolveSpec::new(model, rpm);
+    let nd = crate::engine::model::Nondim::new(&spec.model, rpm);
+    let rest = || {
+        let st = solve::static_equilibrium(&nd, 1024);
+        [st.z[0], st.z[1], 0.0, 0.0]
+    };
+    let start = if from_steady {
+        let s = solve::solve(&spec, None)?;
+        if s.converged {
+            s.initial_state()
+        } else {
+            rest()
+        }
+    } else {
+        rest()
     };
     let out = rk::simulate(
         &nd,
