@@ -1470,3 +1470,39 @@ async fn bad_requests_are_400_even_when_the_pool_is_full() {
     assert_eq!(busy.await.unwrap().status().as_u16(), 200);
     s.stop().await.unwrap();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_shutdown_during_the_last_point_of_a_sweep_ends_it_with_unavailable() {
+    // Two points of ~0.1 s each (K = 64, N = 8192); the shutdown comes while the second, the
+    // last, is solved: the engine finishes, the point is withheld, and the summary could not
+    // go out, so the stream used to end after the first point with neither summary nor error.
+    let s = TestServer::start(no_cache()).await;
+    let body = json!({"from_rpm": 2345.0, "to_rpm": 2346.0, "step_rpm": 1.0,
+                      "harmonics": 64, "samples": 8192});
+    let mut r = s
+        .http
+        .post(s.url("/v1/sweep"))
+        .json(&body)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    let mut buf = r.chunk().await.unwrap().expect("the first point").to_vec();
+    let reader = tokio::spawn(async move {
+        while let Some(c) = r.chunk().await.unwrap() {
+            buf.extend_from_slice(&c);
+        }
+        buf
+    });
+    s.stop().await.expect("run() returns Ok");
+    let body = reader.await.unwrap();
+    let lines: Vec<Value> = std::str::from_utf8(&body)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let (last, points) = lines.split_last().unwrap();
+    assert_eq!(points.len(), 1, "{lines:?}");
+    assert_eq!(points[0]["speed_rpm"], 2345.0);
+    assert_eq!(error_of(last).0, "unavailable", "{last}");
+}

@@ -170,23 +170,33 @@ pub async fn sweep(
             },
             &cancel,
         );
-        match r {
-            Ok(summary) => {
-                out.send(SweepLine::Summary(SweepSummaryLine { summary }));
-                Ok(())
-            }
-            Err(EngineError::Cancelled) if Instant::now() >= ctx.deadline() => {
+        // Why the sweep stopped early: the stream's last line says so (nothing for a client
+        // that left).
+        let stopped = |sent: usize| {
+            if Instant::now() >= ctx.deadline() {
                 tracing::debug!(points = sent, "sweep stopped at its deadline");
                 Err(ServerError::DeadlineExceeded(budget_ms))
-            }
-            Err(EngineError::Cancelled) if !ready.load(Ordering::SeqCst) => {
+            } else if !ready.load(Ordering::SeqCst) {
                 tracing::info!(points = sent, "sweep ended by the shutdown");
                 Err(ServerError::ShuttingDown)
-            }
-            Err(EngineError::Cancelled) => {
+            } else {
                 tracing::debug!(points = sent, "sweep stopped: the client left");
                 Ok(())
             }
+        };
+        match r {
+            // The flag raised during the last point (that point withheld) or after it: the
+            // engine finished, but the summary cannot go out (the emitter refuses once the flag
+            // is up). The stream must still end with the reason, not just stop.
+            Ok(_) if cancel.load(Ordering::Relaxed) => stopped(sent),
+            Ok(summary) => {
+                if out.send(SweepLine::Summary(SweepSummaryLine { summary })) {
+                    Ok(())
+                } else {
+                    stopped(sent)
+                }
+            }
+            Err(EngineError::Cancelled) => stopped(sent),
             Err(e) => Err(e.into()),
         }
     })?;
