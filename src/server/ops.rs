@@ -62,8 +62,12 @@ where
         .metrics
         .observe_request(operation, transport, code, t0.elapsed());
     if let Err(e) = &r {
-        match e.http_status().as_u16() {
-            500.. => tracing::error!(operation, transport = transport.as_str(), error = %e),
+        // Shedding (503), deadlines (504) and shutdown (503) are the load's normal answers, as
+        // 4xx are the client's: debug. Only a fault of the server (500) is an error.
+        match e {
+            ServerError::Internal(_) => {
+                tracing::error!(operation, transport = transport.as_str(), error = %e)
+            }
             _ => tracing::debug!(operation, transport = transport.as_str(), error = %e),
         }
     }
@@ -166,30 +170,42 @@ pub async fn sweep(
             },
             &cancel,
         );
-        match r {
-            Ok(summary) => {
-                out.send(SweepLine::Summary(SweepSummaryLine { summary }));
-                Ok(())
-            }
-            Err(EngineError::Cancelled) if Instant::now() >= ctx.deadline() => {
+        // Why the sweep stopped early: the stream's last line says so (nothing for a client
+        // that left).
+        let stopped = |sent: usize| {
+            if Instant::now() >= ctx.deadline() {
                 tracing::debug!(points = sent, "sweep stopped at its deadline");
                 Err(ServerError::DeadlineExceeded(budget_ms))
-            }
-            Err(EngineError::Cancelled) if !ready.load(Ordering::SeqCst) => {
+            } else if !ready.load(Ordering::SeqCst) {
                 tracing::info!(points = sent, "sweep ended by the shutdown");
                 Err(ServerError::ShuttingDown)
-            }
-            Err(EngineError::Cancelled) => {
+            } else {
                 tracing::debug!(points = sent, "sweep stopped: the client left");
                 Ok(())
             }
+        };
+        match r {
+            // The flag raised during the last point (that point withheld) or after it: the
+            // engine finished, but the summary cannot go out (the emitter refuses once the flag
+            // is up). The stream must still end with the reason, not just stop.
+            Ok(_) if cancel.load(Ordering::Relaxed) => stopped(sent),
+            Ok(summary) => {
+                if out.send(SweepLine::Summary(SweepSummaryLine { summary })) {
+                    Ok(())
+                } else {
+                    stopped(sent)
+                }
+            }
+            Err(EngineError::Cancelled) => stopped(sent),
             Err(e) => Err(e.into()),
         }
     })?;
     job.started().await
 }
 
-/// Runs a unary operation's CPU work on the pool under `deadline`.
+/// Runs a unary operation's CPU work on the pool under `deadline`. (Each operation first makes
+/// the checks that need no computation, here on the runtime: a bad request is a 400 even when
+/// the pool is full, not a 503 that a retry turns into the 400.)
 async fn on_pool<T, F>(state: &AppState, deadline: Deadline, f: F) -> Result<T, ServerError>
 where
     F: FnOnce(&JobCtx) -> crate::engine::Result<T> + Send + 'static,
@@ -207,6 +223,7 @@ pub async fn spectrum(
     req: SpectrumRequest,
     deadline: Deadline,
 ) -> Result<SpectrumResponse, ServerError> {
+    service::validate_spectrum(&req)?;
     on_pool(state, deadline, move |_| service::spectrum(&req)).await
 }
 
@@ -216,6 +233,7 @@ pub async fn compare(
     req: CompareRequest,
     deadline: Deadline,
 ) -> Result<CompareResponse, ServerError> {
+    service::validate_compare(&req)?;
     on_pool(state, deadline, move |_| service::compare(&req)).await
 }
 
@@ -226,6 +244,7 @@ pub async fn resonance(
     req: ResonanceRequest,
     deadline: Deadline,
 ) -> Result<ResonanceResponse, ServerError> {
+    service::validate_resonance(&req)?;
     on_pool(state, deadline, move |ctx| {
         service::resonance(&req, &ctx.cancel_flag())
     })
@@ -238,6 +257,7 @@ pub async fn fit_stiffness(
     req: StiffnessFitRequest,
     deadline: Deadline,
 ) -> Result<StiffnessFitResponse, ServerError> {
+    service::validate_fit_stiffness(&req)?;
     on_pool(state, deadline, move |_| service::fit_stiffness(&req)).await
 }
 
@@ -247,6 +267,7 @@ pub async fn fit_damping(
     req: DampingFitRequest,
     deadline: Deadline,
 ) -> Result<DampingFitResponse, ServerError> {
+    service::validate_fit_damping(&req)?;
     on_pool(state, deadline, move |_| service::fit_damping(&req)).await
 }
 
@@ -256,5 +277,6 @@ pub async fn simulate(
     req: SimulateRequest,
     deadline: Deadline,
 ) -> Result<SimulateResponse, ServerError> {
+    service::validate_simulate(&req)?;
     on_pool(state, deadline, move |_| service::simulate(&req)).await
 }
