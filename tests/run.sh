@@ -8,3 +8,6 @@ cargo build --release --locked --bin bearing-server --bin bearing
 cargo test --release --locked
 # The Python gRPC client (a venv under target/, packages from PyPI, stubs from proto/).
 bash tests/python/run.sh
+# A short soak/fault run (bench/soak.sh; the full one is 180 s): mixed load at twice the
+# server's capacity with dropped streams, timeouts and bad requests, then SIGTERM mid-sweep.
+bash bench/soak.sh 30
