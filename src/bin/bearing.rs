@@ -735,6 +735,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             check_plot_path(plot.as_deref())?;
             let model = model.load()?;
             let delta0 = plot_delta0(plot.as_deref(), &model);
+            // The length unit: δ0, or at zero clearance (W/K_c)^(2/3) (engine model.rs).
+            let unit = match model.to_engine() {
+                Ok(m) if m.delta0() == 0.0 => "L = (W/K_c)^(2/3)",
+                _ => "δ0",
+            };
             let req = SolveRequest {
                 model: Some(model),
                 speed_rpm: Some(rpm),
@@ -770,7 +775,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 }
                 println!("{}", serde_json::to_string_pretty(&v)?);
             } else {
-                print_solution(&resp);
+                print_solution(&resp, unit);
                 if let Some((med, min, runs)) = timing {
                     println!(
                         "\ntiming: median {med:.1} µs, min {min:.1} µs over {runs} cold solves"
@@ -1585,7 +1590,7 @@ fn expression(name: &str, s: &bearing::api::Series) -> String {
     out
 }
 
-fn print_solution(r: &SolveResponse) {
+fn print_solution(r: &SolveResponse, unit: &str) {
     let status = if r.converged {
         "converged"
     } else {
@@ -1596,8 +1601,8 @@ fn print_solution(r: &SolveResponse) {
         r.termination, r.iterations, r.total_iterations, r.route, r.residual_norm, r.method
     );
     println!(
-        "speed {} rpm, fundamental Ω/2π = VC = {:.3} Hz; displacements in units of δ0 = {:.3e} m\n",
-        r.speed_rpm, r.fundamental_hz, r.length_scale_m
+        "speed {} rpm, fundamental Ω/2π = VC = {:.3} Hz; displacements in units of {} = {:.3e} m\n",
+        r.speed_rpm, r.fundamental_hz, unit, r.length_scale_m
     );
     println!("{}", expression("X", &r.coefficients.x));
     println!("{}\n", expression("Y", &r.coefficients.y));
