@@ -53,7 +53,10 @@ fn bad_input_is_one_clear_line_and_exit_1() {
     let o = bearing(&["solve", "--local", "--rpm=-5"]);
     assert_eq!(o.status.code(), Some(1));
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(e.contains("speed_rpm") && e.contains("> 0"), "{e}");
+    assert!(
+        e.contains("speed_rpm") && e.contains("[1, 100000] rpm"),
+        "{e}"
+    );
     let o = bearing(&[
         "solve",
         "--local",

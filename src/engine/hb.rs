@@ -465,7 +465,7 @@ impl Hb {
                 o.truncation_estimate = te;
                 return o;
             }
-            if it == opts.max_iterations {
+            if it == opts.max_iterations || super::cancel::requested() {
                 return done(z, Termination::MaxIterations, it, rn);
             }
             if lu.is_none() {

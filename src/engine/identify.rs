@@ -331,7 +331,7 @@ pub fn fit_stiffness(spec: &StiffnessFitSpec) -> Result<StiffnessFit> {
     }
     let t = student_t_quantile(0.975, dof as f64);
     let mean_load = y.iter().sum::<f64>() / n as f64;
-    Ok(StiffnessFit {
+    let fit = StiffnessFit {
         contact_stiffness_n_per_m1_5: k,
         ci95: [k - t * se_k, k + t * se_k],
         rms_residual_n: (sum_sq(&residuals) / n as f64).sqrt(),
@@ -346,7 +346,22 @@ pub fn fit_stiffness(spec: &StiffnessFitSpec) -> Result<StiffnessFit> {
         ),
         radial_stiffness_load_n: mean_load,
         points: n,
-    })
+    };
+    // Extreme (valid) data can overflow a derived figure; say so rather than answer `null`.
+    let derived = [
+        fit.rms_residual_n,
+        fit.radial_stiffness_n_per_m,
+        fit.radial_stiffness_load_n,
+    ];
+    if !(fit.ci95.iter().chain(&fit.residuals).chain(&derived))
+        .chain(fit.clearance_ci95.iter().flatten())
+        .all(|v| v.is_finite())
+    {
+        return Err(EngineError::Numerical(
+            "the stiffness fit overflowed on these data (a derived figure is not finite)".into(),
+        ));
+    }
+    Ok(fit)
 }
 
 /// Joint `(K_c, δ0)` by Levenberg–Marquardt: returns `(K, δ0, SE_K, SE_δ0)`.
@@ -717,7 +732,10 @@ pub fn fit_decay(spec: &DecayFitSpec) -> Result<DecayFit> {
     let tq = student_t_quantile(0.975, nf - 2.0);
     let c = 2.0 * m * sigma;
     let half = 2.0 * m * tq * se;
-    if !(c.is_finite() && half.is_finite() && omega_d.is_finite()) {
+    let finite = [c, half, sigma, omega_d, omega_n, ss]
+        .iter()
+        .all(|v| v.is_finite());
+    if !finite || omega_n == 0.0 {
         return Err(EngineError::Numerical(
             "the decay fit produced a non-finite result".to_string(),
         ));

@@ -10,8 +10,10 @@
 //! - [`solve`]: the cold/warm solve strategy, static equilibrium, stability
 //! - [`spectrum`]: line and FFT spectra, peak labels, healthy-vs-defective comparison (§7)
 //! - [`identify`]: contact stiffness, clearance and damping from measurements, E21–E23 (§9)
+//! - [`cancel`]: cooperative cancellation of the long loops (a job's deadline)
 //! - [`error`]: the one error type
 
+pub mod cancel;
 pub mod contact;
 pub mod error;
 pub mod hb;

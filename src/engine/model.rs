@@ -149,8 +149,23 @@ impl Default for SolverOptions {
     }
 }
 
-/// Limits on a shaft speed [rpm].
+/// Lowest shaft speed [rpm]: below it the "periodic" steady state is a quasi-static creep whose
+/// period holds ~10^4 contact oscillations (κ ∝ 1/Ω² beyond 10^8), far outside what HB with
+/// K ≤ 128 or the integrator's step budget can resolve.
+pub const MIN_SPEED_RPM: f64 = 1.0;
+/// Highest shaft speed [rpm].
 pub const MAX_SPEED_RPM: f64 = 100_000.0;
+/// Smallest diameter of a ball, pitch circle or raceway [m] (0.1 mm): far below any rolling
+/// bearing, and keeps the kinematics (`D/d`) finite.
+pub const MIN_DIAMETER_M: f64 = 1e-4;
+/// Smallest positive radial clearance [m] (1 nm; 0 itself is allowed): `δ0` is the length unit
+/// of a positive clearance, and below this the nondimensional load `W/(mΩ²δ0)` overflows.
+pub const MIN_POSITIVE_CLEARANCE_M: f64 = 1e-9;
+/// Smallest contact stiffness [N/m^1.5]: at zero clearance the length unit is `(W/K_c)^{2/3}`,
+/// which must stay finite.
+pub const MIN_CONTACT_STIFFNESS: f64 = 1e6;
+/// Smallest rotor mass [kg] (1 g).
+pub const MIN_MASS_KG: f64 = 1e-3;
 /// Upper bound on `K`.
 pub const MAX_HARMONICS: usize = 128;
 /// Upper bound on `N`.
@@ -188,6 +203,17 @@ fn non_negative(field: &str, v: f64) -> Result<f64> {
     }
 }
 
+fn at_least(field: &str, v: f64, min: f64, unit: &str) -> Result<f64> {
+    if v >= min {
+        Ok(v)
+    } else {
+        Err(EngineError::invalid(
+            field,
+            format!("must be >= {min} {unit}, got {v}"),
+        ))
+    }
+}
+
 fn at_most(field: &str, v: f64, max: f64, unit: &str) -> Result<f64> {
     if v <= max {
         Ok(v)
@@ -210,8 +236,10 @@ impl Bearing {
             ));
         }
         let d = positive(&f("ball_diameter_m"), self.ball_diameter_m)?;
+        at_least(&f("ball_diameter_m"), d, MIN_DIAMETER_M, "m")?;
         at_most(&f("ball_diameter_m"), d, 1.0, "m")?;
         let pd = positive(&f("pitch_diameter_m"), self.pitch_diameter_m)?;
+        at_least(&f("pitch_diameter_m"), pd, MIN_DIAMETER_M, "m")?;
         at_most(&f("pitch_diameter_m"), pd, 10.0, "m")?;
         if pd <= d {
             return Err(EngineError::invalid(
@@ -223,7 +251,9 @@ impl Bearing {
             (None, None) => {}
             (Some(di), Some(d_o)) => {
                 positive(&f("inner_race_diameter_m"), di)?;
+                at_least(&f("inner_race_diameter_m"), di, MIN_DIAMETER_M, "m")?;
                 positive(&f("outer_race_diameter_m"), d_o)?;
+                at_least(&f("outer_race_diameter_m"), d_o, MIN_DIAMETER_M, "m")?;
                 at_most(&f("outer_race_diameter_m"), d_o, 10.0, "m")?;
                 if d_o <= di {
                     return Err(EngineError::invalid(
@@ -256,8 +286,20 @@ impl Bearing {
             &f("contact_stiffness_n_per_m1_5"),
             self.contact_stiffness_n_per_m1_5,
         )?;
+        at_least(
+            &f("contact_stiffness_n_per_m1_5"),
+            kc,
+            MIN_CONTACT_STIFFNESS,
+            "N/m^1.5",
+        )?;
         at_most(&f("contact_stiffness_n_per_m1_5"), kc, 1e14, "N/m^1.5")?;
         let cl = non_negative(&f("radial_clearance_m"), self.radial_clearance_m)?;
+        if cl > 0.0 && cl < MIN_POSITIVE_CLEARANCE_M {
+            return Err(EngineError::invalid(
+                f("radial_clearance_m"),
+                format!("must be 0 or >= {MIN_POSITIVE_CLEARANCE_M} m, got {cl}"),
+            ));
+        }
         at_most(&f("radial_clearance_m"), cl, 1e-3, "m")?;
         Ok(())
     }
@@ -268,6 +310,7 @@ impl Rotor {
     pub fn validate(&self, prefix: &str) -> Result<()> {
         let f = |name: &str| format!("{prefix}.{name}");
         let m = positive(&f("mass_kg"), self.mass_kg)?;
+        at_least(&f("mass_kg"), m, MIN_MASS_KG, "kg")?;
         at_most(&f("mass_kg"), m, 1e6, "kg")?;
         let w = non_negative(&f("load_n"), self.load_n)?;
         at_most(&f("load_n"), w, 1e8, "N")?;
@@ -359,10 +402,17 @@ impl SolverOptions {
     }
 }
 
-/// Checks a shaft speed [rpm] for the field `field`.
+/// Checks a shaft speed [rpm] for the field `field`: in [`MIN_SPEED_RPM`, `MAX_SPEED_RPM`].
 pub fn validate_speed(field: &str, rpm: f64) -> Result<f64> {
-    let v = positive(field, rpm)?;
-    at_most(field, v, MAX_SPEED_RPM, "rpm")
+    let v = finite(field, rpm)?;
+    if (MIN_SPEED_RPM..=MAX_SPEED_RPM).contains(&v) {
+        Ok(v)
+    } else {
+        Err(EngineError::invalid(
+            field,
+            format!("must be in [{MIN_SPEED_RPM}, {MAX_SPEED_RPM}] rpm, got {v}"),
+        ))
+    }
 }
 
 /// The defect in the solver's nondimensional terms.
@@ -466,6 +516,20 @@ mod tests {
         assert!(e.to_string().contains("3..=64"), "{e}");
 
         let mut m = Model::default();
+        m.bearing.radial_clearance_m = 1e-12;
+        let e = m.validate().unwrap_err();
+        assert_eq!(e.field(), Some("model.bearing.radial_clearance_m"));
+        assert!(e.to_string().contains("0 or >= 0.000000001 m"), "{e}");
+        m.bearing.radial_clearance_m = 0.0;
+        m.validate().unwrap();
+        m.bearing.contact_stiffness_n_per_m1_5 = 5e-324;
+        let e = m.validate().unwrap_err();
+        assert_eq!(
+            e.field(),
+            Some("model.bearing.contact_stiffness_n_per_m1_5")
+        );
+
+        let mut m = Model::default();
         m.rotor.mass_kg = f64::NAN;
         assert_eq!(
             m.validate().unwrap_err().field(),
@@ -496,6 +560,10 @@ mod tests {
             Some("speed_rpm")
         );
         assert!(validate_speed("speed_rpm", f64::INFINITY).is_err());
+        let e = validate_speed("speed_rpm", 0.5).unwrap_err();
+        assert!(e.to_string().contains("[1, 100000] rpm"), "{e}");
+        assert!(validate_speed("speed_rpm", MIN_SPEED_RPM).is_ok());
+        assert!(validate_speed("speed_rpm", MAX_SPEED_RPM).is_ok());
     }
 
     #[test]

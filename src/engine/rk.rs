@@ -136,7 +136,7 @@ impl Integrator {
         let mut guard = 0u32;
         while s < s1 {
             guard += 1;
-            if guard > 2_000_000 {
+            if guard > 2_000_000 || (guard.is_multiple_of(256) && super::cancel::requested()) {
                 return false;
             }
             let last = self.h >= s1 - s;
@@ -451,9 +451,49 @@ pub fn shooting(
     })
 }
 
+/// Iteration cap of the Schur decomposition behind [`floquet_multipliers`] (a 4×4 matrix
+/// needs a few dozen; nalgebra's plain `complex_eigenvalues` has none and never returns on a
+/// matrix it cannot reduce).
+const SCHUR_MAX_ITERATIONS: usize = 10_000;
+
 /// Floquet multipliers: the eigenvalues of the monodromy matrix, sorted by decreasing modulus.
-pub fn floquet_multipliers(m: &Matrix4<f64>) -> Vec<nalgebra::Complex<f64>> {
-    let mut ev: Vec<_> = m.complex_eigenvalues().iter().copied().collect();
+/// `None` when they cannot be determined: an entry that is not finite (the variational
+/// equations grew without bound) or a Schur iteration that does not converge.
+pub fn floquet_multipliers(m: &Matrix4<f64>) -> Option<Vec<nalgebra::Complex<f64>>> {
+    if m.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let schur = nalgebra::Schur::try_new(*m, f64::EPSILON, SCHUR_MAX_ITERATIONS)?;
+    let mut ev: Vec<_> = schur.complex_eigenvalues().iter().copied().collect();
+    if ev.iter().any(|c| !(c.re.is_finite() && c.im.is_finite())) {
+        return None;
+    }
     ev.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
-    ev
+    Some(ev)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: nalgebra's uncapped `complex_eigenvalues` never returned on a monodromy with
+    /// a NaN (a resonance request from schemathesis held two solve workers for good).
+    #[test]
+    fn floquet_multipliers_of_a_non_finite_monodromy_are_undetermined() {
+        let mut m = Matrix4::<f64>::identity();
+        m[(1, 2)] = f64::NAN;
+        assert_eq!(floquet_multipliers(&m), None);
+        m[(1, 2)] = f64::INFINITY;
+        assert_eq!(floquet_multipliers(&m), None);
+        // A finite one: diag(2, 0.5, 0.25, 0.1) rotated, sorted by modulus.
+        let d = Matrix4::from_diagonal(&nalgebra::Vector4::new(0.5, 2.0, 0.1, 0.25));
+        let q = nalgebra::Rotation3::from_euler_angles(0.3, -0.2, 0.7);
+        let mut r = Matrix4::<f64>::identity();
+        r.fixed_view_mut::<3, 3>(0, 0).copy_from(q.matrix());
+        let ev = floquet_multipliers(&(r * d * r.transpose())).unwrap();
+        let moduli: Vec<f64> = ev.iter().map(|c| c.norm()).collect();
+        for (a, b) in moduli.iter().zip([2.0, 0.5, 0.25, 0.1]) {
+            assert!((a - b).abs() < 1e-12, "{moduli:?}");
+        }
+    }
 }

@@ -421,7 +421,9 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                     rk_opts,
                 )
                 .ok_or_else(|| {
-                    EngineError::Numerical("time integration failed (state not finite)".into())
+                    super::cancel::check().err().unwrap_or_else(|| {
+                        EngineError::Numerical("time integration failed (state not finite)".into())
+                    })
                 })?;
                 (
                     ss.coefficients,
@@ -440,9 +442,11 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                     rk_opts,
                 )
                 .ok_or_else(|| {
-                    EngineError::Numerical(
-                        "shooting failed (singular period map or state not finite)".into(),
-                    )
+                    super::cancel::check().err().unwrap_or_else(|| {
+                        EngineError::Numerical(
+                            "shooting failed (singular period map or state not finite)".into(),
+                        )
+                    })
                 })?;
                 (sh.coefficients, sh.converged, sh.iterations, sh.residual)
             };
@@ -478,6 +482,8 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
     if spec.stability && sol.converged {
         sol.stability = stability(&sol);
     }
+    // A raised flag (the job's deadline) cut a loop short: the result is not one.
+    super::cancel::check()?;
     Ok(sol)
 }
 
@@ -531,16 +537,17 @@ pub fn stability(sol: &Solution) -> Option<Stability> {
             atol: 1e-11,
         },
     )?;
-    Some(stability_from_monodromy(&m))
+    stability_from_monodromy(&m)
 }
 
-/// Stability from a monodromy matrix.
-pub fn stability_from_monodromy(m: &nalgebra::Matrix4<f64>) -> Stability {
-    let ev: Vec<Complex<f64>> = rk::floquet_multipliers(m);
+/// Stability from a monodromy matrix; `None` when its multipliers cannot be determined
+/// ([`rk::floquet_multipliers`]).
+pub fn stability_from_monodromy(m: &nalgebra::Matrix4<f64>) -> Option<Stability> {
+    let ev: Vec<Complex<f64>> = rk::floquet_multipliers(m)?;
     let max = ev.first().map_or(0.0, |c| c.norm());
-    Stability {
+    Some(Stability {
         stable: max < 1.0,
         max_floquet_multiplier: max,
         multipliers: ev.iter().map(|c| (c.re, c.im)).collect(),
-    }
+    })
 }

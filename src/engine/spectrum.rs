@@ -33,6 +33,9 @@ pub const MAX_VC_HARMONIC: u32 = 16;
 pub const MIN_SIGNAL_SAMPLES: usize = 16;
 /// Most samples [`signal_spectrum`] accepts per direction (2^22: 256 s at 16384 Hz).
 pub const MAX_SIGNAL_SAMPLES: usize = 1 << 22;
+/// Largest magnitude of a signal sample: the spectra's sums of squares and window gains stay
+/// finite far below `f64::MAX` (any physical unit fits).
+pub const MAX_SIGNAL_ABS: f64 = 1e100;
 /// A local maximum of a signal spectrum is a peak when its bin is at least this fraction of the
 /// largest bin of the same direction (1 %, i.e. −40 dB).
 pub const SIGNAL_PEAK_RELATIVE: f64 = 0.01;
@@ -336,6 +339,12 @@ fn check_signal(field: &str, v: &[f64]) -> Result<()> {
             format!("must contain only finite numbers, got {s} at index {i}"),
         ));
     }
+    if let Some((i, s)) = v.iter().enumerate().find(|(_, s)| s.abs() > MAX_SIGNAL_ABS) {
+        return Err(EngineError::invalid(
+            field,
+            format!("samples must be within ±{MAX_SIGNAL_ABS:e}, got {s} at index {i}"),
+        ));
+    }
     Ok(())
 }
 
@@ -482,7 +491,7 @@ fn signal_peaks(
 ///
 /// Errors (`InvalidInput`): `signal.x` / `signal.y` with fewer than 16 or more than 2^22 samples
 /// or a non-finite sample; `signal.y` of a different length from `signal.x`;
-/// `signal.sample_rate_hz` not a positive finite number; `speed_rpm` outside (0, 100000];
+/// `signal.sample_rate_hz` not a positive finite number; `speed_rpm` outside [1, 100000];
 /// an invalid bearing (`model.bearing.*`).
 pub fn signal_spectrum(
     x: &[f64],
@@ -897,7 +906,18 @@ mod tests {
         }
         let e = signal_spectrum(&x, &y, FS, &b, -1.0, Window::Hann).unwrap_err();
         assert_eq!(e.field(), Some("speed_rpm"));
-        assert!(e.to_string().contains("must be > 0, got -1"), "{e}");
+        assert!(
+            e.to_string().contains("must be in [1, 100000] rpm, got -1"),
+            "{e}"
+        );
+        let mut big = x.clone();
+        big[3] = 2e100;
+        let e = signal_spectrum(&big, &y, FS, &b, RPM, Window::Hann).unwrap_err();
+        assert_eq!(e.field(), Some("signal.x"));
+        assert!(
+            e.to_string().contains("±1e100") && e.to_string().contains("index 3"),
+            "{e}"
+        );
         let mut bb = b.clone();
         bb.balls = 1;
         assert_eq!(

@@ -17,7 +17,7 @@ pub mod ops;
 pub fn solve_spec(req: &SolveRequest) -> Result<SolveSpec> {
     let model = req.model.clone().unwrap_or_default().to_engine()?;
     let rpm = req.speed_rpm.ok_or_else(|| {
-        EngineError::invalid("speed_rpm", "is required (shaft speed in rpm, > 0)")
+        EngineError::invalid("speed_rpm", "is required (shaft speed in rpm, 1 to 100000)")
     })?;
     validate_speed("speed_rpm", rpm)?;
     let options = req.solver().to_engine()?;
@@ -90,7 +90,7 @@ pub fn frequencies(model: Option<&ModelJson>, speed_rpm: Option<f64>) -> Result<
         None => ModelJson::default().to_engine()?,
     };
     let rpm = speed_rpm.ok_or_else(|| {
-        EngineError::invalid("speed_rpm", "is required (shaft speed in rpm, > 0)")
+        EngineError::invalid("speed_rpm", "is required (shaft speed in rpm, 1 to 100000)")
     })?;
     validate_speed("speed_rpm", rpm)?;
     Ok(FrequenciesJson::from(&Frequencies::new(
