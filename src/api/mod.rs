@@ -14,25 +14,243 @@ use serde::{Deserialize, Serialize};
 pub mod csv;
 pub mod ops;
 
+/// Serde for the optional integer fields of the requests. JSON Schema's `integer` includes
+/// numbers written with a zero fraction (`64.0`), so those are accepted as the integer they
+/// denote; a fraction, a negative number or one beyond the type's range is refused, naming the
+/// field (a 400).
+pub mod integral {
+    use serde::de::{self, Deserializer, Unexpected, Visitor};
+    use std::fmt;
+    use std::marker::PhantomData;
+
+    struct Int<T>(PhantomData<T>);
+
+    impl<T: TryFrom<u64>> Visitor<'_> for Int<T> {
+        type Value = T;
+
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("a non-negative integer within the field's range")
+        }
+
+        fn visit_u64<E: de::Error>(self, v: u64) -> Result<T, E> {
+            T::try_from(v).map_err(|_| E::invalid_value(Unexpected::Unsigned(v), &self))
+        }
+
+        fn visit_i64<E: de::Error>(self, v: i64) -> Result<T, E> {
+            match u64::try_from(v) {
+                Ok(u) => self.visit_u64(u),
+                Err(_) => Err(E::invalid_value(Unexpected::Signed(v), &self)),
+            }
+        }
+
+        fn visit_f64<E: de::Error>(self, v: f64) -> Result<T, E> {
+            // 2^64 is exact in f64; below it an integral value converts exactly.
+            if v.fract() == 0.0 && (0.0..18_446_744_073_709_551_616.0).contains(&v) {
+                self.visit_u64(v as u64)
+            } else {
+                Err(E::invalid_value(Unexpected::Float(v), &self))
+            }
+        }
+    }
+
+    struct Opt<T>(PhantomData<T>);
+
+    impl<'de, T: TryFrom<u64>> Visitor<'de> for Opt<T> {
+        type Value = Option<T>;
+
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("null or a non-negative integer")
+        }
+
+        fn visit_none<E: de::Error>(self) -> Result<Option<T>, E> {
+            Ok(None)
+        }
+
+        fn visit_unit<E: de::Error>(self) -> Result<Option<T>, E> {
+            Ok(None)
+        }
+
+        fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Option<T>, D::Error> {
+            d.deserialize_any(Int(PhantomData)).map(Some)
+        }
+    }
+
+    /// `#[serde(default, deserialize_with = "crate::api::integral::option")]`.
+    pub fn option<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+    where
+        D: Deserializer<'de>,
+        T: TryFrom<u64>,
+    {
+        d.deserialize_option(Opt(PhantomData))
+    }
+}
+
+/// The string choices of the requests as the document's `enum`s. The wire fields stay strings
+/// (the service layer checks them and names the field in its 400); these types only describe
+/// them (`#[schema(value_type = ...)]`), and a test keeps them and the parsers in step.
+macro_rules! choice {
+    ($(#[$doc:meta])* $name:ident { $($(#[$vdoc:meta])* $variant:ident),+ $(,)? }) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+        #[serde(rename_all = "snake_case")]
+        pub enum $name { $($(#[$vdoc])* $variant),+ }
+    };
+}
+
+choice!(
+    /// A solve method.
+    MethodName {
+        /// Harmonic balance (HB-AFT), the default.
+        Hb,
+        /// Brute-force Dormand–Prince until the period map is stationary.
+        Rk,
+        /// Newton on the RK period map.
+        Shooting,
+    }
+);
+choice!(
+    /// A sweep direction.
+    DirectionName {
+        /// Ascending speed.
+        Up,
+        /// Descending speed.
+        Down,
+        /// Up, then down from the end of the up pass.
+        UpDown,
+    }
+);
+choice!(
+    /// A spectrum window (signals only).
+    WindowName {
+        /// Hann, the default.
+        Hann,
+        /// Flat top (amplitude-accurate).
+        FlatTop,
+        /// No window.
+        Rectangular,
+    }
+);
+choice!(
+    /// Where a simulation starts.
+    StartName {
+        /// On the HB steady state (the default).
+        Steady,
+        /// At the static equilibrium at rest.
+        Rest,
+    }
+);
+choice!(
+    /// The race carrying a defect.
+    RaceName {
+        /// The fixed outer race (the only one modelled).
+        Outer,
+    }
+);
+
+/// A nullable angle [rad] with its bounds (utoipa's `minimum = ...` takes literals only, and
+/// π written out trips `clippy::approx_constant`).
+fn angle_schema(
+    minimum: Option<f64>,
+    exclusive_minimum: Option<f64>,
+    exclusive_maximum: f64,
+    description: &str,
+) -> utoipa::openapi::schema::Schema {
+    use utoipa::openapi::schema::{ObjectBuilder, OneOfBuilder, Type};
+    use utoipa::openapi::{KnownFormat, SchemaFormat};
+    OneOfBuilder::new()
+        .item(ObjectBuilder::new().schema_type(Type::Null))
+        .item(
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .format(Some(SchemaFormat::KnownFormat(KnownFormat::Double)))
+                .minimum(minimum)
+                .exclusive_minimum(exclusive_minimum)
+                .exclusive_maximum(Some(exclusive_maximum)),
+        )
+        .description(Some(description))
+        .into()
+}
+
+/// `contact_angle_rad` of a bearing or a stiffness fit: in [0, π/2).
+pub(crate) fn contact_angle_schema() -> utoipa::openapi::schema::Schema {
+    angle_schema(
+        Some(0.0),
+        None,
+        std::f64::consts::FRAC_PI_2,
+        "Contact angle [rad], in [0, π/2).",
+    )
+}
+
+/// `span_rad` of a defect: in (0, π).
+fn defect_span_schema() -> utoipa::openapi::schema::Schema {
+    angle_schema(
+        None,
+        Some(0.0),
+        std::f64::consts::PI,
+        "Angular span [rad], in (0, π).",
+    )
+}
+
+/// `space_angle_rad` of a stiffness fit: in (0, π/2).
+pub(crate) fn space_angle_schema() -> utoipa::openapi::schema::Schema {
+    angle_schema(
+        None,
+        Some(0.0),
+        std::f64::consts::FRAC_PI_2,
+        "Space angle θ_s [rad], in (0, π/2) (default π/4).",
+    )
+}
+
+/// `radial_clearance_m`: null, 0, or in [1e-9, 1e-3] m (see [`crate::engine::model`]).
+fn clearance_schema() -> utoipa::openapi::schema::Schema {
+    use utoipa::openapi::schema::{ObjectBuilder, OneOfBuilder, Type};
+    let number = || {
+        ObjectBuilder::new().schema_type(Type::Number).format(Some(
+            utoipa::openapi::SchemaFormat::KnownFormat(utoipa::openapi::KnownFormat::Double),
+        ))
+    };
+    OneOfBuilder::new()
+        .item(ObjectBuilder::new().schema_type(Type::Null))
+        .item(number().enum_values(Some([0.0])))
+        .item(
+            number()
+                .minimum(Some(crate::engine::model::MIN_POSITIVE_CLEARANCE_M))
+                .maximum(Some(1e-3)),
+        )
+        .description(Some(
+            "Radial clearance 2·δ0 [m]: 0 (line-to-line) or 1 nm to 1 mm.",
+        ))
+        .into()
+}
+
 /// Bearing overrides (API.md "The model").
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BearingJson {
     /// Number of balls (3..=64).
+    #[schema(minimum = 3, maximum = 64)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub balls: Option<u32>,
     /// Ball diameter [m].
+    #[schema(minimum = 1e-4, maximum = 1.0)]
     pub ball_diameter_m: Option<f64>,
     /// Pitch diameter [m].
+    #[schema(minimum = 1e-4, maximum = 10.0)]
     pub pitch_diameter_m: Option<f64>,
     /// Inner raceway diameter [m].
+    #[schema(minimum = 1e-4, exclusive_maximum = 10.0)]
     pub inner_race_diameter_m: Option<f64>,
     /// Outer raceway diameter [m].
+    #[schema(minimum = 1e-4, maximum = 10.0)]
     pub outer_race_diameter_m: Option<f64>,
     /// Contact angle [rad].
+    #[schema(schema_with = contact_angle_schema)]
     pub contact_angle_rad: Option<f64>,
     /// Hertzian contact stiffness [N/m^1.5].
+    #[schema(minimum = 1e6, maximum = 1e14)]
     pub contact_stiffness_n_per_m1_5: Option<f64>,
-    /// Radial clearance 2·δ0 [m].
+    /// Radial clearance 2·δ0 [m]: 0 (line-to-line) or 1 nm to 1 mm.
+    #[schema(schema_with = clearance_schema)]
     pub radial_clearance_m: Option<f64>,
 }
 
@@ -41,12 +259,16 @@ pub struct BearingJson {
 #[serde(deny_unknown_fields)]
 pub struct RotorJson {
     /// Mass carried by the bearing [kg].
+    #[schema(minimum = 1e-3, maximum = 1e6)]
     pub mass_kg: Option<f64>,
     /// Load carried by the bearing [N].
+    #[schema(minimum = 0.0, maximum = 1e8)]
     pub load_n: Option<f64>,
     /// Bearing damping [N·s/m].
+    #[schema(minimum = 0.0, maximum = 1e8)]
     pub damping_n_s_per_m: Option<f64>,
     /// Extra horizontal spring [N/m].
+    #[schema(minimum = 0.0, maximum = 1e12)]
     pub extra_horizontal_stiffness_n_per_m: Option<f64>,
 }
 
@@ -55,12 +277,16 @@ pub struct RotorJson {
 #[serde(deny_unknown_fields)]
 pub struct DefectJson {
     /// `"outer"` (the only race modelled).
+    #[schema(value_type = Option<RaceName>)]
     pub race: Option<String>,
     /// Centre angle [rad] from +x towards +y.
+    #[schema(minimum = -100.0, maximum = 100.0)]
     pub center_rad: Option<f64>,
     /// Angular span [rad], in (0, π).
+    #[schema(schema_with = defect_span_schema)]
     pub span_rad: Option<f64>,
     /// Depth [m].
+    #[schema(exclusive_minimum = 0.0, maximum = 0.1)]
     pub depth_m: Option<f64>,
 }
 
@@ -195,22 +421,33 @@ pub struct SolveRequest {
     #[serde(default)]
     pub model: Option<ModelJson>,
     /// Shaft speed [rpm], required.
+    #[schema(required = true, value_type = f64, minimum = 1.0, maximum = 100000.0)]
     pub speed_rpm: Option<f64>,
     /// Harmonics K.
+    #[schema(minimum = 1, maximum = 128)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub harmonics: Option<usize>,
     /// AFT samples N.
+    #[schema(minimum = 6, maximum = 65536)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub samples: Option<usize>,
     /// Newton tolerance.
+    #[schema(minimum = 1e-15, maximum = 1e-2)]
     pub tolerance: Option<f64>,
     /// Newton iteration cap.
+    #[schema(minimum = 1, maximum = 1000)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub max_iterations: Option<usize>,
     /// Compute Floquet stability.
     pub stability: Option<bool>,
     /// `hb` (default), `rk` or `shooting`.
+    #[schema(value_type = Option<MethodName>)]
     pub method: Option<String>,
     /// Newton's starting point (coefficients as in the response); `warm_start: "request"`.
     pub initial_guess: Option<Coefficients>,
     /// Per-request deadline [ms] (server only; default 60 000).
+    #[schema(minimum = 1, maximum = 3600000)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub timeout_ms: Option<u64>,
 }
 
@@ -255,8 +492,10 @@ pub struct Series {
     /// Mean.
     pub mean: f64,
     /// Cosine coefficients, harmonics 1..K.
+    #[schema(min_items = 1, max_items = 128)]
     pub cos: Vec<f64>,
     /// Sine coefficients (plus sign), harmonics 1..K.
+    #[schema(min_items = 1, max_items = 128)]
     pub sin: Vec<f64>,
 }
 
@@ -415,4 +654,40 @@ pub struct SolveResponse {
     /// `length_scale_m`); above ~1e-2, raise `harmonics`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub truncation_estimate: Option<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names<T: Serialize>(v: &[T]) -> Vec<String> {
+        v.iter()
+            .map(|x| {
+                serde_json::to_value(x)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .to_string()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_documented_choices_are_the_accepted_ones() {
+        use MethodName::*;
+        for m in names(&[Hb, Rk, Shooting]) {
+            parse_method("method", Some(&m)).unwrap();
+        }
+        assert!(parse_method("method", Some("newton")).is_err());
+        for r in names(&[RaceName::Outer]) {
+            let m = ModelJson {
+                defect: Some(DefectJson {
+                    race: Some(r),
+                    ..Default::default()
+                }),
+                ..Default::default()
+            };
+            m.to_engine().unwrap();
+        }
+    }
 }

@@ -1,7 +1,7 @@
 //! Wire types of the operations beyond `solve` (API.md `/v1/sweep`, `/v1/spectrum`,
 //! `/v1/stiffness/fit`, and the additions: compare, resonance, damping fit, simulate).
 
-use super::{Coefficients, FrequenciesJson, ModelJson};
+use super::{Coefficients, DirectionName, FrequenciesJson, ModelJson, StartName, WindowName};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -12,22 +12,35 @@ pub struct SweepRequest {
     /// The model (default: the study's healthy 6312).
     pub model: Option<ModelJson>,
     /// First speed [rpm].
+    #[schema(required = true, value_type = f64, minimum = 1.0, maximum = 100000.0)]
     pub from_rpm: Option<f64>,
     /// Last speed [rpm].
+    #[schema(required = true, value_type = f64, minimum = 1.0, maximum = 100000.0)]
     pub to_rpm: Option<f64>,
     /// Grid step [rpm].
+    #[schema(required = true, value_type = f64, exclusive_minimum = 0.0)]
     pub step_rpm: Option<f64>,
     /// `up` (default), `down` or `up_down`.
+    #[schema(value_type = Option<DirectionName>)]
     pub direction: Option<String>,
     /// Harmonics K.
+    #[schema(minimum = 1, maximum = 128)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub harmonics: Option<usize>,
     /// AFT samples N.
+    #[schema(minimum = 6, maximum = 65536)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub samples: Option<usize>,
     /// Newton tolerance.
+    #[schema(minimum = 1e-15, maximum = 1e-2)]
     pub tolerance: Option<f64>,
     /// Newton iteration cap.
+    #[schema(minimum = 1, maximum = 1000)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub max_iterations: Option<usize>,
     /// Per-request deadline [ms] (server only).
+    #[schema(minimum = 1, maximum = 3600000)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub timeout_ms: Option<u64>,
 }
 
@@ -49,7 +62,8 @@ pub struct SweepPointJson {
     pub direction: String,
     /// Newton met the tolerance.
     pub converged: bool,
-    /// Floquet-stable (null when not converged).
+    /// Floquet-stable (null when not converged, or when the multipliers cannot be determined:
+    /// a monodromy with non-finite entries).
     pub stable: Option<bool>,
     /// Largest Floquet multiplier modulus.
     pub max_floquet_multiplier: Option<f64>,
@@ -163,15 +177,35 @@ pub struct SweepSummaryLine {
     pub summary: SweepSummaryJson,
 }
 
+/// `signal.x`, `signal.y`: 16 to 2^22 samples, each within ±1e100 (the engine's limits).
+fn signal_samples() -> utoipa::openapi::schema::Schema {
+    use crate::engine::spectrum::{MAX_SIGNAL_ABS, MAX_SIGNAL_SAMPLES, MIN_SIGNAL_SAMPLES};
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
+    use utoipa::openapi::{KnownFormat, SchemaFormat};
+    let sample = ObjectBuilder::new()
+        .schema_type(Type::Number)
+        .format(Some(SchemaFormat::KnownFormat(KnownFormat::Double)))
+        .minimum(Some(-MAX_SIGNAL_ABS))
+        .maximum(Some(MAX_SIGNAL_ABS));
+    ArrayBuilder::new()
+        .items(sample)
+        .min_items(Some(MIN_SIGNAL_SAMPLES))
+        .max_items(Some(MAX_SIGNAL_SAMPLES))
+        .into()
+}
+
 /// A measured or simulated signal.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SignalJson {
     /// Sample rate [Hz].
+    #[schema(exclusive_minimum = 0.0)]
     pub sample_rate_hz: f64,
     /// Horizontal samples.
+    #[schema(schema_with = signal_samples)]
     pub x: Vec<f64>,
     /// Vertical samples (same length).
+    #[schema(schema_with = signal_samples)]
     pub y: Vec<f64>,
 }
 
@@ -182,16 +216,24 @@ pub struct SpectrumRequest {
     /// The model (its bearing geometry labels the peaks).
     pub model: Option<ModelJson>,
     /// Shaft speed [rpm], required.
+    #[schema(required = true, value_type = f64, minimum = 1.0, maximum = 100000.0)]
     pub speed_rpm: Option<f64>,
     /// A measured signal; absent: the HB steady state's line spectrum.
     pub signal: Option<SignalJson>,
     /// `hann` (default), `flat_top` or `rectangular` (signals only).
+    #[schema(value_type = Option<WindowName>)]
     pub window: Option<String>,
     /// Harmonics K (steady state only).
+    #[schema(minimum = 1, maximum = 128)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub harmonics: Option<usize>,
     /// AFT samples N (steady state only).
+    #[schema(minimum = 6, maximum = 65536)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub samples: Option<usize>,
     /// Per-request deadline [ms] (server only).
+    #[schema(minimum = 1, maximum = 3600000)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub timeout_ms: Option<u64>,
 }
 
@@ -237,12 +279,19 @@ pub struct CompareRequest {
     /// without it the healthy one.
     pub model: Option<ModelJson>,
     /// Shaft speed [rpm], required.
+    #[schema(required = true, value_type = f64, minimum = 1.0, maximum = 100000.0)]
     pub speed_rpm: Option<f64>,
     /// Harmonics K.
+    #[schema(minimum = 1, maximum = 128)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub harmonics: Option<usize>,
     /// AFT samples N.
+    #[schema(minimum = 6, maximum = 65536)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub samples: Option<usize>,
     /// Per-request deadline [ms] (server only).
+    #[schema(minimum = 1, maximum = 3600000)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub timeout_ms: Option<u64>,
 }
 
@@ -298,14 +347,20 @@ pub struct ResonanceRequest {
     /// The model.
     pub model: Option<ModelJson>,
     /// Sweep start [rpm] (default 1000).
+    #[schema(minimum = 1.0, maximum = 100000.0)]
     pub from_rpm: Option<f64>,
     /// Sweep end [rpm] (default 6000).
+    #[schema(minimum = 1.0, maximum = 100000.0)]
     pub to_rpm: Option<f64>,
     /// Sweep step [rpm] (default 25).
+    #[schema(exclusive_minimum = 0.0)]
     pub step_rpm: Option<f64>,
     /// `up`, `down` or `up_down` (default).
+    #[schema(value_type = Option<DirectionName>)]
     pub direction: Option<String>,
     /// Per-request deadline [ms] (server only).
+    #[schema(minimum = 1, maximum = 3600000)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub timeout_ms: Option<u64>,
 }
 
@@ -325,8 +380,10 @@ pub struct ResonanceResponse {
 #[serde(deny_unknown_fields)]
 pub struct LoadPointJson {
     /// Applied load F_r [N].
+    #[schema(minimum = 0.0, maximum = 1e8)]
     pub load_n: f64,
     /// Measured vertical rotor displacement δ_r [m].
+    #[schema(minimum = 0.0, maximum = 1e-2)]
     pub displacement_m: f64,
 }
 
@@ -335,20 +392,28 @@ pub struct LoadPointJson {
 #[serde(deny_unknown_fields)]
 pub struct StiffnessFitRequest {
     /// (load, displacement) pairs.
+    #[schema(min_items = 2)]
     pub measurements: Vec<LoadPointJson>,
     /// Radial clearance [m] (default 2e-6).
+    #[schema(minimum = 0.0, maximum = 1e-3)]
     pub radial_clearance_m: Option<f64>,
     /// Whole rotor weight W_r [N] (default 44 kg · g).
+    #[schema(minimum = 0.0, maximum = 1e8)]
     pub rotor_weight_n: Option<f64>,
     /// Space angle θ_s [rad] (default π/4).
+    #[schema(schema_with = super::space_angle_schema)]
     pub space_angle_rad: Option<f64>,
     /// Fit δ0 too (default false).
     pub fit_clearance: Option<bool>,
     /// Balls in contact Z for E22 (default 3).
+    #[schema(minimum = 1, maximum = 64)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub balls_in_contact: Option<u32>,
     /// Ball diameter for E22 [m] (default 0.02202).
+    #[schema(exclusive_minimum = 0.0, maximum = 1.0)]
     pub ball_diameter_m: Option<f64>,
     /// Contact angle for E22 [rad] (default 0).
+    #[schema(schema_with = super::contact_angle_schema)]
     pub contact_angle_rad: Option<f64>,
 }
 
@@ -380,10 +445,13 @@ pub struct StiffnessFitResponse {
 #[serde(deny_unknown_fields)]
 pub struct DampingFitRequest {
     /// Sample times [s], strictly increasing.
+    #[schema(min_items = 3)]
     pub time_s: Vec<f64>,
     /// Displacement [m] of the free decay.
+    #[schema(min_items = 3)]
     pub displacement_m: Vec<f64>,
     /// Mass M [kg] (default 22).
+    #[schema(exclusive_minimum = 0.0)]
     pub mass_kg: Option<f64>,
 }
 
@@ -413,15 +481,21 @@ pub struct SimulateRequest {
     /// The model.
     pub model: Option<ModelJson>,
     /// Shaft speed [rpm], required.
+    #[schema(required = true, value_type = f64, minimum = 1.0, maximum = 100000.0)]
     pub speed_rpm: Option<f64>,
     /// Output sample rate [Hz] (default 16384, the study's probes).
+    #[schema(exclusive_minimum = 0.0, maximum = 1e6)]
     pub sample_rate_hz: Option<f64>,
     /// Duration of the output [s] (default 0.25, at most 20).
+    #[schema(exclusive_minimum = 0.0, maximum = 20.0)]
     pub duration_s: Option<f64>,
     /// `steady` (default: start on the HB steady state) or `rest` (from the static
     /// equilibrium at rest, so the transient is part of the output).
+    #[schema(value_type = Option<StartName>)]
     pub start: Option<String>,
     /// Per-request deadline [ms] (server only).
+    #[schema(minimum = 1, maximum = 3600000)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub timeout_ms: Option<u64>,
 }
 

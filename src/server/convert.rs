@@ -328,6 +328,7 @@ pub struct FrequenciesRequest {
     #[serde(default)]
     pub model: Option<ModelJson>,
     /// Shaft speed [rpm], required.
+    #[schema(required = true, value_type = f64, minimum = 1.0, maximum = 100000.0)]
     pub speed_rpm: Option<f64>,
 }
 

@@ -14,8 +14,8 @@ use crate::api::ops::{
     StiffnessFitResponse, SweepPointJson, SweepRequest, SweepSummaryJson, SweepSummaryLine,
 };
 use crate::api::{
-    BearingJson, Coefficients, DefectJson, FrequenciesJson, ModelJson, RotorJson, Series,
-    SolveRequest, SolveResponse, StabilityJson,
+    BearingJson, Coefficients, DefectJson, DirectionName, FrequenciesJson, MethodName, ModelJson,
+    RaceName, RotorJson, Series, SolveRequest, SolveResponse, StabilityJson, StartName, WindowName,
 };
 use utoipa::OpenApi;
 
@@ -87,6 +87,11 @@ use utoipa::OpenApi;
         ErrorBody,
         ErrorDetail,
         rest::StatusBody,
+        MethodName,
+        DirectionName,
+        WindowName,
+        StartName,
+        RaceName,
     )),
     tags(
         (name = "bearing", description = "Computations"),
@@ -107,4 +112,98 @@ pub fn document_json() -> String {
         .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
     s.push('\n');
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::model::{MAX_HARMONICS, MAX_SAMPLES, MAX_SPEED_RPM, MIN_SPEED_RPM};
+    use serde_json::Value;
+
+    fn prop(doc: &Value, schema: &str, field: &str) -> Value {
+        doc["components"]["schemas"][schema]["properties"][field].clone()
+    }
+
+    /// The limits written as literals in the `#[schema(...)]` attributes are the constants the
+    /// validation uses.
+    #[test]
+    fn the_documented_limits_are_the_enforced_ones() {
+        let doc: Value = serde_json::from_str(&document_json()).unwrap();
+        for schema in [
+            "SolveRequest",
+            "SweepRequest",
+            "SpectrumRequest",
+            "CompareRequest",
+        ] {
+            let h = prop(&doc, schema, "harmonics");
+            assert_eq!(h["minimum"], 1, "{schema}");
+            assert_eq!(
+                h["maximum"].as_u64(),
+                Some(MAX_HARMONICS as u64),
+                "{schema}"
+            );
+            let n = prop(&doc, schema, "samples");
+            // 4·K + 2 at the smallest K = 1.
+            assert_eq!(n["minimum"].as_u64(), Some(6), "{schema}");
+            assert_eq!(n["maximum"].as_u64(), Some(MAX_SAMPLES as u64), "{schema}");
+            let t = prop(&doc, schema, "timeout_ms");
+            assert_eq!(t["minimum"], 1, "{schema}");
+            assert_eq!(
+                t["maximum"].as_u64(),
+                Some(super::super::ops::MAX_TIMEOUT_MS)
+            );
+        }
+        for (schema, field) in [
+            ("SolveRequest", "speed_rpm"),
+            ("SweepRequest", "from_rpm"),
+            ("SweepRequest", "to_rpm"),
+            ("SpectrumRequest", "speed_rpm"),
+            ("CompareRequest", "speed_rpm"),
+            ("SimulateRequest", "speed_rpm"),
+            ("FrequenciesRequest", "speed_rpm"),
+            ("ResonanceRequest", "from_rpm"),
+        ] {
+            let p = prop(&doc, schema, field);
+            assert_eq!(
+                p["minimum"].as_f64(),
+                Some(MIN_SPEED_RPM),
+                "{schema}.{field}"
+            );
+            assert_eq!(
+                p["maximum"].as_f64(),
+                Some(MAX_SPEED_RPM),
+                "{schema}.{field}"
+            );
+        }
+        let a = prop(&doc, "BearingJson", "contact_angle_rad");
+        assert_eq!(
+            a["oneOf"][1]["exclusiveMaximum"].as_f64(),
+            Some(std::f64::consts::FRAC_PI_2)
+        );
+        let s = prop(&doc, "DefectJson", "span_rad");
+        assert_eq!(
+            s["oneOf"][1]["exclusiveMaximum"].as_f64(),
+            Some(std::f64::consts::PI)
+        );
+        let c = prop(&doc, "BearingJson", "radial_clearance_m");
+        assert_eq!(c["oneOf"][1]["enum"][0].as_f64(), Some(0.0));
+        assert_eq!(
+            c["oneOf"][2]["minimum"].as_f64(),
+            Some(crate::engine::model::MIN_POSITIVE_CLEARANCE_M)
+        );
+        let x = prop(&doc, "SignalJson", "x");
+        assert_eq!(
+            x["maxItems"].as_u64(),
+            Some(crate::engine::spectrum::MAX_SIGNAL_SAMPLES as u64)
+        );
+        assert_eq!(
+            x["minItems"].as_u64(),
+            Some(crate::engine::spectrum::MIN_SIGNAL_SAMPLES as u64)
+        );
+        // Required where the service says "is required".
+        let req = &doc["components"]["schemas"]["SweepRequest"]["required"];
+        for f in ["from_rpm", "to_rpm", "step_rpm"] {
+            assert!(req.as_array().unwrap().iter().any(|v| v == f), "{f}");
+        }
+    }
 }

@@ -70,18 +70,24 @@ where
     r
 }
 
-/// The deadline of a request: its `timeout_ms` (1 or more), the transport's own (gRPC
-/// `grpc-timeout`), the earlier of the two; the server's default when neither is given.
+/// Longest deadline a request may ask for with `timeout_ms` [ms] (one hour): with the engine
+/// stopping at the deadline, this bounds the work any one request can cause.
+pub const MAX_TIMEOUT_MS: u64 = 3_600_000;
+
+/// The deadline of a request: its `timeout_ms` (1..=[`MAX_TIMEOUT_MS`]), the transport's own
+/// (gRPC `grpc-timeout`), the earlier of the two; the server's default when neither is given.
 pub fn deadline(
     state: &AppState,
     timeout_ms: Option<u64>,
     transport_timeout: Option<Duration>,
 ) -> Result<Deadline, ServerError> {
     let own = match timeout_ms {
-        Some(0) => {
-            return Err(
-                EngineError::invalid("timeout_ms", "must be at least 1 (milliseconds)").into(),
+        Some(ms) if !(1..=MAX_TIMEOUT_MS).contains(&ms) => {
+            return Err(EngineError::invalid(
+                "timeout_ms",
+                format!("must be in 1..={MAX_TIMEOUT_MS} (milliseconds), got {ms}"),
             )
+            .into())
         }
         Some(ms) => Some(Duration::from_millis(ms)),
         None => None,

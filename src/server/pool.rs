@@ -262,7 +262,8 @@ impl Pool {
                     crate::engine::EngineError::Cancelled,
                 )))
             } else {
-                body(Ok(&job_ctx))
+                // The engine's long loops watch the job's flag (deadline, client gone).
+                crate::engine::cancel::with_flag(job_ctx.cancel.clone(), || body(Ok(&job_ctx)))
             };
             in_flight.dec();
             job.release_permit();
@@ -347,9 +348,12 @@ impl Pool {
             };
             move || {
                 if let Err(e) = r {
-                    // The client may be gone already (or stalled past the deadline, when the
-                    // stream reports the deadline itself); nothing more to do then.
-                    let _ = send_until(&tx, Err(e), due, rt.as_ref());
+                    // The stream's last word. Past the deadline the channel may still hold
+                    // items the client is reading (a full channel is what stopped the job), so
+                    // it gets a short grace to make room; a client gone or stalled beyond that
+                    // gets nothing more.
+                    let until = due.max(Instant::now()) + TERMINAL_SEND_GRACE;
+                    let _ = send_until(&tx, Err(e), until, rt.as_ref());
                 }
             }
         })?;
@@ -365,6 +369,10 @@ impl Pool {
         })
     }
 }
+
+/// How long a streaming job's final error may wait for room in the channel beyond the later of
+/// its deadline and now (the client is still reading the items ahead of it).
+const TERMINAL_SEND_GRACE: Duration = Duration::from_secs(2);
 
 /// Sends `item` from a worker thread, waiting for room in the channel at most until
 /// `deadline` (with the runtime's timer; without a runtime, as long as it takes). `false` when
@@ -468,7 +476,11 @@ impl<T> futures_core::Stream for JobStream<T> {
             Poll::Ready(Some(Err(e))) => {
                 self.done = true;
                 let e = match e {
-                    ServerError::Engine(EngineError::Cancelled) if self.deadline.is_elapsed() => {
+                    // By the clock, not the timer: the worker may see the deadline (and stop)
+                    // before the runtime's timer has fired.
+                    ServerError::Engine(EngineError::Cancelled)
+                        if tokio::time::Instant::now() >= self.deadline.deadline() =>
+                    {
                         ServerError::DeadlineExceeded(self.budget_ms)
                     }
                     e => e,
@@ -687,6 +699,35 @@ mod tests {
             Ok(3)
         );
         drop(s);
+    }
+
+    /// Regression (schemathesis, a sweep with `timeout_ms: 1`): the job stopped on a full
+    /// channel at its deadline and its final error, sent at once, was dropped, so the stream
+    /// ended after its points with neither summary nor error.
+    #[tokio::test]
+    async fn the_final_error_follows_the_items_a_slow_client_has_yet_to_read() {
+        let p = pool(1, 0);
+        let mut s = p
+            .stream(Deadline::after(Duration::from_millis(50)), 2, |_, out| {
+                let mut n = 0u8;
+                while out.send(n) {
+                    n += 1;
+                }
+                Err(ServerError::DeadlineExceeded(50))
+            })
+            .unwrap();
+        // Not read until well past the deadline: the channel is full when the job ends.
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        let mut items = 0;
+        let last = loop {
+            match next(&mut s).await {
+                Some(Ok(_)) => items += 1,
+                other => break other,
+            }
+        };
+        assert_eq!(items, 2);
+        assert_eq!(last, Some(Err(ServerError::DeadlineExceeded(50))));
+        assert!(next(&mut s).await.is_none());
     }
 
     #[tokio::test]

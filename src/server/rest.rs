@@ -126,11 +126,12 @@ pub fn router(state: AppState) -> Router {
     request_body = SolveRequest,
     responses(
         (status = 200, description = "The steady state (converged or not: see `converged`)", body = SolveResponse),
-        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 400, description = "Invalid input or malformed JSON; the body names the field and the limit. Beyond the per-field limits of the schema: `samples` ≥ 4·`harmonics` + 2 (`harmonics` defaults to 8); `model.bearing.pitch_diameter_m` > `ball_diameter_m`, `outer_race_diameter_m` > `inner_race_diameter_m` (each against the default when only one is given); `initial_guess`: `x` and `y` with `cos` and `sin` all of one length", body = ErrorBody),
         (status = 413, description = "Body over the limit", body = ErrorBody),
         (status = 415, description = "Not `application/json`", body = ErrorBody),
         (status = 422, description = "The integrator failed on this model (state not finite)", body = ErrorBody),
-        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 500, description = "A server bug (a solve worker panicked); never caused by the request", body = ErrorBody),
+        (status = 503, description = "Solve queue full (retry after `Retry-After` seconds) or the server shutting down", body = ErrorBody),
         (status = 504, description = "Deadline (`timeout_ms`, default 60 s) exceeded", body = ErrorBody),
     )
 )]
@@ -155,7 +156,8 @@ pub async fn solve(
     request_body = FrequenciesRequest,
     responses(
         (status = 200, description = "The frequencies", body = FrequenciesJson),
-        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 400, description = "Invalid input or malformed JSON; the body names the field and the limit. Beyond the per-field limits of the schema: `model.bearing.pitch_diameter_m` > `ball_diameter_m`, `outer_race_diameter_m` > `inner_race_diameter_m` (each against the default when only one is given)", body = ErrorBody),
+        (status = 413, description = "Body over the limit", body = ErrorBody),
         (status = 415, description = "Not `application/json`", body = ErrorBody),
     )
 )]
@@ -176,10 +178,10 @@ pub async fn frequencies_post(
     get,
     path = "/v1/frequencies",
     tag = "bearing",
-    params(("speed_rpm" = f64, Query, description = "Shaft speed [rpm]")),
+    params(("speed_rpm" = f64, Query, description = "Shaft speed [rpm]", minimum = 1.0, maximum = 100000.0)),
     responses(
         (status = 200, description = "The frequencies", body = FrequenciesJson),
-        (status = 400, description = "Missing, invalid or unknown parameter", body = ErrorBody),
+        (status = 400, description = "Missing, invalid or unknown parameter (the body names it and the limit)", body = ErrorBody),
     )
 )]
 pub async fn frequencies_get(
@@ -229,11 +231,12 @@ pub async fn frequencies_get(
     request_body = SweepRequest,
     responses(
         (status = 200, description = "NDJSON: one `SweepPointJson` per line as each speed is solved, then `{\"summary\": ...}`; a failure mid-stream is a last line `ErrorBody`", body = SweepLine, content_type = "application/x-ndjson"),
-        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 400, description = "Invalid input or malformed JSON; the body names the field and the limit. Beyond the per-field limits of the schema: `to_rpm` > `from_rpm`; at most 20001 speeds, (`to_rpm` − `from_rpm`)/`step_rpm` + 1; `samples` ≥ 4·`harmonics` + 2 (`harmonics` defaults to 8); `model.bearing.pitch_diameter_m` > `ball_diameter_m`, `outer_race_diameter_m` > `inner_race_diameter_m` (each against the default when only one is given)", body = ErrorBody),
         (status = 413, description = "Body over the limit", body = ErrorBody),
         (status = 415, description = "Not `application/json`", body = ErrorBody),
         (status = 422, description = "The integrator failed before the first point", body = ErrorBody),
-        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 500, description = "A server bug (a solve worker panicked); never caused by the request", body = ErrorBody),
+        (status = 503, description = "Solve queue full (retry after `Retry-After` seconds) or the server shutting down", body = ErrorBody),
         (status = 504, description = "Deadline exceeded before the first point", body = ErrorBody),
     )
 )]
@@ -279,11 +282,12 @@ where
     request_body = SpectrumRequest,
     responses(
         (status = 200, description = "The spectrum and its labelled peaks", body = SpectrumResponse),
-        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 400, description = "Invalid input or malformed JSON; the body names the field and the limit. Beyond the per-field limits of the schema: `signal.y` as long as `signal.x`; `samples` ≥ 4·`harmonics` + 2 (`harmonics` defaults to 8); `model.bearing.pitch_diameter_m` > `ball_diameter_m`, `outer_race_diameter_m` > `inner_race_diameter_m` (each against the default when only one is given)", body = ErrorBody),
         (status = 413, description = "Body over the limit", body = ErrorBody),
         (status = 415, description = "Not `application/json`", body = ErrorBody),
         (status = 422, description = "The steady state did not converge (no line spectrum)", body = ErrorBody),
-        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 500, description = "A server bug (a solve worker panicked); never caused by the request", body = ErrorBody),
+        (status = 503, description = "Solve queue full (retry after `Retry-After` seconds) or the server shutting down", body = ErrorBody),
         (status = 504, description = "Deadline (`timeout_ms`, default 60 s) exceeded", body = ErrorBody),
     )
 )]
@@ -309,11 +313,12 @@ pub async fn spectrum(
     request_body = CompareRequest,
     responses(
         (status = 200, description = "The comparison", body = CompareResponse),
-        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 400, description = "Invalid input or malformed JSON; the body names the field and the limit. Beyond the per-field limits of the schema: `samples` ≥ 4·`harmonics` + 2 (`harmonics` defaults to 8); `model.bearing.pitch_diameter_m` > `ball_diameter_m`, `outer_race_diameter_m` > `inner_race_diameter_m` (each against the default when only one is given)", body = ErrorBody),
         (status = 413, description = "Body over the limit", body = ErrorBody),
         (status = 415, description = "Not `application/json`", body = ErrorBody),
         (status = 422, description = "The integrator failed on this model", body = ErrorBody),
-        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 500, description = "A server bug (a solve worker panicked); never caused by the request", body = ErrorBody),
+        (status = 503, description = "Solve queue full (retry after `Retry-After` seconds) or the server shutting down", body = ErrorBody),
         (status = 504, description = "Deadline (`timeout_ms`, default 60 s) exceeded", body = ErrorBody),
     )
 )]
@@ -340,11 +345,12 @@ pub async fn compare(
     request_body = ResonanceRequest,
     responses(
         (status = 200, description = "Estimates, peaks and jumps", body = ResonanceResponse),
-        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 400, description = "Invalid input or malformed JSON; the body names the field and the limit. Beyond the per-field limits of the schema: `to_rpm` > `from_rpm` (defaults 1000 and 6000 rpm); at most 20001 speeds; `model.bearing.pitch_diameter_m` > `ball_diameter_m`, `outer_race_diameter_m` > `inner_race_diameter_m` (each against the default when only one is given)", body = ErrorBody),
         (status = 413, description = "Body over the limit", body = ErrorBody),
         (status = 415, description = "Not `application/json`", body = ErrorBody),
         (status = 422, description = "The integrator failed on this model", body = ErrorBody),
-        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 500, description = "A server bug (a solve worker panicked); never caused by the request", body = ErrorBody),
+        (status = 503, description = "Solve queue full (retry after `Retry-After` seconds) or the server shutting down", body = ErrorBody),
         (status = 504, description = "Deadline (`timeout_ms`, default 60 s) exceeded; the sweep stops", body = ErrorBody),
     )
 )]
@@ -371,11 +377,12 @@ pub async fn resonance(
     request_body = StiffnessFitRequest,
     responses(
         (status = 200, description = "The fit", body = StiffnessFitResponse),
-        (status = 400, description = "Invalid input (the field is named, e.g. `measurements[0].load_n`) or malformed JSON", body = ErrorBody),
+        (status = 400, description = "Invalid input or malformed JSON; the body names the field and the limit. Beyond the per-field limits of the schema: at least 3 `measurements` with `fit_clearance`; some load, (`load_n` + `rotor_weight_n`)/2 > 0; some point beyond the clearance; with `fit_clearance`, data that separate K_c from the clearance", body = ErrorBody),
         (status = 413, description = "Body over the limit", body = ErrorBody),
         (status = 415, description = "Not `application/json`", body = ErrorBody),
         (status = 422, description = "The fit failed on these data", body = ErrorBody),
-        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 500, description = "A server bug (a solve worker panicked); never caused by the request", body = ErrorBody),
+        (status = 503, description = "Solve queue full (retry after `Retry-After` seconds) or the server shutting down", body = ErrorBody),
         (status = 504, description = "Deadline (default 60 s) exceeded", body = ErrorBody),
     )
 )]
@@ -401,11 +408,12 @@ pub async fn fit_stiffness(
     request_body = DampingFitRequest,
     responses(
         (status = 200, description = "The fit", body = DampingFitResponse),
-        (status = 400, description = "Invalid input (the field is named) or malformed JSON", body = ErrorBody),
+        (status = 400, description = "Invalid input or malformed JSON; the body names the field and the limit. Beyond the per-field limits of the schema: `displacement_m` as long as `time_s`; `time_s` strictly increasing; at least 3 complete positive peaks (an oscillation about zero)", body = ErrorBody),
         (status = 413, description = "Body over the limit", body = ErrorBody),
         (status = 415, description = "Not `application/json`", body = ErrorBody),
         (status = 422, description = "The fit failed on these data", body = ErrorBody),
-        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 500, description = "A server bug (a solve worker panicked); never caused by the request", body = ErrorBody),
+        (status = 503, description = "Solve queue full (retry after `Retry-After` seconds) or the server shutting down", body = ErrorBody),
         (status = 504, description = "Deadline (default 60 s) exceeded", body = ErrorBody),
     )
 )]
@@ -431,11 +439,12 @@ pub async fn fit_damping(
     request_body = SimulateRequest,
     responses(
         (status = 200, description = "The time series", body = SimulateResponse),
-        (status = 400, description = "Invalid input (the field is named, e.g. `duration_s` over 20 s) or malformed JSON", body = ErrorBody),
+        (status = 400, description = "Invalid input or malformed JSON; the body names the field and the limit. Beyond the per-field limits of the schema: `duration_s` × `sample_rate_hz` ≤ 400000 samples; `model.bearing.pitch_diameter_m` > `ball_diameter_m`, `outer_race_diameter_m` > `inner_race_diameter_m` (each against the default when only one is given)", body = ErrorBody),
         (status = 413, description = "Body over the limit", body = ErrorBody),
         (status = 415, description = "Not `application/json`", body = ErrorBody),
         (status = 422, description = "The time integration failed (state not finite)", body = ErrorBody),
-        (status = 503, description = "Solve queue full; retry after `Retry-After` seconds", body = ErrorBody),
+        (status = 500, description = "A server bug (a solve worker panicked); never caused by the request", body = ErrorBody),
+        (status = 503, description = "Solve queue full (retry after `Retry-After` seconds) or the server shutting down", body = ErrorBody),
         (status = 504, description = "Deadline (`timeout_ms`, default 60 s) exceeded", body = ErrorBody),
     )
 )]

@@ -443,7 +443,9 @@ pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
         },
     )
     .ok_or_else(|| {
-        EngineError::Numerical("the time integration failed (state not finite)".into())
+        crate::engine::cancel::check().err().unwrap_or_else(|| {
+            EngineError::Numerical("the time integration failed (state not finite)".into())
+        })
     })?;
     let l = nd.length_scale_m;
     Ok(SimulateResponse {
@@ -453,4 +455,54 @@ pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
         y_m: out.iter().map(|q| q[2] * l).collect(),
         fundamental_hz: nd.omega / (2.0 * std::f64::consts::PI),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names<T: serde::Serialize>(v: &[T]) -> Vec<String> {
+        v.iter()
+            .map(|x| {
+                serde_json::to_value(x)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .to_string()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_documented_choices_are_the_accepted_ones() {
+        use crate::api::{DirectionName, StartName, WindowName};
+        for d in names(&[
+            DirectionName::Up,
+            DirectionName::Down,
+            DirectionName::UpDown,
+        ]) {
+            parse_direction("direction", Some(&d), Direction::Up).unwrap();
+        }
+        assert!(parse_direction("direction", Some("sideways"), Direction::Up).is_err());
+        for w in names(&[
+            WindowName::Hann,
+            WindowName::FlatTop,
+            WindowName::Rectangular,
+        ]) {
+            parse_window(Some(&w)).unwrap();
+        }
+        assert!(parse_window(Some("kaiser")).is_err());
+        // `start` is matched inside `simulate`; an unknown one is refused before any work,
+        // the documented ones get past that check (a short run from rest).
+        let req = |start: &str| SimulateRequest {
+            speed_rpm: Some(4055.0),
+            duration_s: Some(0.001),
+            start: Some(start.into()),
+            ..Default::default()
+        };
+        for s in names(&[StartName::Steady, StartName::Rest]) {
+            simulate(&req(&s)).unwrap();
+        }
+        assert_eq!(simulate(&req("later")).unwrap_err().field(), Some("start"));
+    }
 }
