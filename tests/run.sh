@@ -8,3 +8,5 @@ cargo build --release --locked --bin bearing-server --bin bearing
 cargo test --release --locked
 # The Python gRPC client (a venv under target/, packages from PyPI, stubs from proto/).
 bash tests/python/run.sh
+# Schema-driven API tests: schemathesis (a venv under target/) against the live server's /openapi.json.
+bash tests/schemathesis/run.sh

@@ -1,0 +1,244 @@
+"""Schemathesis hooks for the bearing server (loaded by tests/schemathesis/run.sh through
+SCHEMATHESIS_HOOKS).
+
+1. An NDJSON deserializer for POST /v1/sweep (`application/x-ndjson`): every line is parsed and
+   validated against the document's own schemas — `SweepPointJson` for each point,
+   `SweepSummaryLine` or `ErrorBody` for the last line, nothing after it, and
+   `summary.points` equal to the number of point lines. The first line is handed back to
+   schemathesis for its response-schema check against `SweepLine`.
+
+2. The cross-field rules of the server's validation that JSON Schema cannot state (each is
+   listed in the 400 description of its operation in the document). Positive (schema-valid)
+   cases are mapped onto the nearest request that also satisfies them — so positive cases
+   reach the computations instead of a 400 — and negative cases are left alone. The mapped
+   values stay inside every per-field limit of the schema.
+
+3. A filter for the few positive-data rejections that depend on the measured data themselves
+   (a fit needs data that carry a load and leave the clearance, a free decay needs three
+   peaks): generated arrays of random numbers cannot be mapped onto such data without
+   inventing it. Only a 400 naming exactly that field with exactly that rule is dropped; each
+   drop is counted and printed at the end of the run.
+
+4. `timeout_ms` is capped at 3 s in every case whose value is inside its documented range, so
+   no case waits for a long deadline (the server under test is started with a 2 s default).
+"""
+
+from __future__ import annotations
+
+import atexit
+import json
+from collections import Counter
+
+import jsonschema_rs
+import schemathesis
+from schemathesis.core.failures import Failure
+from schemathesis.generation import GenerationMode
+
+# The study's defaults (MODEL.md §10), used when a field is absent or null.
+BALL_D, PITCH_D, INNER_D, OUTER_D = 0.02202, 0.09565, 0.07362, 0.11767
+DEFAULT_HARMONICS = 8
+MAX_POINTS = 20001
+MAX_SIMULATE_SAMPLES = 400_000.0
+MAX_TIMEOUT_MS = 3_600_000
+CASE_TIMEOUT_MS = 3_000
+
+DROPPED: Counter = Counter()
+
+
+def _value(d: dict, key: str, default):
+    v = d.get(key)
+    return default if v is None else v
+
+
+# ----------------------------------------------------------------- 1. NDJSON
+
+
+def _validator(raw: dict, name: str) -> jsonschema_rs.Draft202012Validator:
+    # The component, with the document's other components in reach of its `$ref`s (OpenAPI
+    # 3.1 schemas are JSON Schema 2020-12; jsonschema_rs comes with schemathesis).
+    schema = {"$ref": f"#/components/schemas/{name}", "components": raw["components"]}
+    return jsonschema_rs.Draft202012Validator(schema)
+
+
+@schemathesis.deserializer("application/x-ndjson")
+def ndjson(ctx, response):
+    raw = ctx.operation.schema.raw_schema
+    text = response.content.decode("utf-8")
+    if not text.endswith("\n"):
+        raise ValueError("NDJSON: the stream does not end with a newline")
+    lines = [json.loads(line) for line in text.splitlines()]
+    if not lines:
+        raise ValueError("NDJSON: empty stream")
+    point, summary, error = (
+        _validator(raw, "SweepPointJson"),
+        _validator(raw, "SweepSummaryLine"),
+        _validator(raw, "ErrorBody"),
+    )
+    *points, last = lines
+    for i, p in enumerate(points):
+        errors = list(point.iter_errors(p))
+        if errors:
+            raise ValueError(f"NDJSON line {i + 1} is not a SweepPointJson: {errors[0].message}")
+    if "summary" in last:
+        errors = list(summary.iter_errors(last))
+        if errors:
+            raise ValueError(f"NDJSON last line is not a SweepSummaryLine: {errors[0].message}")
+        if last["summary"]["points"] != len(points):
+            raise ValueError(
+                f"NDJSON summary.points = {last['summary']['points']}, but {len(points)} point lines"
+            )
+    elif "error" in last:
+        errors = list(error.iter_errors(last))
+        if errors:
+            raise ValueError(f"NDJSON last line is not an ErrorBody: {errors[0].message}")
+        if not points:
+            raise ValueError("NDJSON: a stream with no point ends in an error (should be a plain status)")
+    else:
+        errors = list(point.iter_errors(last))
+        raise ValueError(
+            "NDJSON: the stream ends without a summary or error line"
+            + (f" (and its last line is no point: {errors[0].message})" if errors else "")
+        )
+    # What schemathesis checks against the 200 schema (SweepLine = point | summary).
+    return lines[0] if (points or "summary" in last) else last
+
+
+# ----------------------------------------------------------------- 2. cross-field rules
+
+
+def _fix_bearing(model):
+    if not isinstance(model, dict) or not isinstance(model.get("bearing"), dict):
+        return
+    b = model["bearing"]
+    ball = _value(b, "ball_diameter_m", BALL_D)
+    if _value(b, "pitch_diameter_m", PITCH_D) <= ball:
+        b["pitch_diameter_m"] = min(10.0, 2.0 * ball)  # ball ≤ 1 m: 2·ball > ball, ≤ 10 m
+    inner = _value(b, "inner_race_diameter_m", INNER_D)
+    if _value(b, "outer_race_diameter_m", OUTER_D) <= inner:
+        b["inner_race_diameter_m"] = inner
+        b["outer_race_diameter_m"] = min(10.0, 2.0 * inner)  # inner < 10 m by the schema
+
+
+def _fix_samples(body):
+    k = _value(body, "harmonics", DEFAULT_HARMONICS)
+    n = body.get("samples")
+    if n is not None and n < 4 * k + 2:
+        body["samples"] = 4 * k + 2  # ≤ 514 ≤ 65536
+
+
+def _fix_range(body, lo_default=None, hi_default=None):
+    lo = _value(body, "from_rpm", lo_default)
+    hi = _value(body, "to_rpm", hi_default)
+    step = _value(body, "step_rpm", 25.0)
+    if lo is None or hi is None:
+        return
+    if lo > hi:
+        lo, hi = hi, lo
+    if lo == hi:
+        lo, hi = (lo, lo + 1.0) if lo <= 99_999.0 else (lo - 1.0, lo)
+    if (hi - lo) / step + 1 > MAX_POINTS - 1:
+        step = (hi - lo) / 100.0
+    body["from_rpm"], body["to_rpm"], body["step_rpm"] = lo, hi, step
+
+
+def _same_length(d, keys):
+    arrays = [d.get(k) for k in keys]
+    if all(isinstance(a, list) for a in arrays):
+        n = min(len(a) for a in arrays)
+        for k in keys:
+            d[k] = d[k][:n]
+
+
+def _fix_coefficients(c):
+    if isinstance(c, dict) and isinstance(c.get("x"), dict) and isinstance(c.get("y"), dict):
+        arrays = [c[d][k] for d in ("x", "y") for k in ("cos", "sin")]
+        if all(isinstance(a, list) for a in arrays):
+            n = min(len(a) for a in arrays)
+            for d in ("x", "y"):
+                for k in ("cos", "sin"):
+                    c[d][k] = c[d][k][:n]
+
+
+def _fix_increasing(body):
+    t = body.get("time_s")
+    if isinstance(t, list) and all(isinstance(v, (int, float)) for v in t):
+        s = sorted(t)
+        if any(b <= a for a, b in zip(s, s[1:])):
+            s = [float(i) for i in range(len(t))]
+        body["time_s"] = s
+
+
+def _map_positive(path: str, body: dict):
+    _fix_bearing(body.get("model"))
+    if path in ("/v1/solve", "/v1/sweep", "/v1/spectrum", "/v1/compare"):
+        _fix_samples(body)
+    if path == "/v1/solve":
+        _fix_coefficients(body.get("initial_guess"))
+    elif path == "/v1/sweep":
+        _fix_range(body)
+    elif path == "/v1/resonance":
+        _fix_range(body, 1000.0, 6000.0)
+    elif path == "/v1/spectrum" and isinstance(body.get("signal"), dict):
+        _same_length(body["signal"], ("x", "y"))
+    elif path == "/v1/simulate":
+        fs = _value(body, "sample_rate_hz", 16384.0)
+        if _value(body, "duration_s", 0.25) * fs > MAX_SIMULATE_SAMPLES:
+            body["duration_s"] = 0.999 * MAX_SIMULATE_SAMPLES / fs
+    elif path == "/v1/damping/fit":
+        _same_length(body, ("time_s", "displacement_m"))
+        _fix_increasing(body)
+    elif path == "/v1/stiffness/fit":
+        m = body.get("measurements")
+        if body.get("fit_clearance") and isinstance(m, list) and len(m) < 3:
+            body["fit_clearance"] = False
+
+
+@schemathesis.hook
+def map_case(context, case):
+    body = case.body
+    if not isinstance(body, dict):
+        return case
+    t = body.get("timeout_ms")
+    # An integer, also written as 26004.0 (JSON Schema's `integer` includes it).
+    integral = isinstance(t, (int, float)) and not isinstance(t, bool) and float(t).is_integer()
+    if integral and CASE_TIMEOUT_MS < t <= MAX_TIMEOUT_MS:
+        body["timeout_ms"] = CASE_TIMEOUT_MS
+    meta = case.meta
+    if meta is not None and meta.generation.mode == GenerationMode.POSITIVE:
+        _map_positive(case.operation.path, body)
+    return case
+
+
+# ----------------------------------------------------------------- 3. data-dependent rules
+
+# (path, field, a phrase of the server's message): rules on the data themselves.
+DATA_RULES = [
+    ("/v1/stiffness/fit", "measurements", "carry no load"),
+    ("/v1/stiffness/fit", "measurements", "inside the clearance"),
+    ("/v1/stiffness/fit", "measurements", "every displacement is 0"),
+    ("/v1/stiffness/fit", "measurements", "cannot separate"),
+    ("/v1/damping/fit", "displacement_m", "complete positive peaks"),
+]
+
+
+@schemathesis.hook
+def filter_failure(context, failure: Failure, case, response) -> bool:
+    if failure.code != "ST202" or response.status_code != 400:
+        return True
+    try:
+        err = json.loads(response.content)["error"]
+    except (ValueError, KeyError, TypeError):
+        return True
+    for path, field, phrase in DATA_RULES:
+        if case.operation.path == path and err.get("field") == field and phrase in err.get("message", ""):
+            DROPPED[f"{path} {field}: {phrase}"] += 1
+            return False
+    return True
+
+
+@atexit.register
+def _report():
+    if DROPPED:
+        print("\nPositive cases refused for a data-dependent rule (documented 400s, not counted as failures):")
+        for k, n in sorted(DROPPED.items()):
+            print(f"  {n:4d}  {k}")
