@@ -299,6 +299,17 @@ async fn bad_inputs_are_4xx_naming_the_field() {
         ),
         (json!({"speed_rpm": 4055.0, "method": "euler"}), "method"),
         (json!({"speed_rpm": 4055.0, "timeout_ms": 0}), "timeout_ms"),
+        // The schema's int64 range was wider than the server's: now both say 1..=3600000.
+        (
+            json!({"speed_rpm": 4055.0, "timeout_ms": 3_600_001}),
+            "timeout_ms",
+        ),
+        (json!({"speed_rpm": 4055.0, "harmonics": 8.5}), "harmonics"),
+        (json!({"speed_rpm": 0.5}), "speed_rpm"),
+        (
+            json!({"speed_rpm": 4055.0, "model": {"bearing": {"radial_clearance_m": 1e-12}}}),
+            "model.bearing.radial_clearance_m",
+        ),
         (
             json!({"speed_rpm": 4055.0, "initial_guess": {"x": {"mean": 0, "cos": [1], "sin": []},
                                                           "y": {"mean": 0, "cos": [1], "sin": [1]}}}),

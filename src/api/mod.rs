@@ -672,6 +672,31 @@ mod tests {
             .collect()
     }
 
+    /// JSON Schema's `integer` includes `64.0`; schemathesis sends it, and it means 64.
+    #[test]
+    fn integer_fields_accept_an_integral_float_and_refuse_a_fraction() {
+        let r: SolveRequest =
+            serde_json::from_str(r#"{"harmonics": 64.0, "timeout_ms": 1688.0, "samples": 300}"#)
+                .unwrap();
+        assert_eq!(
+            (r.harmonics, r.timeout_ms, r.samples),
+            (Some(64), Some(1688), Some(300))
+        );
+        let r: SolveRequest = serde_json::from_str(r#"{"harmonics": null}"#).unwrap();
+        assert_eq!(r.harmonics, None);
+        for bad in [
+            r#"{"harmonics": 8.5}"#,
+            r#"{"harmonics": -1}"#,
+            r#"{"timeout_ms": 1e300}"#,
+        ] {
+            let e = serde_json::from_str::<SolveRequest>(bad).unwrap_err();
+            assert!(e.to_string().contains("non-negative integer"), "{bad}: {e}");
+        }
+        let b: BearingJson = serde_json::from_str(r#"{"balls": 8.0}"#).unwrap();
+        assert_eq!(b.balls, Some(8));
+        assert!(serde_json::from_str::<BearingJson>(r#"{"balls": 4294967296}"#).is_err());
+    }
+
     #[test]
     fn the_documented_choices_are_the_accepted_ones() {
         use MethodName::*;
