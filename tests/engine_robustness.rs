@@ -85,9 +85,8 @@ fn rk_reference(model: &Model, sol: &Solution, n: usize) -> Option<Reference> {
             return Some(Reference {
                 coefficients: sh.coefficients,
                 by: "shooting",
-                max_multiplier: Some(
-                    solve::stability_from_monodromy(&sh.monodromy).max_floquet_multiplier,
-                ),
+                max_multiplier: solve::stability_from_monodromy(&sh.monodromy)
+                    .map(|s| s.max_floquet_multiplier),
             });
         }
     }

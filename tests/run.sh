@@ -11,3 +11,5 @@ bash tests/python/run.sh
 # A short soak/fault run (bench/soak.sh; the full one is 180 s): mixed load at twice the
 # server's capacity with dropped streams, timeouts and bad requests, then SIGTERM mid-sweep.
 bash bench/soak.sh 30
+# Schema-driven API tests: schemathesis (a venv under target/) against the live server's /openapi.json.
+bash tests/schemathesis/run.sh

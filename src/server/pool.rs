@@ -262,7 +262,8 @@ impl Pool {
                     crate::engine::EngineError::Cancelled,
                 )))
             } else {
-                body(Ok(&job_ctx))
+                // The engine's long loops watch the job's flag (deadline, client gone).
+                crate::engine::cancel::with_flag(job_ctx.cancel.clone(), || body(Ok(&job_ctx)))
             };
             in_flight.dec();
             job.release_permit();
@@ -712,6 +713,35 @@ mod tests {
             Ok(3)
         );
         drop(s);
+    }
+
+    /// Regression (schemathesis, a sweep with `timeout_ms: 1`): the job stopped on a full
+    /// channel at its deadline and its final error, sent at once, was dropped, so the stream
+    /// ended after its points with neither summary nor error.
+    #[tokio::test]
+    async fn the_final_error_follows_the_items_a_slow_client_has_yet_to_read() {
+        let p = pool(1, 0);
+        let mut s = p
+            .stream(Deadline::after(Duration::from_millis(50)), 2, |_, out| {
+                let mut n = 0u8;
+                while out.send(n) {
+                    n += 1;
+                }
+                Err(ServerError::DeadlineExceeded(50))
+            })
+            .unwrap();
+        // Not read until well past the deadline: the channel is full when the job ends.
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        let mut items = 0;
+        let last = loop {
+            match next(&mut s).await {
+                Some(Ok(_)) => items += 1,
+                other => break other,
+            }
+        };
+        assert_eq!(items, 2);
+        assert_eq!(last, Some(Err(ServerError::DeadlineExceeded(50))));
+        assert!(next(&mut s).await.is_none());
     }
 
     #[tokio::test]
