@@ -213,9 +213,9 @@ fn aft_monodromy_matches_rk_variational() {
         for rpm in [2345.0, 4055.0] {
             let s = solve(&SolveSpec::new(model.clone(), rpm), None).unwrap();
             let mut hb = Hb::new(&s.nondim, 8, 1024);
-            let a = stability_from_monodromy(&hb.monodromy(&s.coefficients));
+            let a = stability_from_monodromy(&hb.monodromy(&s.coefficients)).unwrap();
             let m = rk::monodromy(&s.nondim, s.initial_state(), RkOptions::default()).unwrap();
-            let b = stability_from_monodromy(&m);
+            let b = stability_from_monodromy(&m).unwrap();
             let d = (a.max_floquet_multiplier - b.max_floquet_multiplier).abs();
             println!(
                 "{rpm} rpm defect={}: AFT {:.6} RK {:.6}",

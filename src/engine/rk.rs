@@ -451,9 +451,43 @@ pub fn shooting(
     })
 }
 
+/// Iteration cap of the Schur decomposition behind [`floquet_multipliers`] (a 4×4 matrix
+/// converges in a few tens).
+pub const SCHUR_MAX_ITERATIONS: usize = 10_000;
+
 /// Floquet multipliers: the eigenvalues of the monodromy matrix, sorted by decreasing modulus.
-pub fn floquet_multipliers(m: &Matrix4<f64>) -> Vec<nalgebra::Complex<f64>> {
-    let mut ev: Vec<_> = m.complex_eigenvalues().iter().copied().collect();
+/// `None` when the matrix is not finite or its Schur iteration does not converge (nalgebra's
+/// `complex_eigenvalues` iterates without bound and never returns on a NaN matrix).
+pub fn floquet_multipliers(m: &Matrix4<f64>) -> Option<Vec<nalgebra::Complex<f64>>> {
+    if !m.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let schur = nalgebra::linalg::Schur::try_new(*m, f64::EPSILON, SCHUR_MAX_ITERATIONS)?;
+    let mut ev: Vec<_> = schur.complex_eigenvalues().iter().copied().collect();
     ev.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
-    ev
+    Some(ev)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fuzzing regression: the HB monodromy of a converged sweep point can be all NaN (a model
+    /// deflected ~1e6 δ0); nalgebra's unbounded Schur iteration then never returned, hanging
+    /// the sweep. Such a matrix has no multipliers (the stability is unknown).
+    #[test]
+    fn floquet_multipliers_of_a_non_finite_matrix_are_none() {
+        assert!(floquet_multipliers(&Matrix4::from_element(f64::NAN)).is_none());
+        let mut m = Matrix4::<f64>::identity();
+        m[(2, 1)] = f64::INFINITY;
+        assert!(floquet_multipliers(&m).is_none());
+        let ev = floquet_multipliers(&Matrix4::from_diagonal(&nalgebra::Vector4::new(
+            0.5, -0.9, 0.1, 0.2,
+        )))
+        .unwrap();
+        let moduli: Vec<f64> = ev.iter().map(|c| c.norm()).collect();
+        assert_eq!(moduli, vec![0.9, 0.5, 0.2, 0.1]);
+        assert!(crate::engine::solve::stability_from_monodromy(&Matrix4::from_element(f64::NAN))
+            .is_none());
+    }
 }

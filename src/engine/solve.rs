@@ -531,16 +531,17 @@ pub fn stability(sol: &Solution) -> Option<Stability> {
             atol: 1e-11,
         },
     )?;
-    Some(stability_from_monodromy(&m))
+    stability_from_monodromy(&m)
 }
 
-/// Stability from a monodromy matrix.
-pub fn stability_from_monodromy(m: &nalgebra::Matrix4<f64>) -> Stability {
-    let ev: Vec<Complex<f64>> = rk::floquet_multipliers(m);
+/// Stability from a monodromy matrix; `None` when its multipliers cannot be computed (a
+/// non-finite matrix: the stability is unknown, not "stable").
+pub fn stability_from_monodromy(m: &nalgebra::Matrix4<f64>) -> Option<Stability> {
+    let ev: Vec<Complex<f64>> = rk::floquet_multipliers(m)?;
     let max = ev.first().map_or(0.0, |c| c.norm());
-    Stability {
+    Some(Stability {
         stable: max < 1.0,
         max_floquet_multiplier: max,
         multipliers: ev.iter().map(|c| (c.re, c.im)).collect(),
-    }
+    })
 }

@@ -425,7 +425,8 @@ impl<'a> Cont<'a> {
         None
     }
 
-    fn stability(&mut self, z: &[f64], p: f64) -> Stability {
+    /// `None`: the monodromy is not finite (stability unknown).
+    fn stability(&mut self, z: &[f64], p: f64) -> Option<Stability> {
         self.at(p);
         stability_from_monodromy(&self.hb.monodromy(z))
     }
@@ -626,14 +627,14 @@ fn run_pass(
         // comes from the same evaluation.
         let st = c.stability(&z, p);
         let truncation = c.hb.last_truncation_estimate();
-        let stable = st.stable;
-        let instability = classify(&st);
+        let stable = st.as_ref().is_some_and(|s| s.stable);
+        let instability = st.as_ref().and_then(classify);
         let confirmed = instability.map(|_| integration_leaves(&c.nd(p), &z, k));
         let pt = SweepPoint {
             speed_rpm: p,
             pass,
             converged: true,
-            stability: Some(st),
+            stability: st,
             instability,
             confirmed_by_integration: confirmed,
             branch,
@@ -806,7 +807,7 @@ fn run_pass(
             ds *= 0.5;
             continue;
         };
-        let stable_new = c.stability(&z_new, p_new).stable;
+        let stable_new = c.stability(&z_new, p_new).is_some_and(|s| s.stable);
         if t_new[n] * sigma <= 0.0 {
             // Fold: the branch turns back. Locate it on the parabola through the last three
             // path speeds (in arclength), then jump.
@@ -870,7 +871,7 @@ fn run_pass(
                         periods_integrated: periods,
                     });
                     branch += 1;
-                    let st = c.stability(&z_j, p_j).stable;
+                    let st = c.stability(&z_j, p_j).is_some_and(|s| s.stable);
                     path.push(PathPoint {
                         z: z_j.clone(),
                         p: p_j,
@@ -1021,7 +1022,7 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> Option<(Vec<f64>, usize)> {
                     .zip(&proj)
                     .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
             let size = proj.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-            if (dist <= 0.05 * size || change <= 1e-6) && c.stability(&o.z, p).stable {
+            if (dist <= 0.05 * size || change <= 1e-6) && c.stability(&o.z, p).is_some_and(|s| s.stable) {
                 return Some((o.z, periods));
             }
         }
