@@ -77,21 +77,24 @@ pub fn deadline(
     timeout_ms: Option<u64>,
     transport_timeout: Option<Duration>,
 ) -> Result<Deadline, ServerError> {
-    let own = match timeout_ms {
-        Some(0) => {
-            return Err(
-                EngineError::invalid("timeout_ms", "must be at least 1 (milliseconds)").into(),
-            )
-        }
-        Some(ms) => Some(Duration::from_millis(ms)),
-        None => None,
-    };
+    let own = request_timeout(timeout_ms)?;
     let t = match (own, transport_timeout) {
         (Some(a), Some(b)) => a.min(b),
         (Some(a), None) | (None, Some(a)) => a,
         (None, None) => state.config.default_timeout,
     };
     Ok(Deadline::after(t))
+}
+
+/// A request's own `timeout_ms`, checked (1 or more).
+pub fn request_timeout(timeout_ms: Option<u64>) -> Result<Option<Duration>, ServerError> {
+    match timeout_ms {
+        Some(0) => {
+            Err(EngineError::invalid("timeout_ms", "must be at least 1 (milliseconds)").into())
+        }
+        Some(ms) => Ok(Some(Duration::from_millis(ms))),
+        None => Ok(None),
+    }
 }
 
 /// `Solve`: an exact repeat from the cache at once; otherwise the solve on the pool (warm

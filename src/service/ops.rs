@@ -214,15 +214,57 @@ fn spectrum_json(
     }
 }
 
-/// `Spectrum`: of a measured signal, or the line spectrum of the HB steady state.
-pub fn spectrum(req: &SpectrumRequest) -> Result<SpectrumResponse> {
+/// A spectrum request, validated: the model, the speed, the window, and for a line spectrum
+/// (no `signal`) the solver options. A signal's own checks are the engine's
+/// ([`spectrum::signal_spectrum`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpectrumSpec {
+    /// The model.
+    pub model: Model,
+    /// Shaft speed [rpm].
+    pub speed_rpm: f64,
+    /// The window (signal spectra).
+    pub window: Window,
+    /// The solver options of the line spectrum; `None` for a measured signal.
+    pub options: Option<crate::engine::model::SolverOptions>,
+}
+
+/// Validates a spectrum request (cheap: no solve, no FFT).
+pub fn spectrum_spec(req: &SpectrumRequest) -> Result<SpectrumSpec> {
     let model = model_of(&req.model)?;
     let rpm = required("speed_rpm", req.speed_rpm, "shaft speed in rpm")?;
     validate_speed("speed_rpm", rpm)?;
-    let f = Frequencies::new(&model.bearing, rpm);
     let window = parse_window(req.window.as_deref())?;
-    match &req.signal {
-        Some(sig) => {
+    let options = match &req.signal {
+        Some(_) => None,
+        None => Some(
+            SolverJson {
+                harmonics: req.harmonics,
+                samples: req.samples,
+                ..Default::default()
+            }
+            .to_engine()?,
+        ),
+    };
+    Ok(SpectrumSpec {
+        model,
+        speed_rpm: rpm,
+        window,
+        options,
+    })
+}
+
+/// `Spectrum`: of a measured signal, or the line spectrum of the HB steady state.
+pub fn spectrum(req: &SpectrumRequest) -> Result<SpectrumResponse> {
+    let SpectrumSpec {
+        model,
+        speed_rpm: rpm,
+        window,
+        options,
+    } = spectrum_spec(req)?;
+    let f = Frequencies::new(&model.bearing, rpm);
+    match (&req.signal, options) {
+        (Some(sig), _) => {
             let s = spectrum::signal_spectrum(
                 &sig.x,
                 &sig.y,
@@ -233,14 +275,9 @@ pub fn spectrum(req: &SpectrumRequest) -> Result<SpectrumResponse> {
             )?;
             Ok(spectrum_json(&s, "signal", "signal", &f))
         }
-        None => {
+        (None, options) => {
             let mut spec = SolveSpec::new(model, rpm);
-            spec.options = SolverJson {
-                harmonics: req.harmonics,
-                samples: req.samples,
-                ..Default::default()
-            }
-            .to_engine()?;
+            spec.options = options.unwrap_or_default();
             let sol = solve::solve(&spec, None)?;
             if !sol.converged {
                 return Err(EngineError::Numerical(format!(
@@ -265,8 +302,11 @@ fn harmonic_json(h: &HarmonicComparison) -> HarmonicComparisonJson {
     }
 }
 
-/// `Compare`: healthy vs defective at one speed.
-pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
+/// A compare request, validated: the defective model (the study's defect when the model has
+/// none), its healthy twin, the speed and the solver options.
+pub fn compare_spec(
+    req: &CompareRequest,
+) -> Result<(Model, Model, f64, crate::engine::model::SolverOptions)> {
     let mut defective = model_of(&req.model)?;
     if defective.defect.is_none() {
         defective.defect = Some(crate::engine::Defect::default());
@@ -281,6 +321,12 @@ pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
         ..Default::default()
     }
     .to_engine()?;
+    Ok((healthy, defective, rpm, options))
+}
+
+/// `Compare`: healthy vs defective at one speed.
+pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
+    let (healthy, defective, rpm, options) = compare_spec(req)?;
     let run = |m: Model| {
         let mut s = SolveSpec::new(m, rpm);
         s.options = options.clone();
@@ -303,9 +349,8 @@ pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
     })
 }
 
-/// `Resonance`: E17–E20 and the nonlinear peaks of a sweep (default 1000→6000 rpm, 25 rpm,
-/// up and down).
-pub fn resonance(req: &ResonanceRequest, cancel: &AtomicBool) -> Result<ResonanceResponse> {
+/// The sweep a resonance request runs, validated (defaults 1000→6000 rpm, 25 rpm, up and down).
+pub fn resonance_spec(req: &ResonanceRequest) -> Result<SweepSpec> {
     let sreq = SweepRequest {
         model: req.model.clone(),
         from_rpm: Some(req.from_rpm.unwrap_or(1000.0)),
@@ -314,7 +359,13 @@ pub fn resonance(req: &ResonanceRequest, cancel: &AtomicBool) -> Result<Resonanc
         direction: Some(req.direction.clone().unwrap_or_else(|| "up_down".into())),
         ..Default::default()
     };
-    let spec = sweep_spec(&sreq)?;
+    sweep_spec(&sreq)
+}
+
+/// `Resonance`: E17–E20 and the nonlinear peaks of a sweep (default 1000→6000 rpm, 25 rpm,
+/// up and down).
+pub fn resonance(req: &ResonanceRequest, cancel: &AtomicBool) -> Result<ResonanceResponse> {
+    let spec = resonance_spec(req)?;
     let s = sweep::sweep(&spec, &mut |_p: &SweepPoint| {}, cancel)?;
     let j = summary_json(&s);
     Ok(ResonanceResponse {
@@ -379,9 +430,32 @@ pub fn fit_damping(req: &DampingFitRequest) -> Result<DampingFitResponse> {
 /// Output samples a simulation may return (20 s at 16384 Hz, x and y).
 pub const MAX_SIMULATE_SAMPLES: f64 = 400_000.0;
 
-/// `Simulate`: an RK time series at the requested sample rate (the integrator's own steps are
-/// adaptive; output times are step boundaries, so no interpolation error is added).
-pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
+/// Where a simulation starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SimulateStart {
+    /// On the HB steady state (the static equilibrium if it does not converge).
+    Steady,
+    /// At rest in the static equilibrium.
+    Rest,
+}
+
+/// A simulate request, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulateSpec {
+    /// The model.
+    pub model: Model,
+    /// Shaft speed [rpm].
+    pub speed_rpm: f64,
+    /// Output sample rate [Hz].
+    pub sample_rate_hz: f64,
+    /// Output duration [s].
+    pub duration_s: f64,
+    /// The start.
+    pub start: SimulateStart,
+}
+
+/// Validates a simulate request (cheap: nothing is integrated).
+pub fn simulate_spec(req: &SimulateRequest) -> Result<SimulateSpec> {
     let model = model_of(&req.model)?;
     let rpm = required("speed_rpm", req.speed_rpm, "shaft speed in rpm")?;
     validate_speed("speed_rpm", rpm)?;
@@ -408,10 +482,39 @@ pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
             ),
         ));
     }
+    let start = match req.start.as_deref() {
+        None | Some("steady") => SimulateStart::Steady,
+        Some("rest") => SimulateStart::Rest,
+        Some(o) => {
+            return Err(EngineError::invalid(
+                "start",
+                format!("must be \"steady\" or \"rest\", got {o:?}"),
+            ))
+        }
+    };
+    Ok(SimulateSpec {
+        model,
+        speed_rpm: rpm,
+        sample_rate_hz: fs,
+        duration_s: dur,
+        start,
+    })
+}
+
+/// `Simulate`: an RK time series at the requested sample rate (the integrator's own steps are
+/// adaptive; output times are step boundaries, so no interpolation error is added).
+pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
+    let SimulateSpec {
+        model,
+        speed_rpm: rpm,
+        sample_rate_hz: fs,
+        duration_s: dur,
+        start,
+    } = simulate_spec(req)?;
     let spec = SolveSpec::new(model, rpm);
     let nd = crate::engine::model::Nondim::new(&spec.model, rpm);
-    let start = match req.start.as_deref() {
-        None | Some("steady") => {
+    let start = match start {
+        SimulateStart::Steady => {
             let s = solve::solve(&spec, None)?;
             if s.converged {
                 s.initial_state()
@@ -420,15 +523,9 @@ pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
                 [st.z[0], st.z[1], 0.0, 0.0]
             }
         }
-        Some("rest") => {
+        SimulateStart::Rest => {
             let st = solve::static_equilibrium(&nd, 1024);
             [st.z[0], st.z[1], 0.0, 0.0]
-        }
-        Some(o) => {
-            return Err(EngineError::invalid(
-                "start",
-                format!("must be \"steady\" or \"rest\", got {o:?}"),
-            ))
         }
     };
     let out = rk::simulate(
