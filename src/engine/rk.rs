@@ -456,14 +456,18 @@ pub fn shooting(
 pub const SCHUR_MAX_ITERATIONS: usize = 10_000;
 
 /// Floquet multipliers: the eigenvalues of the monodromy matrix, sorted by decreasing modulus.
-/// `None` when the matrix is not finite or its Schur iteration does not converge (nalgebra's
-/// `complex_eigenvalues` iterates without bound and never returns on a NaN matrix).
+/// `None` when the matrix is not finite, its Schur iteration does not converge (nalgebra's
+/// `complex_eigenvalues` iterates without bound and never returns on a NaN matrix) or an
+/// eigenvalue comes out non-finite (overflow inside the iteration).
 pub fn floquet_multipliers(m: &Matrix4<f64>) -> Option<Vec<nalgebra::Complex<f64>>> {
     if !m.iter().all(|v| v.is_finite()) {
         return None;
     }
     let schur = nalgebra::linalg::Schur::try_new(*m, f64::EPSILON, SCHUR_MAX_ITERATIONS)?;
     let mut ev: Vec<_> = schur.complex_eigenvalues().iter().copied().collect();
+    if !ev.iter().all(|c| c.re.is_finite() && c.im.is_finite()) {
+        return None;
+    }
     ev.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
     Some(ev)
 }
@@ -487,7 +491,19 @@ mod tests {
         .unwrap();
         let moduli: Vec<f64> = ev.iter().map(|c| c.norm()).collect();
         assert_eq!(moduli, vec![0.9, 0.5, 0.2, 0.1]);
-        assert!(crate::engine::solve::stability_from_monodromy(&Matrix4::from_element(f64::NAN))
-            .is_none());
+        assert!(
+            crate::engine::solve::stability_from_monodromy(&Matrix4::from_element(f64::NAN))
+                .is_none()
+        );
+        // Finite but overflowing inside the iteration: no non-finite multiplier comes out.
+        let mut m = Matrix4::from_element(1e308);
+        m[(0, 1)] = -1e308;
+        m[(2, 3)] = -1e308;
+        if let Some(ev) = floquet_multipliers(&m) {
+            assert!(
+                ev.iter().all(|c| c.re.is_finite() && c.im.is_finite()),
+                "{ev:?}"
+            );
+        }
     }
 }

@@ -1022,7 +1022,9 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> Option<(Vec<f64>, usize)> {
                     .zip(&proj)
                     .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
             let size = proj.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-            if (dist <= 0.05 * size || change <= 1e-6) && c.stability(&o.z, p).is_some_and(|s| s.stable) {
+            if (dist <= 0.05 * size || change <= 1e-6)
+                && c.stability(&o.z, p).is_some_and(|s| s.stable)
+            {
                 return Some((o.z, periods));
             }
         }
