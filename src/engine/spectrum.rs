@@ -33,6 +33,8 @@ pub const MAX_VC_HARMONIC: u32 = 16;
 pub const MIN_SIGNAL_SAMPLES: usize = 16;
 /// Most samples [`signal_spectrum`] accepts per direction (2^22: 256 s at 16384 Hz).
 pub const MAX_SIGNAL_SAMPLES: usize = 1 << 22;
+/// Largest sample magnitude of a signal: `MAX_SIGNAL_SAMPLES` of them sum far below overflow.
+pub const MAX_SIGNAL_VALUE: f64 = 1e100;
 /// A local maximum of a signal spectrum is a peak when its bin is at least this fraction of the
 /// largest bin of the same direction (1 %, i.e. −40 dB).
 pub const SIGNAL_PEAK_RELATIVE: f64 = 0.01;
@@ -334,6 +336,17 @@ fn check_signal(field: &str, v: &[f64]) -> Result<()> {
         return Err(EngineError::invalid(
             field,
             format!("must contain only finite numbers, got {s} at index {i}"),
+        ));
+    }
+    // Finite but huge samples overflow the mean and the FFT's sums to an infinite spectrum.
+    if let Some((i, s)) = v
+        .iter()
+        .enumerate()
+        .find(|(_, s)| s.abs() > MAX_SIGNAL_VALUE)
+    {
+        return Err(EngineError::invalid(
+            field,
+            format!("must have |value| <= {MAX_SIGNAL_VALUE:e}, got {s:e} at index {i}"),
         ));
     }
     Ok(())
@@ -857,6 +870,15 @@ mod tests {
         let b = Bearing::default();
         let (x, y) = two_tone(64, 1.0, 0.5);
         let field = |r: Result<Spectrum>| r.unwrap_err().field().map(str::to_owned);
+        // Fuzzing regression: one finite but huge sample gave an infinite spectrum as Ok.
+        let mut huge = x.clone();
+        huge[18] = -1e308;
+        let e = signal_spectrum(&huge, &y, FS, &b, RPM, Window::Hann).unwrap_err();
+        assert_eq!(e.field(), Some("signal.x"));
+        assert!(e.to_string().contains("index 18"), "{e}");
+        huge[18] = -MAX_SIGNAL_VALUE;
+        let s = signal_spectrum(&huge, &y, FS, &b, RPM, Window::Hann).unwrap();
+        assert!(s.x.iter().all(|v| v.is_finite()));
         let e = signal_spectrum(&[], &[], FS, &b, RPM, Window::Hann).unwrap_err();
         assert_eq!(e.field(), Some("signal.x"));
         assert!(e.to_string().contains("16..=4194304"), "{e}");
