@@ -531,3 +531,84 @@ fn a_long_simulate_over_grpc_exceeds_the_default_message_limit() {
     assert!(n >= 400_000, "{n}");
     assert_eq!(v["x_m"].as_array().unwrap().len(), n);
 }
+
+/// The README's two commands against a server, as printed there, and the plots drawn from a
+/// remote answer (REST and gRPC) byte-identical to the ones drawn from the local answer: the
+/// same wire types reach the same rendering code.
+#[test]
+fn readme_commands_and_remote_plots() {
+    let s = start_with(&["--no-cache"]);
+    let (csv, svg, png) = (
+        tmp("readme_s.csv"),
+        tmp("readme_s.svg"),
+        tmp("readme_p.png"),
+    );
+    let o = bearing(&[
+        "sweep",
+        "--server",
+        &s.url,
+        "--from",
+        "2000",
+        "--to",
+        "2600",
+        "--step",
+        "50",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert!(rows[0].starts_with("speed_rpm,"), "{}", rows[0]);
+    assert_eq!(
+        rows.len(),
+        1 + 13,
+        "a header and one row per speed 2000..=2600 step 50"
+    );
+    let s_svg = std::fs::read_to_string(&svg).unwrap();
+    assert!(s_svg.starts_with("<svg") && s_svg.contains("shaft speed [rpm]"));
+    let o = bearing(&[
+        "spectrum",
+        "--server",
+        &s.url,
+        "--rpm",
+        "4055",
+        "--defect",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let remote_png = std::fs::read(&png).unwrap();
+    assert_eq!(&remote_png[..8], b"\x89PNG\r\n\x1a\n");
+    let local = tmp("readme_p_local.png");
+    let o = bearing(&[
+        "spectrum",
+        "--local",
+        "--rpm",
+        "4055",
+        "--defect",
+        "--plot",
+        local.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    assert!(
+        remote_png == std::fs::read(&local).unwrap(),
+        "remote and local PNG differ"
+    );
+    // compare over gRPC, as SVG and PNG, equal to the local drawing.
+    for ext in ["svg", "png"] {
+        let (r, l) = (tmp(&format!("cmp_r.{ext}")), tmp(&format!("cmp_l.{ext}")));
+        for (target, path) in [(["--server", s.grpc.as_str()], &r), (["--local", ""], &l)] {
+            let mut args = vec!["compare", "--rpm", "4055", "--plot", path.to_str().unwrap()];
+            args.extend(target.iter().filter(|a| !a.is_empty()));
+            let o = bearing(&args);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        }
+        assert!(
+            std::fs::read(&r).unwrap() == std::fs::read(&l).unwrap(),
+            "compare .{ext}: remote and local drawings differ"
+        );
+    }
+}
