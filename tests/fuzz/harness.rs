@@ -56,7 +56,7 @@ pub const REQUEST_KINDS: [&str; 9] = [
 ];
 
 /// Every field name a request has (the segments of a valid error path).
-const FIELDS: &[&str] = &[
+pub const FIELDS: &[&str] = &[
     "model",
     "bearing",
     "rotor",

@@ -103,59 +103,11 @@ const WORDS: &[&str] = &[
     "1e3",
 ];
 
-const KEYS: &[&str] = &[
-    "model",
-    "bearing",
-    "rotor",
-    "defect",
-    "balls",
-    "ball_diameter_m",
-    "pitch_diameter_m",
-    "inner_race_diameter_m",
-    "outer_race_diameter_m",
-    "contact_angle_rad",
-    "contact_stiffness_n_per_m1_5",
-    "radial_clearance_m",
-    "mass_kg",
-    "load_n",
-    "damping_n_s_per_m",
-    "extra_horizontal_stiffness_n_per_m",
-    "race",
-    "center_rad",
-    "span_rad",
-    "depth_m",
-    "speed_rpm",
-    "harmonics",
-    "samples",
-    "tolerance",
-    "max_iterations",
-    "stability",
-    "method",
-    "initial_guess",
-    "x",
-    "y",
-    "mean",
-    "cos",
-    "sin",
-    "timeout_ms",
-    "from_rpm",
-    "to_rpm",
-    "step_rpm",
-    "direction",
-    "signal",
-    "sample_rate_hz",
-    "window",
-    "duration_s",
-    "start",
-    "measurements",
-    "displacement_m",
-    "rotor_weight_n",
-    "space_angle_rad",
-    "fit_clearance",
-    "balls_in_contact",
-    "time_s",
-    "unknown_field",
-];
+/// A field name to insert: one of the requests' own ([`harness::FIELDS`]), or one none has.
+fn key(rng: &mut Rng) -> &'static str {
+    let i = rng.below(harness::FIELDS.len() + 1);
+    harness::FIELDS.get(i).copied().unwrap_or("unknown_field")
+}
 
 fn number(rng: &mut Rng) -> Value {
     let v = NUMBERS[rng.below(NUMBERS.len())];
@@ -184,7 +136,7 @@ fn random_value(rng: &mut Rng, depth: usize) -> Value {
             let mut m = serde_json::Map::new();
             for _ in 0..rng.below(3) {
                 m.insert(
-                    KEYS[rng.below(KEYS.len())].into(),
+                    key(rng).into(),
                     random_value(rng, depth + 1),
                 );
             }
@@ -246,7 +198,7 @@ fn mutate_json(v: &mut Value, rng: &mut Rng) {
         (0, _) => *node = number(rng),
         (1, _) => *node = random_value(rng, 0),
         (2, Value::Object(m)) => {
-            m.insert(KEYS[rng.below(KEYS.len())].into(), random_value(rng, 1));
+            m.insert(key(rng).into(), random_value(rng, 1));
         }
         (2, Value::Array(a)) => {
             let e = a.last().cloned().unwrap_or_else(|| number(rng));
