@@ -4,17 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 VENV=target/py-venv
-if [ ! -x "$VENV/bin/pip" ]; then
-    rm -rf "$VENV"
-    if ! python3 -m venv "$VENV"; then
-        # Debian's system Python keeps venv/ensurepip in a separate package.
-        rm -rf "$VENV"
-        apt-get install -y python3-venv >/dev/null 2>&1 \
-            || { apt-get update >/dev/null && apt-get install -y python3-venv >/dev/null; }
-        python3 -m venv "$VENV"
-    fi
-fi
-"$VENV/bin/pip" install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+bash tests/venv.sh "$VENV" tests/python/requirements.txt
 cargo build --release --locked --bin bearing-server
 set +e
 "$VENV/bin/python" -m pytest -q -p no:cacheprovider tests/python

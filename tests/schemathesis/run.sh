@@ -14,16 +14,7 @@ VENV=target/st-venv
 BIN=target/release/bearing-server
 OUT=target/schemathesis
 [ -x "$BIN" ] || { echo "$HERE: $BIN is missing (tests/run.sh builds it)" >&2; exit 1; }
-if [ ! -x "$VENV/bin/pip" ]; then
-    rm -rf "$VENV"
-    if ! python3 -m venv "$VENV"; then
-        rm -rf "$VENV"
-        apt-get install -y python3-venv >/dev/null 2>&1 \
-            || { apt-get update >/dev/null && apt-get install -y python3-venv >/dev/null; }
-        python3 -m venv "$VENV"
-    fi
-fi
-"$VENV/bin/pip" install --quiet --disable-pip-version-check -r "$HERE/requirements.txt"
+bash tests/venv.sh "$VENV" "$HERE/requirements.txt"
 mkdir -p "$OUT"
 PORT=$("$VENV/bin/python" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 BASE="http://127.0.0.1:$PORT"
