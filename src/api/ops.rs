@@ -387,6 +387,21 @@ pub struct LoadPointJson {
     pub displacement_m: f64,
 }
 
+impl LoadPointJson {
+    /// The points of a load test given as two columns (`load_n`, `displacement_m`), pairwise;
+    /// a longer column's extra entries are dropped.
+    pub fn from_columns(load_n: &[f64], displacement_m: &[f64]) -> Vec<LoadPointJson> {
+        load_n
+            .iter()
+            .zip(displacement_m)
+            .map(|(&load_n, &displacement_m)| LoadPointJson {
+                load_n,
+                displacement_m,
+            })
+            .collect()
+    }
+}
+
 /// `POST /v1/stiffness/fit` (MODEL.md E21, E22).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]

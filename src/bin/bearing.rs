@@ -1132,14 +1132,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let target = target.resolve()?;
             let cols = read_csv(&file, &["load_n", "displacement_m"])?;
             let req = StiffnessFitRequest {
-                measurements: cols[0]
-                    .iter()
-                    .zip(&cols[1])
-                    .map(|(&l, &d)| LoadPointJson {
-                        load_n: l,
-                        displacement_m: d,
-                    })
-                    .collect(),
+                measurements: LoadPointJson::from_columns(&cols[0], &cols[1]),
                 radial_clearance_m: clearance,
                 rotor_weight_n: rotor_weight,
                 fit_clearance: Some(fit_clearance),
@@ -1636,22 +1629,17 @@ fn print_solution(r: &SolveResponse, unit: &str) {
             st.max_floquet_multiplier
         );
     }
-    let f = &r.frequencies;
-    println!("\n{:<6} {:>10} {:>8}", "", "Hz", "order");
-    for (n, v) in [
-        ("1X", f.shaft_hz),
-        ("FTF", f.cage_hz),
-        ("VC", f.vc_hz),
-        ("BPFO", f.bpfo_hz),
-        ("BPFI", f.bpfi_hz),
-        ("BSF", f.bsf_hz),
-    ] {
-        println!("{n:<6} {v:>10.3} {:>8.4}", v / f.shaft_hz);
-    }
+    println!();
+    print_frequency_table(&r.frequencies);
 }
 
 fn print_frequencies(f: &FrequenciesJson) {
     println!("cage ratio B = {:.6} ({})", f.cage_ratio, f.cage_ratio_form);
+    print_frequency_table(f);
+}
+
+/// The characteristic frequencies in Hz and as orders of the shaft speed.
+fn print_frequency_table(f: &FrequenciesJson) {
     println!("{:<6} {:>10} {:>8}", "", "Hz", "order");
     let order = |hz: f64| {
         if f.shaft_hz > 0.0 {

@@ -789,14 +789,7 @@ pub fn csv(data: &[u8]) {
     match sel % 3 {
         0 => {
             let req = StiffnessFitRequest {
-                measurements: cols[0]
-                    .iter()
-                    .zip(&cols[1])
-                    .map(|(&l, &d)| LoadPointJson {
-                        load_n: l,
-                        displacement_m: d,
-                    })
-                    .collect(),
+                measurements: LoadPointJson::from_columns(&cols[0], &cols[1]),
                 fit_clearance: Some(sel & 0x10 != 0),
                 radial_clearance_m: (sel & 0x20 != 0).then_some(0.0),
                 ..Default::default()
