@@ -569,46 +569,44 @@ fn readme_commands_and_remote_plots() {
     );
     let s_svg = std::fs::read_to_string(&svg).unwrap();
     assert!(s_svg.starts_with("<svg") && s_svg.contains("shaft speed [rpm]"));
-    let o = bearing(&[
-        "spectrum",
-        "--server",
-        &s.url,
-        "--rpm",
-        "4055",
-        "--defect",
-        "--plot",
-        png.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let remote_png = std::fs::read(&png).unwrap();
-    assert_eq!(&remote_png[..8], b"\x89PNG\r\n\x1a\n");
-    let local = tmp("readme_p_local.png");
-    let o = bearing(&[
-        "spectrum",
-        "--local",
-        "--rpm",
-        "4055",
-        "--defect",
-        "--plot",
-        local.to_str().unwrap(),
-    ]);
-    assert!(o.status.success());
-    assert!(
-        remote_png == std::fs::read(&local).unwrap(),
-        "remote and local PNG differ"
-    );
-    // compare over gRPC, as SVG and PNG, equal to the local drawing.
-    for ext in ["svg", "png"] {
-        let (r, l) = (tmp(&format!("cmp_r.{ext}")), tmp(&format!("cmp_l.{ext}")));
-        for (target, path) in [(["--server", s.grpc.as_str()], &r), (["--local", ""], &l)] {
-            let mut args = vec!["compare", "--rpm", "4055", "--plot", path.to_str().unwrap()];
-            args.extend(target.iter().filter(|a| !a.is_empty()));
-            let o = bearing(&args);
+    // The README's spectrum command, as PNG over REST; compare over gRPC as SVG and PNG.
+    let cases = [
+        (
+            s.url.as_str(),
+            vec!["spectrum", "--rpm", "4055", "--defect"],
+            png,
+        ),
+        (
+            s.grpc.as_str(),
+            vec!["compare", "--rpm", "4055"],
+            tmp("cmp.svg"),
+        ),
+        (
+            s.grpc.as_str(),
+            vec!["compare", "--rpm", "4055"],
+            tmp("cmp.png"),
+        ),
+    ];
+    for (url, args, path) in cases {
+        let local = path.with_extension(format!(
+            "local.{}",
+            path.extension().unwrap().to_str().unwrap()
+        ));
+        // `bearing SUBCOMMAND TARGET… ARGS… --plot FILE`, asserted successful.
+        let draw = |target: &[&str], file: &PathBuf| {
+            let plot = ["--plot", file.to_str().unwrap()];
+            let o = bearing(&[&args[..1], target, &args[1..], &plot].concat());
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        };
+        draw(&["--server", url], &path);
+        draw(&["--local"], &local);
+        let drawn = std::fs::read(&path).unwrap();
+        if path.extension().unwrap() == "png" {
+            assert_eq!(&drawn[..8], b"\x89PNG\r\n\x1a\n");
         }
         assert!(
-            std::fs::read(&r).unwrap() == std::fs::read(&l).unwrap(),
-            "compare .{ext}: remote and local drawings differ"
+            drawn == std::fs::read(&local).unwrap(),
+            "{args:?} {path:?}: remote and local drawings differ"
         );
     }
 }

@@ -95,6 +95,16 @@ impl TestServer {
         panic!("never saw {want}");
     }
 
+    /// Occupies a worker with a slow solve at `rpm` and waits until it runs on the pool; the
+    /// handle yields that solve's response.
+    async fn occupy_worker(&self, rpm: f64) -> tokio::task::JoinHandle<reqwest::Response> {
+        let http = self.http.clone();
+        let url = self.url("/v1/solve");
+        let h = tokio::spawn(async move { http.post(url).json(&slow(rpm)).send().await.unwrap() });
+        self.wait_in_flight(1).await;
+        h
+    }
+
     /// Triggers the shutdown future and waits for `run` to return.
     async fn stop(mut self) -> std::io::Result<()> {
         let _ = self.stop.take().unwrap().send(());
@@ -489,12 +499,7 @@ async fn full_queue_sheds_with_503_and_resource_exhausted() {
         ..no_cache()
     })
     .await;
-    let first = {
-        let http = s.http.clone();
-        let url = s.url("/v1/solve");
-        tokio::spawn(async move { http.post(url).json(&slow(4055.0)).send().await.unwrap() })
-    };
-    s.wait_in_flight(1).await;
+    let first = s.occupy_worker(4055.0).await;
     let mut shed = 0;
     let mut others = Vec::new();
     for i in 0..3 {
@@ -522,12 +527,7 @@ async fn full_queue_sheds_with_503_and_resource_exhausted() {
     assert!(shed >= 1, "no request was shed");
     assert_eq!(first.await.unwrap().status().as_u16(), 200);
     // Over gRPC while the worker is busy.
-    let busy = {
-        let http = s.http.clone();
-        let url = s.url("/v1/solve");
-        tokio::spawn(async move { http.post(url).json(&slow(4100.0)).send().await.unwrap() })
-    };
-    s.wait_in_flight(1).await;
+    let busy = s.occupy_worker(4100.0).await;
     let req: SolveRequest = serde_json::from_value(slow(4200.0)).unwrap();
     let e = s.grpc().await.solve(pb::SolveRequest::from(req)).await;
     let e = e.expect_err("the pool is busy");
@@ -1430,12 +1430,7 @@ async fn bad_requests_are_400_even_when_the_pool_is_full() {
         ..no_cache()
     })
     .await;
-    let busy = {
-        let http = s.http.clone();
-        let url = s.url("/v1/solve");
-        tokio::spawn(async move { http.post(url).json(&slow(4055.0)).send().await.unwrap() })
-    };
-    s.wait_in_flight(1).await;
+    let busy = s.occupy_worker(4055.0).await;
     let cases = [
         (
             "/v1/spectrum",

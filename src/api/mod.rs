@@ -657,10 +657,11 @@ pub struct SolveResponse {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn names<T: Serialize>(v: &[T]) -> Vec<String> {
+    /// The JSON strings the values serialize to (the wire names of an enum's variants).
+    pub(crate) fn names<T: Serialize>(v: &[T]) -> Vec<String> {
         v.iter()
             .map(|x| {
                 serde_json::to_value(x)

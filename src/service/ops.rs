@@ -539,17 +539,7 @@ pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
 mod tests {
     use super::*;
 
-    fn names<T: serde::Serialize>(v: &[T]) -> Vec<String> {
-        v.iter()
-            .map(|x| {
-                serde_json::to_value(x)
-                    .unwrap()
-                    .as_str()
-                    .unwrap()
-                    .to_string()
-            })
-            .collect()
-    }
+    use crate::api::tests::names;
 
     #[test]
     fn the_documented_choices_are_the_accepted_ones() {
