@@ -10,6 +10,7 @@
 //! | `bearing_solve_duration_seconds` | histogram of the compute time of each solve on its worker | `method` |
 //! | `bearing_cache_{hits,misses,warm_starts,warm_start_fallbacks}_total` | counter | |
 //! | `bearing_cache_entries`, `bearing_cache_bytes` | gauge | |
+//! | `bearing_sweep_points_total` | counter of sweep points solved and sent (stops rising when a client drops its stream) | |
 
 use crate::service::cache::SolveCache;
 use prometheus::{
@@ -56,6 +57,8 @@ pub struct Metrics {
     cache_fallbacks: IntCounter,
     cache_entries: IntGauge,
     cache_bytes: IntGauge,
+    /// Sweep points solved and sent to a client (REST and gRPC).
+    pub sweep_points: IntCounter,
     scrape: Mutex<()>,
 }
 
@@ -135,6 +138,10 @@ impl Metrics {
                 "bearing_cache_bytes",
                 "Estimated bytes in the warm-start cache",
             ),
+            sweep_points: counter(
+                "bearing_sweep_points_total",
+                "Sweep points solved and sent to a client",
+            ),
             registry,
             requests,
             latency,
@@ -145,7 +152,7 @@ impl Metrics {
             scrape: Mutex::new(()),
         };
         let r = &m.registry;
-        let all: [Box<dyn prometheus::core::Collector>; 12] = [
+        let all: [Box<dyn prometheus::core::Collector>; 13] = [
             Box::new(m.requests.clone()),
             Box::new(m.latency.clone()),
             Box::new(m.in_flight.clone()),
@@ -158,6 +165,7 @@ impl Metrics {
             Box::new(m.cache_fallbacks.clone()),
             Box::new(m.cache_entries.clone()),
             Box::new(m.cache_bytes.clone()),
+            Box::new(m.sweep_points.clone()),
         ];
         for c in all {
             r.register(c).expect("metric names are unique");

@@ -17,6 +17,7 @@
 //! - [`pool`]: the bounded solve pool (shedding, deadlines, cancellation flags, streaming jobs).
 //! - [`metrics`]: Prometheus text.
 //! - [`openapi`]: the OpenAPI 3.1 document (utoipa), committed in `openapi/openapi.json`.
+//! - [`ui`]: the lab dashboard at `GET /` (static assets compiled in; a REST client only).
 //!
 //! # Adding an operation
 //! 1. The shared function in [`crate::service`] (wire request -> wire response, `EngineError`),
@@ -62,6 +63,7 @@ pub mod ops;
 pub mod pool;
 pub mod proto;
 pub mod rest;
+pub mod ui;
 
 pub use error::ServerError;
 
@@ -190,7 +192,7 @@ fn cors(origins: &[String]) -> Option<CorsLayer> {
     )
 }
 
-/// The whole application: REST routes, the gRPC services (tonic's routes as an axum router),
+/// The whole application: REST routes, the dashboard ([`ui`]), the gRPC services (tonic's routes as an axum router),
 /// then the JSON 404 fallback (added after the merge, or REST 404s would come back as gRPC
 /// `UNIMPLEMENTED`), CORS and request tracing. Returns the health reporter too, so shutdown can
 /// mark the service NOT_SERVING.
@@ -211,6 +213,7 @@ pub async fn app(
         .add_service(reflection().build_v1alpha().map_err(io)?)
         .into_axum_router();
     let mut app = rest::router(state.clone())
+        .merge(ui::router())
         .merge(grpc)
         .fallback(rest::not_found)
         .layer(axum::middleware::from_fn(rest::close_if_body_unread));

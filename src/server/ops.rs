@@ -164,6 +164,7 @@ pub async fn sweep(
     service::sweep_spec(&req)?;
     let budget_ms = deadline.budget_ms();
     let ready = state.ready.clone();
+    let points = state.metrics.sweep_points.clone();
     let job = state.pool.stream(deadline, SWEEP_BUFFER, move |ctx, out| {
         let cancel = ctx.cancel_flag();
         let mut sent = 0usize;
@@ -175,6 +176,7 @@ pub async fn sweep(
                     cancel.store(true, Ordering::Relaxed);
                 } else {
                     sent += 1;
+                    points.inc();
                 }
             },
             &cancel,
