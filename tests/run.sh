@@ -13,3 +13,8 @@ bash tests/python/run.sh
 bash bench/soak.sh 30
 # Schema-driven API tests: schemathesis (a venv under target/) against the live server's /openapi.json.
 bash tests/schemathesis/run.sh
+# The dashboard (GET /) in headless chromium (selenium in a venv under target/; Debian's
+# chromium and chromium-driver installed when missing): the sweep stream drawn as it arrives,
+# Stop, one speed's orbit and spectrum, a bad field's message, cross-origin with and without
+# --cors-origin, no console errors; screenshots in target/browser/.
+bash tests/browser/run.sh

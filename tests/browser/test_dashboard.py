@@ -184,7 +184,6 @@ def default_sweep():
     check("the server counted the page's points", after - before >= n, f"{before} -> {after}, {n}")
     text = js("document.getElementById('runup-side').textContent")
     check("resonances and linear estimates listed", "Linearised" in text and "peak" in text, text[:200])
-    js("document.getElementById('runup-chart').scrollIntoView()")
     shot("runup")
     console_errors("default sweep")
 
@@ -333,6 +332,60 @@ def other_views():
     console_errors("identification")
 
 
+def downloads_and_model_json():
+    # Capture what the page would save (app.js saves through Charts.download).
+    js("(() => { window.__saved = []; Charts.download = (name, content) => window.__saved.push([name, content]); return 1; })()")
+    tab("runup")
+    view = d.find_element(By.ID, "view-runup")
+    for b in view.find_elements(By.CSS_SELECTOR, ".downloads button"):
+        b.click()
+    saved = js("window.__saved")
+    names = [n for n, _ in saved]
+    csv = next((c for n, c in saved if n.endswith(".csv")), "")
+    n = (js("window.dash.summary") or {}).get("points", -1)
+    check("run-up CSV: a header and one row per plotted point", len(csv.strip().splitlines()) == js("window.dash.pointsReceived") + 1, f"{len(csv.splitlines())} lines, {names}")
+    pngs = [c for n, c in saved if n.endswith(".png")]
+    check("run-up PNG: the chart as a PNG image", len(pngs) == 1 and pngs[0].startswith("data:image/png;base64,") and len(pngs[0]) > 20000, [len(p) for p in pngs])
+    js_saved = next((c for n, c in saved if n.endswith(".json")), "{}")
+    check("run-up JSON: the stream's points", isinstance(json.loads(js_saved).get("points"), list), names)
+    for v in ("steady", "compare", "signal", "ident"):
+        js("window.__saved = []")
+        tab(v)
+        if v == "steady":  # the bad-field step left it without a result
+            d.find_element(By.ID, "steady-run").click()
+            wait("window.dash.steady", 30)
+        for b in d.find_element(By.ID, "view-" + v).find_elements(By.CSS_SELECTOR, ".downloads button"):
+            b.click()
+        kinds = sorted({n.rsplit(".", 1)[1] for n, _ in js("window.__saved")})
+        check(f"{v}: CSV, JSON and PNG downloads", kinds == ["csv", "json", "png"], kinds)
+    # Load a model file, then Save returns it.
+    path = os.path.abspath(os.path.join(OUT, "model-in.json"))
+    model = {"bearing": {"balls": 9, "radial_clearance_m": 3e-6}, "rotor": {"damping_n_s_per_m": 150}, "defect": {"depth_m": 5e-5}}
+    with open(path, "w") as fh:
+        json.dump(model, fh)
+    js("document.getElementById('model-load').hidden = false")
+    d.find_element(By.ID, "model-load").send_keys(path)
+    wait("document.getElementById('model-status').textContent.startsWith('Loaded')", 5)
+    check("Load JSON fills the panel", js("document.getElementById('m-bearing-balls').value") == "9" and js("document.getElementById('m-defect-on').checked"))
+    js("window.__saved = []")
+    d.find_element(By.ID, "model-save").click()
+    saved = json.loads(js("window.__saved[0][1]"))
+    check(
+        "Save JSON gives the loaded values back with the other defaults",
+        saved["bearing"]["balls"] == 9 and saved["bearing"]["radial_clearance_m"] == 3e-6 and saved["rotor"]["damping_n_s_per_m"] == 150
+        and saved["defect"]["depth_m"] == 5e-5 and saved["bearing"]["pitch_diameter_m"] == 0.09565,
+        saved,
+    )
+    with open(path, "w") as fh:
+        json.dump({"bearing": {"ballz": 9}}, fh)
+    d.find_element(By.ID, "model-load").send_keys(path)
+    msg = wait("document.getElementById('model-status').classList.contains('error') && document.getElementById('model-status').textContent", 5)
+    check("Load JSON names an unknown field", bool(msg) and "bearing.ballz" in msg, msg)
+    d.find_element(By.ID, "model-reset").click()
+    js("document.getElementById('model-load').hidden = true")
+    console_errors("downloads and model JSON")
+
+
 def cross_origin():
     # PAGE serves the same page; API allows PAGE's origin (--cors-origin).
     d.get(f"{PAGE}/?api={API}#steady")
@@ -355,7 +408,7 @@ def cross_origin():
 t0 = time.time()
 os.makedirs(OUT, exist_ok=True)
 try:
-    for s in (load_page, default_sweep, stop_sweep, steady_state, bad_field, other_views, cross_origin):
+    for s in (load_page, default_sweep, stop_sweep, steady_state, bad_field, other_views, downloads_and_model_json, cross_origin):
         step(s)
 finally:
     d.quit()

@@ -487,7 +487,7 @@ function drawSweep() {
       runup.chartHost,
       {
         title: "Frequency–amplitude curves (up solid, down dashed)",
-        height: 390,
+        height: 360,
         scales: { x: { time: false }, y: { range: (u, mn, mx) => [0, mx > 0 ? mx * 1.08 : 1] } },
         series,
         axes: [
@@ -560,16 +560,16 @@ function sweepSide(s) {
   const mu = runup.scale * 1e6;
   const side = $("#runup-side");
   const tr = (cells, th) => `<tr>${cells.map((c) => (th ? `<th>${c}</th>` : `<td>${c}</td>`)).join("")}</tr>`;
-  let h = `<h3>Resonances (${s.resonances.length})</h3>`;
+  let h = `<h3>Resonances (${s.resonances.length})</h3><p class="hint">↑ up pass, ↓ down pass; fold: the peak is a branch end; Δ: peak vs the linearised (E20) speed of the mode in brackets when it is not the peak's direction.</p>`;
   if (s.resonances.length) {
-    h += "<table>" + tr(["pass", "dir·k", "peak [rpm]", "[µm]", "E20 [rpm]", "Δ"], true);
+    h += "<table>" + tr(["pass", "dir·k", "peak [rpm]", "amp. [µm]", "E20 [rpm]", "Δ"], true);
     for (const r of s.resonances)
       h += tr([
-        r.pass + (r.at_fold ? "·fold" : ""),
+        (r.pass === "up" ? "↑" : "↓") + (r.at_fold ? " fold" : ""),
         `${r.direction}·${r.harmonic}`,
         num(r.speed_rpm, 5),
         num(r.amplitude * mu, 3),
-        `${num(r.linear_rpm, 5)} ${r.mode}`,
+        num(r.linear_rpm, 5) + (r.mode === r.direction ? "" : ` (${r.mode})`),
         `${num((100 * (r.speed_rpm - r.linear_rpm)) / r.linear_rpm, 2)}%`,
       ]);
     h += "</table>";
@@ -682,6 +682,7 @@ async function runSweep(ev) {
     setStatus(st, `Done: ${s.points} points, ${s.resonances.length} resonances, ${s.folds.length} folds, ${s.jumps.length} jumps.`, "ok");
   } else if (stopped) {
     showProgress(false);
+    $("#runup-side").innerHTML = `<h3>Resonances</h3><p class="hint">The sweep was stopped, so there is no summary (peaks, folds, jumps, linear estimates): run it to the end.</p>`;
     setStatus(st, `Stopped after ${runup.points.length} points: the stream was dropped, so the server stopped the sweep.`, "ok");
   } else if (streamError) {
     showError(st, streamError, [runup.form, modelForm]);
@@ -890,7 +891,9 @@ async function runSteady(ev) {
     setStatus(st, solve.converged ? `Converged in ${solve.iterations} iterations.` : `Not converged (${solve.termination}): the curves show the last iterate.`, solve.converged ? "ok" : "error");
   } catch (e) {
     showError(st, e, [steady.form, modelForm]);
+    steady.solve = steady.spectrum = null;
     for (const id of ["#steady-orbit", "#steady-time", "#steady-spectrum"]) Charts.message($(id), `No result: ${e.message}`, true);
+    $("#steady-info").innerHTML = `<h3>Solution</h3><p class="status error">No result: ${e.field ? e.field + ": " : ""}${e.message.replace(/</g, "&lt;")}</p>`;
   } finally {
     $("#steady-run").disabled = false;
   }
@@ -987,6 +990,8 @@ compare.form.addEventListener("submit", async (ev) => {
     setStatus(st, `Compared at ${num(compare.result.speed_rpm, 5)} rpm.`, "ok");
   } catch (e) {
     showError(st, e, [compare.form, modelForm]);
+    compare.result = null;
+    $("#compare-side").innerHTML = "";
     Charts.message($("#compare-chart"), `No comparison: ${e.message}`, true);
   } finally {
     $("#compare-run").disabled = false;
@@ -1163,6 +1168,8 @@ signal.form.addEventListener("submit", async (ev) => {
     setStatus(st, `${r.peaks.length} peaks; VC = BPFO = ${num(r.frequencies.vc_hz, 5)} Hz at ${num(req.speed_rpm, 5)} rpm.`, "ok");
   } catch (e) {
     showError(st, e, [signal.form, modelForm]);
+    signal.result = null;
+    $("#signal-peaks").innerHTML = "";
     Charts.message($("#signal-spectrum"), `No spectrum: ${e.message}`, true);
   }
 });
@@ -1282,7 +1289,10 @@ $("#stiff-form").addEventListener("submit", async (ev) => {
     setStatus(st, "Fitted.", "ok");
   } catch (e) {
     showError(st, e, [form]);
+    ident.stiff = null;
+    $("#stiff-result").innerHTML = "";
     Charts.message($("#stiff-chart"), `No fit: ${e.message}`, true);
+    Charts.message($("#stiff-residuals"), "No residuals.", true);
   }
 });
 
@@ -1363,6 +1373,8 @@ $("#damp-form").addEventListener("submit", async (ev) => {
     setStatus(st, "Fitted.", "ok");
   } catch (e) {
     showError(st, e, [form]);
+    ident.damp = null;
+    $("#damp-result").innerHTML = "";
     Charts.message($("#damp-chart"), `No fit: ${e.message}`, true);
   }
 });
