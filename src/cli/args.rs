@@ -1,0 +1,322 @@
+//! The command line: clap's derive structs, one per subcommand, and the shared argument groups
+//! ([`TargetArgs`]: where the work runs, [`ModelArgs`]: which model). The doc comments are the
+//! `--help` text.
+
+use crate::api::{DefectJson, ModelJson};
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "bearing",
+    version,
+    about = "Rotor–ball-bearing dynamics: HB-AFT steady states, RK reference, frequencies"
+)]
+pub(crate) struct Cli {
+    #[command(subcommand)]
+    pub(crate) command: Command,
+}
+
+/// Where the work runs: in-process (`--local`) or on a server (`--server URL`, REST or gRPC).
+#[derive(Args, Clone)]
+pub(crate) struct TargetArgs {
+    /// Run the engine in-process.
+    #[arg(long, conflicts_with = "server")]
+    pub(crate) local: bool,
+    /// The server's URL: http://HOST:PORT (REST) or grpc://HOST:PORT (gRPC), same port.
+    /// `sweep --split` takes a comma-separated list.
+    #[arg(long, env = "BEARING_SERVER", value_name = "URL")]
+    pub(crate) server: Option<String>,
+}
+
+#[derive(Args, Clone)]
+pub(crate) struct ModelArgs {
+    /// The API's model JSON (API.md "The model"); omitted: the study's 6312 case.
+    #[arg(long, value_name = "FILE.json")]
+    model: Option<std::path::PathBuf>,
+    /// Add the study's outer-race defect (bottom, span π/64, 100 µm deep).
+    #[arg(long)]
+    defect: bool,
+}
+
+impl ModelArgs {
+    pub(crate) fn load(&self) -> anyhow::Result<ModelJson> {
+        let mut m: ModelJson = match &self.model {
+            Some(p) => {
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("reading {}", p.display()))?;
+                serde_json::from_str(&text)
+                    .with_context(|| format!("parsing model JSON {}", p.display()))?
+            }
+            None => ModelJson::default(),
+        };
+        if self.defect && m.defect.is_none() {
+            m.defect = Some(DefectJson::default());
+        }
+        Ok(m)
+    }
+}
+
+#[derive(Subcommand)]
+pub(crate) enum Command {
+    /// Periodic steady state at one speed.
+    Solve(SolveArgs),
+    /// Run-up / run-down sweep by arclength continuation (folds, jumps, resonances).
+    Sweep(SweepArgs),
+    /// Spectrum of the steady state (line spectrum) or of a measured signal, with peaks
+    /// labelled by the characteristic frequencies.
+    Spectrum(SpectrumArgs),
+    /// Healthy vs defective at one speed: amplitudes at VC = BPFO and 2VC = 2BPFO.
+    Compare(CompareArgs),
+    /// Linearised resonance estimates (E17–E20) beside the nonlinear peaks of a sweep.
+    Resonance(ResonanceArgs),
+    /// An RK time series at a sample rate.
+    Simulate(SimulateArgs),
+    /// Contact stiffness K_c from a static load test (E21), with E22 beside it. CSV columns
+    /// load_n, displacement_m.
+    FitStiffness(FitStiffnessArgs),
+    /// Damping from a free decay (E23), over all peaks. CSV columns time_s, displacement_m.
+    FitDamping(FitDampingArgs),
+    /// Shell completions: `bearing completions bash > /etc/bash_completion.d/bearing`.
+    Completions(CompletionsArgs),
+    /// Is the server up and ready? Exit 0 when `/healthz` and `/readyz` both answer 200
+    /// (used by the container's HEALTHCHECK), or for a grpc:// URL when the grpc.health.v1
+    /// check answers SERVING for the server and for bearing.v1.BearingDynamics.
+    Health(HealthArgs),
+    /// Characteristic frequencies (E1–E5) at one speed: in-process unless `--server` (or
+    /// BEARING_SERVER) names a server.
+    Frequencies(FrequenciesArgs),
+}
+
+#[derive(Args)]
+pub(crate) struct SolveArgs {
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    /// Shaft speed [rpm].
+    #[arg(long)]
+    pub(crate) rpm: f64,
+    #[command(flatten)]
+    pub(crate) model: ModelArgs,
+    /// Harmonics K (default 8).
+    #[arg(long)]
+    pub(crate) harmonics: Option<usize>,
+    /// AFT samples N (default 1024).
+    #[arg(long)]
+    pub(crate) samples: Option<usize>,
+    /// hb (default), rk (brute-force Dormand–Prince) or shooting.
+    #[arg(long, value_parser = ["hb", "rk", "shooting"])]
+    pub(crate) method: Option<String>,
+    /// Compute Floquet multipliers.
+    #[arg(long)]
+    pub(crate) stability: bool,
+    /// Solve N times cold and report the timing.
+    #[arg(long, value_name = "N")]
+    pub(crate) repeat: Option<usize>,
+    /// Print the /v1/solve JSON response.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Draw the orbit and the time response (from the coefficients) to this SVG or PNG file.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    pub(crate) plot: Option<std::path::PathBuf>,
+}
+
+#[derive(Args)]
+pub(crate) struct SweepArgs {
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    /// First speed [rpm].
+    #[arg(long)]
+    pub(crate) from: f64,
+    /// Last speed [rpm].
+    #[arg(long)]
+    pub(crate) to: f64,
+    /// Grid step [rpm].
+    #[arg(long)]
+    pub(crate) step: f64,
+    /// up, down or up_down.
+    #[arg(long, default_value = "up", value_parser = ["up", "down", "up_down"])]
+    pub(crate) direction: String,
+    #[command(flatten)]
+    pub(crate) model: ModelArgs,
+    /// Harmonics K (default 8).
+    #[arg(long)]
+    pub(crate) harmonics: Option<usize>,
+    /// Print the API's NDJSON stream (one point per line, the summary last).
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Write one row per point to this CSV file (units in the header).
+    #[arg(long, value_name = "FILE.csv")]
+    pub(crate) csv: Option<std::path::PathBuf>,
+    /// Show a progress bar on stderr even when it is not a terminal.
+    #[arg(long)]
+    pub(crate) progress: bool,
+    /// Cut the speed range into N contiguous chunks swept concurrently (one streamed
+    /// request each, spread round-robin over a comma-separated `--server` list or by the
+    /// gateway), then merge them in speed order, checking every seam.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub(crate) split: usize,
+    /// Draw the frequency–amplitude curves to this SVG or PNG file.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    pub(crate) plot: Option<std::path::PathBuf>,
+}
+
+#[derive(Args)]
+pub(crate) struct SpectrumArgs {
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    /// Shaft speed [rpm].
+    #[arg(long)]
+    pub(crate) rpm: f64,
+    #[command(flatten)]
+    pub(crate) model: ModelArgs,
+    /// A measured signal: CSV with columns x and y.
+    #[arg(long, value_name = "FILE.csv", requires = "sample_rate")]
+    pub(crate) signal: Option<std::path::PathBuf>,
+    /// Sample rate of --signal [Hz].
+    #[arg(long, value_name = "HZ")]
+    pub(crate) sample_rate: Option<f64>,
+    /// hann (default), flat_top or rectangular.
+    #[arg(long, value_parser = ["hann", "flat_top", "rectangular"])]
+    pub(crate) window: Option<String>,
+    /// Draw the spectrum with its labelled peaks to this SVG or PNG file.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    pub(crate) plot: Option<std::path::PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Write one row per frequency to this CSV file (amplitudes x and y with their units
+    /// in the header, the peak label).
+    #[arg(long, value_name = "FILE.csv")]
+    pub(crate) csv: Option<std::path::PathBuf>,
+}
+
+#[derive(Args)]
+pub(crate) struct CompareArgs {
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    /// Shaft speed [rpm].
+    #[arg(long)]
+    pub(crate) rpm: f64,
+    #[command(flatten)]
+    pub(crate) model: ModelArgs,
+    /// Print JSON.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Draw the amplitudes as grouped bars (healthy beside defective) to this SVG or PNG
+    /// file.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    pub(crate) plot: Option<std::path::PathBuf>,
+}
+
+#[derive(Args)]
+pub(crate) struct ResonanceArgs {
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    #[command(flatten)]
+    pub(crate) model: ModelArgs,
+    /// Sweep start [rpm].
+    #[arg(long, default_value_t = 1000.0)]
+    pub(crate) from: f64,
+    /// Sweep end [rpm].
+    #[arg(long, default_value_t = 6000.0)]
+    pub(crate) to: f64,
+    /// Sweep step [rpm].
+    #[arg(long, default_value_t = 25.0)]
+    pub(crate) step: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub(crate) json: bool,
+}
+
+#[derive(Args)]
+pub(crate) struct SimulateArgs {
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    /// Shaft speed [rpm].
+    #[arg(long)]
+    pub(crate) rpm: f64,
+    #[command(flatten)]
+    pub(crate) model: ModelArgs,
+    /// Output sample rate [Hz].
+    #[arg(long, default_value_t = 16384.0)]
+    pub(crate) sample_rate: f64,
+    /// Duration [s].
+    #[arg(long, default_value_t = 0.1)]
+    pub(crate) duration: f64,
+    /// steady (start on the HB orbit) or rest (static equilibrium, transient included).
+    #[arg(long, default_value = "steady", value_parser = ["steady", "rest"])]
+    pub(crate) start: String,
+    /// Write t, x, y to this CSV file (else to stdout).
+    #[arg(long, value_name = "FILE.csv")]
+    pub(crate) csv: Option<std::path::PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Draw the time response and the orbit to this SVG or PNG file.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    pub(crate) plot: Option<std::path::PathBuf>,
+}
+
+#[derive(Args)]
+pub(crate) struct FitStiffnessArgs {
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    /// The measurements.
+    pub(crate) file: std::path::PathBuf,
+    /// Radial clearance [m].
+    #[arg(long)]
+    pub(crate) clearance: Option<f64>,
+    /// Whole rotor weight W_r [N].
+    #[arg(long)]
+    pub(crate) rotor_weight: Option<f64>,
+    /// Fit the clearance too.
+    #[arg(long)]
+    pub(crate) fit_clearance: bool,
+    /// Print JSON.
+    #[arg(long)]
+    pub(crate) json: bool,
+}
+
+#[derive(Args)]
+pub(crate) struct FitDampingArgs {
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    /// The decay record.
+    pub(crate) file: std::path::PathBuf,
+    /// Mass M [kg].
+    #[arg(long, default_value_t = 22.0)]
+    pub(crate) mass: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub(crate) json: bool,
+}
+
+#[derive(Args)]
+pub(crate) struct CompletionsArgs {
+    /// bash, zsh, fish, elvish or powershell.
+    pub(crate) shell: clap_complete::Shell,
+}
+
+#[derive(Args)]
+pub(crate) struct HealthArgs {
+    /// The server's URL: http://HOST:PORT (REST) or grpc://HOST:PORT (gRPC).
+    #[arg(long, env = "BEARING_SERVER", default_value = "http://127.0.0.1:8080")]
+    pub(crate) server: String,
+    /// Give up after this many milliseconds.
+    #[arg(long, default_value_t = 2000)]
+    pub(crate) timeout_ms: u64,
+}
+
+#[derive(Args)]
+pub(crate) struct FrequenciesArgs {
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    /// Shaft speed [rpm].
+    #[arg(long)]
+    pub(crate) rpm: f64,
+    #[command(flatten)]
+    pub(crate) model: ModelArgs,
+    /// Print JSON.
+    #[arg(long)]
+    pub(crate) json: bool,
+}

@@ -1,0 +1,131 @@
+//! The CSV files: reading the named columns of a measurement (spectrum `--signal`, the fits),
+//! writing a sweep's points, a spectrum's rows and a simulated time series.
+
+use crate::api::ops::{SimulateResponse, SpectrumResponse, SweepPointJson};
+use anyhow::Context;
+use std::io::Write;
+
+/// The named columns of a CSV file (header row required; bad rows name their line).
+pub(crate) fn read_csv(path: &std::path::Path, columns: &[&str]) -> anyhow::Result<Vec<Vec<f64>>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(crate::api::csv::read_columns(
+        &text,
+        columns,
+        &path.display().to_string(),
+    )?)
+}
+
+/// A sweep as CSV: one row per point, the amplitudes of every harmonic in units of δ0.
+pub(crate) fn write_sweep_csv(
+    path: &std::path::Path,
+    points: &[SweepPointJson],
+) -> anyhow::Result<()> {
+    let k = points.first().map_or(0, |p| p.amplitude.x.len());
+    let mut w =
+        ::csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut header: Vec<String> = [
+        "speed_rpm",
+        "pass",
+        "converged",
+        "stable",
+        "max_floquet_multiplier",
+        "branch",
+        "mean_x_delta0",
+        "mean_y_delta0",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for d in ["x", "y"] {
+        for h in 1..=k {
+            header.push(format!("amp_{d}{h}_delta0"));
+        }
+    }
+    header.push("reason".into());
+    w.write_record(&header)?;
+    for p in points {
+        let mut row = vec![
+            p.speed_rpm.to_string(),
+            p.direction.clone(),
+            p.converged.to_string(),
+            p.stable.map_or(String::new(), |s| s.to_string()),
+            p.max_floquet_multiplier
+                .map_or(String::new(), |v| v.to_string()),
+            p.branch.to_string(),
+            p.coefficients.x.mean.to_string(),
+            p.coefficients.y.mean.to_string(),
+        ];
+        for a in p.amplitude.x.iter().chain(&p.amplitude.y) {
+            row.push(a.to_string());
+        }
+        row.push(p.reason.clone().unwrap_or_default());
+        w.write_record(&row)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// A spectrum as CSV: one row per frequency of the spectrum arrays, the amplitudes in the
+/// response's units (`delta0` for a line spectrum, `signal` — the signal's own units — for a
+/// measured one), and the label of each peak on the row of the frequency nearest to it.
+pub(crate) fn write_spectrum_csv(
+    path: &std::path::Path,
+    r: &SpectrumResponse,
+) -> anyhow::Result<()> {
+    let mut labels: Vec<Vec<&str>> = vec![Vec::new(); r.frequency_hz.len()];
+    for p in &r.peaks {
+        let nearest = r
+            .frequency_hz
+            .iter()
+            .enumerate()
+            .min_by(|a, b| {
+                (a.1 - p.frequency_hz)
+                    .abs()
+                    .total_cmp(&(b.1 - p.frequency_hz).abs())
+            })
+            .map(|(i, _)| i);
+        if let (Some(label), Some(i)) = (p.label.as_deref(), nearest) {
+            if !labels[i].contains(&label) {
+                labels[i].push(label);
+            }
+        }
+    }
+    let mut w =
+        ::csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))?;
+    w.write_record([
+        "frequency_hz".to_string(),
+        format!("amp_x_{}", r.units),
+        format!("amp_y_{}", r.units),
+        "label".to_string(),
+    ])?;
+    let value = |v: &[f64], i: usize| v.get(i).map_or(String::new(), f64::to_string);
+    for (i, f) in r.frequency_hz.iter().enumerate() {
+        w.write_record([
+            f.to_string(),
+            value(&r.x, i),
+            value(&r.y, i),
+            labels[i].join(" "),
+        ])?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// A simulated time series as CSV (`time_s,x_m,y_m`) to `path`, or to stdout without one.
+pub(crate) fn write_simulate_csv(
+    path: Option<&std::path::Path>,
+    r: &SimulateResponse,
+) -> anyhow::Result<()> {
+    let mut w: Box<dyn Write> = match path {
+        Some(p) => Box::new(std::io::BufWriter::new(
+            std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?,
+        )),
+        None => Box::new(std::io::stdout().lock()),
+    };
+    writeln!(w, "time_s,x_m,y_m")?;
+    for i in 0..r.time_s.len() {
+        writeln!(w, "{:.9},{:.6e},{:.6e}", r.time_s[i], r.x_m[i], r.y_m[i])?;
+    }
+    Ok(())
+}

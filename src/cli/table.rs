@@ -1,0 +1,150 @@
+//! The printed tables: a solution with its Fourier expression ([`print_solution`]), a sweep's
+//! folds, jumps and resonance peaks beside the linearised estimates (E17–E20,
+//! [`print_summary`]) and the characteristic frequencies (E1–E5, [`print_frequencies`]).
+
+use crate::api::ops::SweepSummaryJson;
+use crate::api::{FrequenciesJson, SolveResponse};
+
+/// A sweep's summary: folds, jumps, the resonance peaks beside the linearised estimates.
+pub(crate) fn print_summary(s: &SweepSummaryJson) {
+    if !s.folds.is_empty() {
+        let f: Vec<String> = s
+            .folds
+            .iter()
+            .map(|f| format!("{:.1} ({})", f.speed_rpm, f.direction))
+            .collect();
+        println!("\nfolds: {}", f.join(", "));
+    }
+    if !s.jumps.is_empty() {
+        println!("\njumps:");
+        for j in &s.jumps {
+            println!("  {:<4} {:>8.1} -> {:>8.1} rpm, largest amplitude {:.3} -> {:.3} ({} periods integrated)",
+                j.direction, j.from_rpm, j.to_rpm, j.amplitude_before, j.amplitude_after, j.periods_integrated);
+        }
+    }
+    println!(
+        "\nresonance peaks (nonlinear, on the stable branch) beside the linearised estimate (E20):"
+    );
+    println!(
+        "  {:<4} {:>9} {:>4} {:>3} {:<14} {:>9} {:>10} {:>8}",
+        "pass", "rpm", "dir", "k", "kind", "|amp|", "linear", "at fold"
+    );
+    for r in &s.resonances {
+        println!(
+            "  {:<4} {:>9.1} {:>4} {:>3} {:<14} {:>9.4} {:>10.1} {:>8}",
+            r.pass,
+            r.speed_rpm,
+            r.direction,
+            r.harmonic,
+            r.kind,
+            r.amplitude,
+            r.linear_rpm,
+            r.at_fold
+        );
+    }
+    for l in &s.linear_estimates {
+        println!("linearised {}: k = {:.4e} N/m, f_n = {:.2} Hz, primary {:.1} rpm, 2x {:.1} rpm, 3x {:.1} rpm",
+            l.direction, l.mean_stiffness_n_per_m, l.natural_hz, l.primary_rpm, l.superharmonic_rpm[0], l.superharmonic_rpm[1]);
+    }
+}
+
+/// A Fourier series as the study prints it: `X(t) = mean ± a cos(kΩt) ± b sin(kΩt) …`.
+fn expression(name: &str, s: &crate::api::Series) -> String {
+    // Terms below 1e-3 are dropped, as the study prints its solutions.
+    let mut out = format!("{name}(t) = {:.4}", s.mean);
+    for (k, (a, b)) in s.cos.iter().zip(&s.sin).enumerate() {
+        let h = k + 1;
+        let arg = if h == 1 {
+            "Ωt".to_string()
+        } else {
+            format!("{h}Ωt")
+        };
+        for (v, f) in [(a, "cos"), (b, "sin")] {
+            if v.abs() >= 1e-3 {
+                let sign = if *v < 0.0 { '−' } else { '+' };
+                out.push_str(&format!(" {sign} {:.4} {f}({arg})", v.abs()));
+            }
+        }
+    }
+    out
+}
+
+/// A steady state: status, the Fourier expressions, the harmonic amplitudes, the truncation
+/// estimate, stability and the characteristic frequencies.
+pub(crate) fn print_solution(r: &SolveResponse, unit: &str) {
+    let status = if r.converged {
+        "converged"
+    } else {
+        "NOT converged"
+    };
+    println!(
+        "{status} ({}) in {} iterations ({} in all, route {}), residual {:.2e}, method {}",
+        r.termination, r.iterations, r.total_iterations, r.route, r.residual_norm, r.method
+    );
+    println!(
+        "speed {} rpm, fundamental Ω/2π = VC = {:.3} Hz; displacements in units of {} = {:.3e} m\n",
+        r.speed_rpm, r.fundamental_hz, unit, r.length_scale_m
+    );
+    println!("{}", expression("X", &r.coefficients.x));
+    println!("{}\n", expression("Y", &r.coefficients.y));
+    println!(
+        "{:>3} {:>10} {:>10} {:>10}",
+        "k", "f [Hz]", "|X_k|", "|Y_k|"
+    );
+    for k in 0..r.harmonics {
+        let ax = r.coefficients.x.cos[k].hypot(r.coefficients.x.sin[k]);
+        let ay = r.coefficients.y.cos[k].hypot(r.coefficients.y.sin[k]);
+        println!(
+            "{:>3} {:>10.3} {:>10.4} {:>10.4}",
+            k + 1,
+            (k + 1) as f64 * r.fundamental_hz,
+            ax,
+            ay
+        );
+    }
+    if let Some(te) = r.truncation_estimate {
+        let hint = if te > 1e-2 {
+            " — too few harmonics here: raise --harmonics"
+        } else {
+            ""
+        };
+        println!("\ntruncation estimate {te:.1e} (what harmonics above K would add){hint}");
+    }
+    if let Some(st) = &r.stability {
+        println!(
+            "\nstability: {} (max |Floquet multiplier| = {:.5})",
+            if st.stable { "stable" } else { "UNSTABLE" },
+            st.max_floquet_multiplier
+        );
+    }
+    println!();
+    print_frequency_table(&r.frequencies);
+}
+
+/// The cage ratio and the characteristic frequencies.
+pub(crate) fn print_frequencies(f: &FrequenciesJson) {
+    println!("cage ratio B = {:.6} ({})", f.cage_ratio, f.cage_ratio_form);
+    print_frequency_table(f);
+}
+
+/// The characteristic frequencies in Hz and as orders of the shaft speed.
+fn print_frequency_table(f: &FrequenciesJson) {
+    println!("{:<6} {:>10} {:>8}", "", "Hz", "order");
+    let order = |hz: f64| {
+        if f.shaft_hz > 0.0 {
+            hz / f.shaft_hz
+        } else {
+            0.0
+        }
+    };
+    for (n, hz) in [
+        ("1X", f.shaft_hz),
+        ("FTF", f.cage_hz),
+        ("VC", f.vc_hz),
+        ("BPFO", f.bpfo_hz),
+        ("BPFI", f.bpfi_hz),
+        ("BSF", f.bsf_hz),
+    ] {
+        println!("{n:<6} {hz:>10.3} {:>8.4}", order(hz));
+    }
+}
