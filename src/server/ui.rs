@@ -40,6 +40,11 @@ macro_rules! asset {
 const ASSETS: &[Asset] = &[
     asset!("index.html", "text/html; charset=utf-8"),
     asset!("app.js", "text/javascript; charset=utf-8"),
+    asset!("runup.js", "text/javascript; charset=utf-8"),
+    asset!("steady.js", "text/javascript; charset=utf-8"),
+    asset!("signal.js", "text/javascript; charset=utf-8"),
+    asset!("ident.js", "text/javascript; charset=utf-8"),
+    asset!("main.js", "text/javascript; charset=utf-8"),
     asset!("charts.js", "text/javascript; charset=utf-8"),
     asset!("style.css", "text/css; charset=utf-8"),
     asset!("uplot/uPlot.iife.min.js", "text/javascript; charset=utf-8"),

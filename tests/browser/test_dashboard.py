@@ -37,11 +37,11 @@ passed = 0
 failed = 0
 
 
-def check(name, ok, detail=""):
+def check(name, ok, detail="", show=False):
     global passed, failed
     if ok:
         passed += 1
-        print(f"ok   {name}")
+        print(f"ok   {name}" + (f" ({detail})" if show else ""))
     else:
         failed += 1
         print(f"FAIL {name}: {detail}")
@@ -170,7 +170,8 @@ def default_sweep():
     check(
         "points are drawn while the stream is still open",
         len(during) >= 1,
-        f"{len(draws)} redraws: {draws[:5]}",
+        f"{len(during)} of {len(draws)} redraws with the stream open and part of the points",
+        show=True,
     )
     check("the chart grew in several steps", len({x["plotted"] for x in draws}) >= 3, draws)
     ref = sweep_lines({"from_rpm": 1000, "to_rpm": 6000, "step_rpm": 25, "direction": "up_down"})
@@ -179,6 +180,7 @@ def default_sweep():
         "plotted count = stream's point lines = summary.points",
         plotted == received == n == stream_points,
         f"plotted {plotted}, received {received}, summary {n}, stream {stream_points}",
+        show=True,
     )
     after = metric("bearing_sweep_points_total")
     check("the server counted the page's points", after - before >= n, f"{before} -> {after}, {n}")
@@ -221,6 +223,7 @@ def stop_sweep():
         "/metrics: the server solved far fewer than the sweep's points",
         p2 - before < total / 4,
         f"{p2 - before} of {total} (page read {got})",
+        show=True,
     )
     shot("runup-stopped")
     set_value(form.find_element(By.NAME, "step_rpm"), "25")

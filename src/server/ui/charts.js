@@ -1,7 +1,8 @@
 "use strict";
 // Chart helpers around the vendored uPlot (ui/uplot/): one chart per host element, resized with
-// the window, a message instead of a blank chart, a PNG of the chart with its title and legend,
-// and the annotation layers (markers, vertical lines, text labels) drawn in uPlot's draw hook.
+// its box, a message instead of a blank chart, a PNG of the chart with its title and legend, the
+// annotation layers (markers, vertical lines, arrows, labels) drawn in uPlot's draw hook, and
+// equal axes for an x–y chart.
 const Charts = (() => {
   const PALETTE = ["#1f5fbf", "#d1372c", "#2a9d3f", "#8a4fbf", "#e08a00", "#7b5a3c", "#d94f9c", "#139aa8"];
   const live = new Map(); // host element -> uPlot
@@ -208,28 +209,6 @@ const Charts = (() => {
     };
   }
 
-  /** The clearance circle (radius `r` about the origin, data units) in an x–y chart. */
-  function circle(get) {
-    return (u) => {
-      const rad = get();
-      if (!(rad > 0)) return;
-      const c = u.ctx;
-      const px = u.ctx.canvas.width / u.width;
-      const cx = u.valToPos(0, "x", true);
-      const cy = u.valToPos(0, "y", true);
-      const rx = Math.abs(u.valToPos(rad, "x", true) - cx);
-      const ry = Math.abs(u.valToPos(rad, "y", true) - cy);
-      c.save();
-      c.strokeStyle = "#7a8699";
-      c.lineWidth = 1.2 * px;
-      c.setLineDash([5 * px, 4 * px]);
-      c.beginPath();
-      c.ellipse(cx, cy, rx, ry, 0, 0, 2 * Math.PI);
-      c.stroke();
-      c.restore();
-    };
-  }
-
   /** Sets equal x and y units on an x–y chart showing [x0, x1] × [y0, y1] at least. */
   function equalAspect(u, x0, x1, y0, y1) {
     const w = u.bbox.width;
@@ -247,5 +226,5 @@ const Charts = (() => {
     });
   }
 
-  return { PALETTE, create, get, message, destroy, png, download, annotations, circle, equalAspect };
+  return { PALETTE, create, get, message, destroy, png, download, annotations, equalAspect };
 })();
