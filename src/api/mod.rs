@@ -396,6 +396,8 @@ pub struct SolverJson {
     pub tolerance: Option<f64>,
     /// Newton iteration cap (default 50).
     pub max_iterations: Option<usize>,
+    /// Period ν of the orbit in VC periods (default 1, 1..=16; MODEL.md E30).
+    pub period: Option<usize>,
 }
 
 impl SolverJson {
@@ -407,6 +409,7 @@ impl SolverJson {
             samples: self.samples.unwrap_or(d.samples),
             tolerance: self.tolerance.unwrap_or(d.tolerance),
             max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
+            period: self.period.unwrap_or(d.period),
         };
         o.validate()?;
         Ok(o)
@@ -438,6 +441,11 @@ pub struct SolveRequest {
     #[schema(minimum = 1, maximum = 1000)]
     #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub max_iterations: Option<usize>,
+    /// Period ν of the orbit in VC periods (default 1; MODEL.md E30): HB with the fundamental
+    /// VC/ν, `harmonics` counting harmonics of VC/ν, and the stability of the period-ν map.
+    #[schema(minimum = 1, maximum = 16)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
+    pub period: Option<usize>,
     /// Compute Floquet stability.
     pub stability: Option<bool>,
     /// `hb` (default), `rk` or `shooting`.
@@ -459,6 +467,7 @@ impl SolveRequest {
             samples: self.samples,
             tolerance: self.tolerance,
             max_iterations: self.max_iterations,
+            period: self.period,
         }
     }
 }
@@ -630,8 +639,11 @@ pub struct SolveResponse {
     pub residual_norm: f64,
     /// Shaft speed [rpm].
     pub speed_rpm: f64,
-    /// The fundamental Ω/2π = VC [Hz].
+    /// The fundamental Ω/2π = VC/ν [Hz].
     pub fundamental_hz: f64,
+    /// Period ν of the orbit in VC periods (1: VC-periodic); the coefficients are harmonics of
+    /// `fundamental_hz`.
+    pub period: usize,
     /// The length unit of the coefficients [m] (δ0 for a positive clearance).
     pub length_scale_m: f64,
     /// Harmonics K.

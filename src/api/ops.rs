@@ -42,6 +42,11 @@ pub struct SweepRequest {
     #[schema(minimum = 1, maximum = 3600000)]
     #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub timeout_ms: Option<u64>,
+    /// Period ν (in VC periods) of the branch the sweep starts on (default 1; MODEL.md E30).
+    /// The sweep switches to period 2ν at a period doubling and back where it reverses.
+    #[schema(minimum = 1, maximum = 16)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
+    pub period: Option<usize>,
 }
 
 /// `amplitude.x[k−1] = √(cos² + sin²)` of harmonic k.
@@ -85,6 +90,30 @@ pub struct SweepPointJson {
     pub truncation_estimate: Option<f64>,
     /// Why the point is not a converged orbit.
     pub reason: Option<String>,
+    /// Period ν of the orbit in VC periods (1: VC-periodic; 2 after a period doubling, …):
+    /// the coefficients and amplitudes are harmonics of VC/ν and the multipliers those of the
+    /// period map over ν VC periods.
+    #[serde(default = "one")]
+    pub period: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+/// A switch between a period-n and a period-m branch.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PeriodSwitchJson {
+    /// The pass: `up` or `down`.
+    pub direction: String,
+    /// The first speed answered on the new branch [rpm].
+    pub speed_rpm: f64,
+    /// Period before (in VC periods).
+    pub from_period: usize,
+    /// Period after.
+    pub to_period: usize,
+    /// What triggered it.
+    pub reason: String,
 }
 
 /// A resonance peak on the stable branch.
@@ -168,6 +197,9 @@ pub struct SweepSummaryJson {
     pub continuation_steps: usize,
     /// Points without a converged orbit.
     pub failed_points: usize,
+    /// Switches between period-ν branches (period doubling and its reversal), in order.
+    #[serde(default)]
+    pub period_switches: Vec<PeriodSwitchJson>,
 }
 
 /// The summary line wrapper `{"summary": {...}}`.

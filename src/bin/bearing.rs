@@ -489,6 +489,10 @@ enum Command {
         /// AFT samples N (default 1024).
         #[arg(long)]
         samples: Option<usize>,
+        /// Period of the orbit in VC periods (default 1; MODEL.md E30): the fundamental is
+        /// VC/period and --harmonics counts its harmonics.
+        #[arg(long)]
+        period: Option<usize>,
         /// hb (default), rk (brute-force Dormand–Prince) or shooting.
         #[arg(long, value_parser = ["hb", "rk", "shooting"])]
         method: Option<String>,
@@ -526,6 +530,10 @@ enum Command {
         /// Harmonics K (default 8).
         #[arg(long)]
         harmonics: Option<usize>,
+        /// Period (in VC periods) of the branch to start on (default 1); the sweep switches to
+        /// period 2, 4, … at period doublings by itself.
+        #[arg(long)]
+        period: Option<usize>,
         /// Print the API's NDJSON stream (one point per line, the summary last).
         #[arg(long)]
         json: bool,
@@ -725,6 +733,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             model,
             harmonics,
             samples,
+            period,
             method,
             stability,
             repeat,
@@ -745,6 +754,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 speed_rpm: Some(rpm),
                 harmonics,
                 samples,
+                period,
                 method,
                 stability: Some(stability),
                 ..Default::default()
@@ -799,6 +809,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             direction,
             model,
             harmonics,
+            period,
             json,
             csv,
             progress,
@@ -814,6 +825,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 step_rpm: Some(step),
                 direction: Some(direction),
                 harmonics,
+                period,
                 ..Default::default()
             };
             if split > 1 {
@@ -893,6 +905,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                                 (Some(i), _) => format!("  unstable: {i}"),
                                 (None, Some(r)) => format!("  {r}"),
                                 _ => String::new(),
+                            } + &if p.period > 1 {
+                                format!("  period {} (harmonics of VC/{})", p.period, p.period)
+                            } else {
+                                String::new()
                             }
                         );
                     }
@@ -1476,6 +1492,15 @@ impl indicatif::TermLike for LineTerm {
 }
 
 fn print_summary(s: &SweepSummaryJson) {
+    if !s.period_switches.is_empty() {
+        println!("\nperiod switches:");
+        for p in &s.period_switches {
+            println!(
+                "  {:<4} {:>8.1} rpm: period {} -> {}: {}",
+                p.direction, p.speed_rpm, p.from_period, p.to_period, p.reason
+            );
+        }
+    }
     if !s.folds.is_empty() {
         let f: Vec<String> = s
             .folds
@@ -1593,8 +1618,13 @@ fn print_solution(r: &SolveResponse, unit: &str) {
         "{status} ({}) in {} iterations ({} in all, route {}), residual {:.2e}, method {}",
         r.termination, r.iterations, r.total_iterations, r.route, r.residual_norm, r.method
     );
+    let vc = if r.period > 1 {
+        format!("VC/{}", r.period)
+    } else {
+        "VC".to_string()
+    };
     println!(
-        "speed {} rpm, fundamental Ω/2π = VC = {:.3} Hz; displacements in units of {} = {:.3e} m\n",
+        "speed {} rpm, fundamental Ω/2π = {vc} = {:.3} Hz; displacements in units of {} = {:.3e} m\n",
         r.speed_rpm, r.fundamental_hz, unit, r.length_scale_m
     );
     println!("{}", expression("X", &r.coefficients.x));

@@ -27,9 +27,10 @@ pub fn ball(d: f64) -> (f64, f64) {
     }
 }
 
-/// cos/sin of every ball angle at every AFT sample, `θ_j(s_n) = 2π(j−1)/Nb + s_n/Nb` with
-/// `s_n = 2πn/N` (E7 in the variable `s = Ωt`). Ball-major: one contiguous row of `N` samples
-/// per ball, so the force kernel runs down a row with vector instructions.
+/// cos/sin of every ball angle at every AFT sample, `θ_j(s_n) = 2π(j−1)/Nb + ν·s_n/Nb` with
+/// `s_n = 2πn/N` (E7 in the variable `s = Ωt/ν` of a period-ν orbit, E30; ν = 1 for E12).
+/// Ball-major: one contiguous row of `N` samples per ball, so the force kernel runs down a row
+/// with vector instructions.
 #[derive(Debug)]
 pub struct Trig {
     /// Samples per period.
@@ -43,15 +44,17 @@ pub struct Trig {
 }
 
 impl Trig {
-    fn build(nb: usize, n: usize) -> Trig {
-        // θ_j(s_n) = 2π((j)·N + n)/(N·Nb): one table of the N·Nb-th roots of unity.
+    fn build(nb: usize, n: usize, nu: usize) -> Trig {
+        // θ_j(s_n) = 2π(j·N + ν·n)/(N·Nb): one table of the N·Nb-th roots of unity (for ν = 1
+        // the index is j·N + n itself).
         let total = n * nb;
         let mut cos = vec![0.0; total];
         let mut sin = vec![0.0; total];
         for s in 0..n {
             for j in 0..nb {
                 let m = j * n + s;
-                let a = TAU * (m as f64) / (total as f64);
+                let root = (j * n + nu * s) % total;
+                let a = TAU * (root as f64) / (total as f64);
                 let (sn, cs) = a.sin_cos();
                 cos[m] = cs;
                 sin[m] = sn;
@@ -63,33 +66,42 @@ impl Trig {
     /// The shared table for `nb` balls and `n` samples (built once per process and size; the
     /// tables are pure functions of the two integers, like an FFT plan).
     pub fn shared(nb: usize, n: usize) -> Arc<Trig> {
-        type Tables = Mutex<HashMap<(usize, usize), Arc<Trig>>>;
+        Trig::shared_period(nb, n, 1)
+    }
+
+    /// The shared table of a period-`nu` orbit (E30): `nu` VC periods over the `n` samples.
+    pub fn shared_period(nb: usize, n: usize, nu: usize) -> Arc<Trig> {
+        type Tables = Mutex<HashMap<(usize, usize, usize), Arc<Trig>>>;
         static CACHE: OnceLock<Tables> = OnceLock::new();
         let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
         let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
         if map.len() > 64 {
             map.clear();
         }
-        map.entry((nb, n))
-            .or_insert_with(|| Arc::new(Trig::build(nb, n)))
+        map.entry((nb, n, nu))
+            .or_insert_with(|| Arc::new(Trig::build(nb, n, nu)))
             .clone()
     }
 }
 
 /// The s-intervals (unwrapped, ball `j`'s own time line) during which ball `j` is inside the
-/// defect, for the two candidate passes that can touch `[lo, lo + 2π)`.
-fn defect_intervals(nb: usize, j: usize, def: &NdDefect) -> [(f64, f64); 3] {
+/// defect, for every pass that can touch `[lo, lo + 2π)` with `lo ≥ −2π`: in the time of a
+/// period-`nu` orbit (E30) ball `j`'s angle is `θ0 + nu·s/Nb`, so it meets the defect once per
+/// `2π·Nb/nu` of `s` (more than once per period when `nu > Nb`).
+fn defect_intervals(nb: usize, nu: usize, j: usize, def: &NdDefect) -> Vec<(f64, f64)> {
     let nbf = nb as f64;
+    let rate = nbf / nu as f64;
     let theta0 = TAU * j as f64 / nbf;
-    // Ball j's angle θ = θ0 + s/Nb reaches φ − Δθ/2 at s = a (+ 2π·Nb·m).
-    let a = nbf * (def.center - 0.5 * def.span - theta0).rem_euclid(TAU);
-    let len = nbf * def.span;
-    let per = TAU * nbf;
-    [
-        (a - per, a - per + len),
-        (a, a + len),
-        (a + per, a + per + len),
-    ]
+    // Ball j's angle θ = θ0 + ν·s/Nb reaches φ − Δθ/2 at s = a (+ 2π·Nb/ν·m).
+    let a = rate * (def.center - 0.5 * def.span - theta0).rem_euclid(TAU);
+    let len = rate * def.span;
+    let per = TAU * rate;
+    // Passes m = −1 ..= ⌈2π/per⌉ + 1 cover [−2π + …, 2π]; for ν = 1 these are −1, 0, 1 (and an
+    // empty 2), the three candidates of E12 in the same order.
+    let last = (TAU / per).ceil() as i64 + 1;
+    (-1..=last)
+        .map(|m| (a + m as f64 * per, a + m as f64 * per + len))
+        .collect()
 }
 
 /// The AFT samples a defect pass touches, with the covered fraction of each sample's interval.
@@ -102,12 +114,17 @@ pub struct Coverage {
 impl Coverage {
     /// Exact fractional coverage of the sample intervals `[s_n − h/2, s_n + h/2)`, `h = 2π/N`.
     pub fn new(nb: usize, n: usize, def: &NdDefect) -> Coverage {
+        Coverage::with_period(nb, n, 1, def)
+    }
+
+    /// [`Coverage::new`] in the time `s = Ωt/ν` of a period-`nu` orbit (E30).
+    pub fn with_period(nb: usize, n: usize, nu: usize, def: &NdDefect) -> Coverage {
         let h = TAU / n as f64;
         let lo = -0.5 * h;
         let hi = TAU - 0.5 * h;
         let mut entries = Vec::new();
         for j in 0..nb {
-            for (p, q) in defect_intervals(nb, j, def) {
+            for (p, q) in defect_intervals(nb, nu, j, def) {
                 let (p, q) = (p.max(lo), q.min(hi));
                 if q <= p {
                     continue;
@@ -170,10 +187,10 @@ impl Samples {
 impl Grid {
     /// The evaluator for `nd` on `n` samples.
     pub fn new(nd: &Nondim, n: usize) -> Grid {
-        let trig = Trig::shared(nd.balls, n);
+        let trig = Trig::shared_period(nd.balls, n, nd.period);
         let coverage = nd
             .defect
-            .map(|d| Coverage::new(nd.balls, n, &d))
+            .map(|d| Coverage::with_period(nd.balls, n, nd.period, &d))
             .unwrap_or_default();
         Grid {
             trig,
@@ -304,6 +321,8 @@ impl Grid {
 #[derive(Debug, Clone)]
 pub struct PointForce {
     nb: usize,
+    /// `Nb/ν`: the ball angles advance `s/(Nb/ν)` (E7 in the time of a period-ν orbit, E30).
+    rate: f64,
     kappa: f64,
     gap: f64,
     depth: f64,
@@ -335,6 +354,7 @@ impl PointForce {
             .unzip();
         PointForce {
             nb,
+            rate: nb as f64 / nd.period as f64,
             kappa: nd.kappa,
             gap: nd.gap,
             depth: nd.defect.map_or(0.0, |d| d.depth),
@@ -347,7 +367,7 @@ impl PointForce {
     /// pit for the current segment. With `stiffness`, also the local stiffness.
     #[inline]
     pub fn eval(&self, s: f64, x: f64, y: f64, in_defect: u64, stiffness: bool) -> PointOut {
-        let (sa, ca) = (s / self.nb as f64).sin_cos();
+        let (sa, ca) = (s / self.rate).sin_cos();
         let mut o = PointOut::default();
         for j in 0..self.nb {
             let c = self.cos0[j] * ca - self.sin0[j] * sa;
@@ -381,12 +401,13 @@ impl PointForce {
 /// The times in `(0, 2π)` at which some ball enters or leaves the defect, sorted, with `0` and
 /// `2π` at the ends, and for each segment between consecutive boundaries the bit mask of the
 /// balls inside. The right-hand side of E12 is 2π-periodic in `s` (the balls shift by one
-/// place per period), so these segments serve every period.
+/// place per period; by ν places in the time of a period-ν orbit, E30), so these segments serve
+/// every period.
 pub fn defect_edges(nd: &Nondim) -> (Vec<f64>, Vec<u64>) {
     let mut b = vec![0.0, TAU];
     if let Some(def) = nd.defect {
         for j in 0..nd.balls {
-            for (p, q) in defect_intervals(nd.balls, j, &def) {
+            for (p, q) in defect_intervals(nd.balls, nd.period, j, &def) {
                 for e in [p, q] {
                     if e > 0.0 && e < TAU {
                         b.push(e);
@@ -408,9 +429,10 @@ pub fn defect_edges(nd: &Nondim) -> (Vec<f64>, Vec<u64>) {
 pub fn defect_mask(nd: &Nondim, s: f64) -> u64 {
     let Some(def) = nd.defect else { return 0 };
     let nbf = nd.balls as f64;
+    let rate = nbf / nd.period as f64;
     let mut m = 0u64;
     for j in 0..nd.balls {
-        let theta = TAU * j as f64 / nbf + s / nbf;
+        let theta = TAU * j as f64 / nbf + s / rate;
         let dist = (theta - def.center + PI).rem_euclid(TAU) - PI;
         if dist.abs() < 0.5 * def.span {
             m |= 1 << j;

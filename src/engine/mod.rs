@@ -8,6 +8,7 @@
 //! - [`hb`]: HB-AFT residual, exact Jacobian and Newton, E12–E16
 //! - [`rk`]: Dormand–Prince reference, shooting, monodromy (§6)
 //! - [`solve`]: the cold/warm solve strategy, static equilibrium, stability
+//! - [`period`]: period-ν orbits and the switch at a period doubling, E30
 //! - [`spectrum`]: line and FFT spectra, peak labels, healthy-vs-defective comparison (§7)
 //! - [`identify`]: contact stiffness, clearance and damping from measurements, E21–E23 (§9)
 //! - [`cancel`]: cooperative cancellation of the long loops (a job's deadline)
@@ -20,6 +21,7 @@ pub mod hb;
 pub mod identify;
 pub mod kinematics;
 pub mod model;
+pub mod period;
 pub mod rk;
 pub mod solve;
 pub mod spectrum;

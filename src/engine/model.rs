@@ -136,6 +136,10 @@ pub struct SolverOptions {
     pub tolerance: f64,
     /// Newton iteration cap (1..=1000).
     pub max_iterations: usize,
+    /// The orbit's period in VC periods, `ν` (1..=[`MAX_PERIOD`]; MODEL.md E30): HB runs with
+    /// the fundamental `Ω/ν` and `harmonics` counts harmonics of `Ω/ν`. 1 is the VC-periodic
+    /// response of E12–E16.
+    pub period: usize,
 }
 
 impl Default for SolverOptions {
@@ -145,6 +149,7 @@ impl Default for SolverOptions {
             samples: 1024,
             tolerance: 1e-12,
             max_iterations: 50,
+            period: 1,
         }
     }
 }
@@ -170,6 +175,10 @@ pub const MIN_MASS_KG: f64 = 1e-3;
 pub const MAX_HARMONICS: usize = 128;
 /// Upper bound on `N`.
 pub const MAX_SAMPLES: usize = 65_536;
+/// Upper bound on the period `ν` of a period-ν orbit (in VC periods, E30): the period-doubling
+/// cascade's 1, 2, 4, 8, 16 and the small subharmonics; beyond it the attractor
+/// characterisation (E31–E32) is the tool.
+pub const MAX_PERIOD: usize = 16;
 
 fn finite(field: &str, v: f64) -> Result<f64> {
     if v.is_finite() {
@@ -398,6 +407,12 @@ impl SolverOptions {
                 format!("must be in 1..=1000, got {}", self.max_iterations),
             ));
         }
+        if !(1..=MAX_PERIOD).contains(&self.period) {
+            return Err(EngineError::invalid(
+                "period",
+                format!("must be in 1..={MAX_PERIOD}, got {}", self.period),
+            ));
+        }
         Ok(())
     }
 }
@@ -451,8 +466,12 @@ pub struct Nondim {
     pub defect: Option<NdDefect>,
     /// `L` [m].
     pub length_scale_m: f64,
-    /// The fundamental `Ω = ω_vc` [rad/s].
+    /// The fundamental `Ω = ω_vc/ν` [rad/s].
     pub omega: f64,
+    /// The period `ν` in VC periods (E30): the time variable is `s = (ω_vc/ν)·t`, so over one
+    /// period of `s` the balls advance `ν·2π/Nb` and `ζ, κ, w, k̄` carry the factors `ν, ν², ν², ν²`
+    /// of [`Nondim::with_period`]. 1 for E12 itself.
+    pub period: usize,
 }
 
 impl Nondim {
@@ -486,6 +505,24 @@ impl Nondim {
             }),
             length_scale_m: l,
             omega,
+            period: 1,
+        }
+    }
+
+    /// The same system in the time `s = (ω_vc/ν)·t` of a period-ν orbit (E30): with
+    /// `d/ds_ν = ν·d/ds`, E12 becomes `X'' + νζX' + ν²κΣ… + ν²k̄X = 0`, `… = −ν²w`, and the ball
+    /// angles `θ_j = 2π(j−1)/Nb + ν·s/Nb`. `self` is taken as it stands (its own period
+    /// multiplies: `with_period(2)` of a period-2 system is period 4).
+    pub fn with_period(&self, nu: usize) -> Nondim {
+        let f = nu as f64;
+        Nondim {
+            zeta: self.zeta * f,
+            kappa: self.kappa * f * f,
+            load: self.load * f * f,
+            kbar: self.kbar * f * f,
+            omega: self.omega / f,
+            period: self.period * nu,
+            ..*self
         }
     }
 

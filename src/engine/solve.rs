@@ -70,7 +70,8 @@ pub struct Stability {
     pub multipliers: Vec<(f64, f64)>,
 }
 
-/// A steady-state solution.
+/// A steady-state solution. For a period-ν orbit (E30, `nondim.period = ν`) the coefficients
+/// are harmonics of `Ω/ν` and the stability is that of the period-ν map (ν VC periods).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {
     /// Shaft speed [rpm].
@@ -118,9 +119,15 @@ impl Solution {
         c.iter().zip(&s).map(|(a, b)| a.hypot(*b)).collect()
     }
 
-    /// The state `[X, Y, X', Y']` at `s = 0`.
+    /// The state `[X, Y, X', Y']` at `s = 0` (velocities per unit of the solution's own time
+    /// `s = Ωt/ν`).
     pub fn initial_state(&self) -> [f64; 4] {
         state_at_zero(&self.coefficients, self.harmonics)
+    }
+
+    /// The period `ν` in VC periods (E30).
+    pub fn period(&self) -> usize {
+        self.nondim.period
     }
 }
 
@@ -185,8 +192,9 @@ pub struct Guess<'a> {
 /// The period-averaged static equilibrium `(X0, Y0)` (HB with zero harmonics, the same residual
 /// and Newton as the dynamic problem), with its Newton outcome.
 pub fn static_equilibrium(nd: &Nondim, samples: usize) -> NewtonOutcome {
-    // The mean problem needs no fine grid: 16 samples per ball pass, at least 64.
-    let n = samples.min((16 * nd.balls).max(64)).max(16);
+    // The mean problem needs no fine grid: 16 samples per ball pass (ν·Nb passes in the
+    // period of a period-ν system, E30), at least 64.
+    let n = samples.min((16 * nd.balls * nd.period).max(64)).max(16);
     let mut hb = Hb::new(nd, 0, n);
     // Deflection guess from roughly two loaded balls.
     let defl = if nd.kappa > 0.0 {
@@ -380,7 +388,8 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
 /// start when Newton fails from it).
 pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
     spec.validate()?;
-    let nd = Nondim::new(&spec.model, spec.speed_rpm);
+    // A period-ν orbit (E30) is solved in its own time s = Ωt/ν; ν = 1 is E12 unchanged.
+    let nd = Nondim::new(&spec.model, spec.speed_rpm).with_period(spec.options.period);
     let o = &spec.options;
     let (k, n) = (o.harmonics, o.samples);
     let mut sol = match spec.method {

@@ -278,7 +278,8 @@ fn fundamental_hz(sol: &Solution, freqs: &Frequencies) -> f64 {
 /// The line spectrum of a harmonic-balance solution (MODEL.md §7 from E13).
 ///
 /// Lines at `k·f1`, `k = 1..K`, where `f1 = sol.nondim.omega/2π` is the solution's fundamental
-/// (VC, E3); heights `√(cos_k² + sin_k²)` in the solution's length unit
+/// (VC, E3; VC/ν for a period-ν orbit, E30, whose lines off the VC harmonics are labelled
+/// `VC/2`, `3VC/2`, `VC/3`, … by [`super::period::fractional_label`]); heights `√(cos_k² + sin_k²)` in the solution's length unit
 /// (`sol.nondim.length_scale_m`: displacement/δ0 for a positive clearance, as in the API's
 /// coefficients; multiply by `length_scale_m` for metres). The mean (DC) is not a line.
 ///
@@ -294,6 +295,9 @@ pub fn line_spectrum(sol: &Solution, bearing: &Bearing, speed_rpm: f64) -> Spect
     let f1 = fundamental_hz(sol, &freqs);
     let [ax, ay] = solution_amplitudes(sol).unwrap_or_default();
     let frequency_hz: Vec<f64> = (1..=ax.len()).map(|k| k as f64 * f1).collect();
+    // A period-ν orbit (E30): harmonic h of VC/ν that is not a harmonic of VC is a fraction of
+    // VC and named as one (`VC/2`, `3VC/2`, `VC/3`, …); the others are labelled as usual.
+    let nu = sol.nondim.period;
     let largest = ax
         .iter()
         .chain(&ay)
@@ -303,13 +307,14 @@ pub fn line_spectrum(sol: &Solution, bearing: &Bearing, speed_rpm: f64) -> Spect
     let threshold = LINE_PEAK_FLOOR * largest.max(1.0);
     let mut peaks = Vec::new();
     for (direction, amps) in [(Direction::X, &ax), (Direction::Y, &ay)] {
-        for (f, a) in frequency_hz.iter().zip(amps.iter()) {
+        for (h, (f, a)) in frequency_hz.iter().zip(amps.iter()).enumerate() {
             if a.is_finite() && *a >= threshold && *a > 0.0 {
                 peaks.push(Peak {
                     frequency_hz: *f,
                     amplitude: *a,
                     direction,
-                    label: label_frequency(&freqs, *f, LINE_LABEL_RELATIVE * f),
+                    label: super::period::fractional_label(h + 1, nu)
+                        .or_else(|| label_frequency(&freqs, *f, LINE_LABEL_RELATIVE * f)),
                 });
             }
         }

@@ -12,11 +12,24 @@
 //! A point whose orbit is unstable without a fold (a multiplier leaving through −1: period
 //! doubling; a complex pair: a torus) is reported as such, after a time integration from it
 //! confirms that the transient leaves the orbit.
+//!
+//! At a period doubling the pass switches to the period-2 branch (MODEL.md E30, [`super::period`])
+//! instead of stopping there: the speed is answered with the period-2ν orbit (`period` 2ν, its
+//! coefficients harmonics of `Ω/2ν`, its multipliers those of the 2ν-period map), found from
+//! the period-ν orbit along the Floquet eigenvector of its multiplier beyond −1 and followed
+//! from speed to speed by Newton from the previous period-2ν orbit; if it doubles again, on to
+//! period 4ν (up to [`super::model::MAX_PERIOD`]). The continuation itself stays on the
+//! period-ν branch, so the pass comes back to period ν exactly where the period-ν orbit is
+//! stable again (its multiplier back inside the unit circle through −1), which is where the
+//! doubled branch merges into it (its half-harmonics vanish, [`super::period::is_merged`]: a
+//! merged period-2ν solution is never reported as one). Every switch is in the summary's
+//! `period_switches` with its trigger.
 
 use super::contact::Grid;
 use super::error::{EngineError, Result};
 use super::hb::{norm, Hb, NewtonOptions};
 use super::model::{validate_speed, Model, Nondim, SolverOptions};
+use super::period::{self, Doubled};
 use super::rk::{self, RkOptions};
 use super::solve::{self, stability_from_monodromy, state_at_zero, SolveSpec, Stability};
 use nalgebra::{DMatrix, DVector};
@@ -127,6 +140,9 @@ pub struct SweepPoint {
     /// HB truncation estimate of the orbit (see `Hb::truncation_estimate`); above 1e-2 the
     /// point deserves more harmonics.
     pub truncation_estimate: Option<f64>,
+    /// The orbit's period ν in VC periods (E30): `coefficients` are `harmonics` harmonics of
+    /// `Ω/ν`, `stability` is the period-ν map's.
+    pub period: usize,
 }
 
 impl SweepPoint {
@@ -149,6 +165,21 @@ fn max_amplitude(z: &[f64], k: usize) -> f64 {
 fn amplitude(z: &[f64], kk: usize, d: usize, k: usize) -> f64 {
     let per = 2 * kk + 1;
     z[d * per + 2 * k - 1].hypot(z[d * per + 2 * k])
+}
+
+/// A switch of the reported orbit between a period-ν and a period-ν' branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeriodSwitch {
+    /// The pass.
+    pub pass: Pass,
+    /// The first speed answered on the new branch [rpm].
+    pub speed_rpm: f64,
+    /// Period before (VC periods).
+    pub from_period: usize,
+    /// Period after.
+    pub to_period: usize,
+    /// What triggered it.
+    pub reason: String,
 }
 
 /// A fold (saddle-node) of the branch.
@@ -241,6 +272,8 @@ pub struct SweepSummary {
     pub continuation_steps: usize,
     /// Points not answered with a converged orbit.
     pub failed_points: usize,
+    /// Switches between period-ν branches (period doublings and their reversals), in order.
+    pub period_switches: Vec<PeriodSwitch>,
 }
 
 impl SweepSpec {
@@ -298,11 +331,26 @@ const RHO: f64 = 100.0;
 struct Cont<'a> {
     model: &'a Model,
     k: usize,
+    /// AFT samples of the continued branch.
+    n: usize,
+    /// Period ν of the continued branch (the request's `period`).
+    period: usize,
+    /// The doubled levels 2ν, 4ν, … followed above it where it is period-doubling unstable.
+    levels: Vec<Level>,
+    /// The period of the orbit last reported in the pass (for [`PeriodSwitch`]).
+    shown: usize,
     hb: Hb,
     dim: usize,
     tol: f64,
     opts: NewtonOptions,
     steps: usize,
+}
+
+/// One doubled level of the cascade: its HB problem and its last orbit (the next speed's
+/// Newton start).
+struct Level {
+    hb: Hb,
+    last: Option<(Vec<f64>, f64)>,
 }
 
 /// One converged point of the continuation path.
@@ -319,7 +367,108 @@ struct PathPoint {
 
 impl<'a> Cont<'a> {
     fn nd(&self, p: f64) -> Nondim {
-        Nondim::new(self.model, p)
+        Nondim::new(self.model, p).with_period(self.period)
+    }
+
+    /// The stable orbit of the period-doubling cascade above the period-ν orbit `z` at `p`
+    /// (unstable through −1 with stability `st`): level by level, Newton from that level's
+    /// orbit at the previous speed (within `reach` rpm), else the start from the parent
+    /// ([`period::double_from_parent`]); on to the next level while the orbit found is itself
+    /// period-doubling unstable. Returns `(ν', K', orbit)` of the stable level, or the error
+    /// naming what the cascade found instead.
+    #[allow(clippy::type_complexity)]
+    fn follow_doubling(
+        &mut self,
+        p: f64,
+        z: &[f64],
+        st: &Stability,
+        reach: f64,
+    ) -> std::result::Result<(usize, usize, Doubled), String> {
+        let mut parent_z = z.to_vec();
+        let (mut pk, mut pn) = (self.k, self.n);
+        let mut lambda = st.multipliers[0].0;
+        let mut parent_nd = self.nd(p);
+        let mut best = Err(format!(
+            "no period-{} orbit found from it (Floquet-eigenvector start, up to {} periods of the doubled map, then HB)",
+            2 * self.period,
+            period::DOUBLING_PERIODS
+        ));
+        let mut level = 0;
+        while let Some((k2, n2)) = period::doubled_size(pk, pn) {
+            if parent_nd.period * 2 > super::model::MAX_PERIOD {
+                break;
+            }
+            let nd2 = parent_nd.with_period(2);
+            if self.levels.len() <= level {
+                self.levels.push(Level {
+                    hb: Hb::new(&nd2, k2, n2),
+                    last: None,
+                });
+            }
+            let opts = self.opts;
+            let prev = self.levels[level]
+                .last
+                .take()
+                .filter(|(_, pl)| (pl - p).abs() <= reach);
+            self.levels[level].hb.set_speed(&nd2);
+            let mut found = prev
+                .and_then(|(zl, _)| period::solve_doubled(&mut self.levels[level].hb, &zl, &opts));
+            if found.is_none() {
+                let m = if level == 0 {
+                    self.at(p);
+                    self.hb.monodromy(&parent_z)
+                } else {
+                    self.levels[level - 1].hb.monodromy(&parent_z)
+                };
+                found = period::double_from_parent(
+                    &parent_nd,
+                    &parent_z,
+                    pk,
+                    &m,
+                    lambda,
+                    &mut self.levels[level].hb,
+                    &opts,
+                );
+            }
+            let Some(d) = found else {
+                if level > 0 {
+                    best = Err(format!(
+                        "{}; no period-{} orbit found from that one",
+                        best.err().unwrap_or_default(),
+                        nd2.period
+                    ));
+                }
+                break;
+            };
+            self.levels[level].last = Some((d.z.clone(), p));
+            let inst = d.stability.as_ref().and_then(classify);
+            let next_lambda = d.stability.as_ref().map(|s| s.multipliers[0].0);
+            let m = d
+                .stability
+                .as_ref()
+                .map_or(f64::NAN, |s| s.max_floquet_multiplier);
+            parent_z = d.z.clone();
+            if d.stability.as_ref().is_some_and(|s| s.stable) {
+                best = Ok((nd2.period, k2, d));
+                break;
+            }
+            best = Err(format!(
+                "the period-{} orbit found from it is unstable ({}, largest multiplier {m:.4})",
+                nd2.period,
+                inst.map_or("multipliers undetermined", |i| i.as_str())
+            ));
+            if inst != Some(Instability::PeriodDoubling) {
+                break;
+            }
+            lambda = next_lambda.unwrap_or(-1.0);
+            (pk, pn) = (k2, n2);
+            parent_nd = nd2;
+            level += 1;
+        }
+        for l in self.levels.iter_mut().skip(level + 1) {
+            l.last = None;
+        }
+        best
     }
 
     fn at(&mut self, p: f64) {
@@ -450,6 +599,55 @@ fn classify(st: &Stability) -> Option<Instability> {
     }
 }
 
+/// Answers a period-doubling point `pt` of the period-ν branch with the orbit of the cascade
+/// above it ([`Cont::follow_doubling`]) and forgets the cascade at any other point. Returns
+/// what a switch of the reported period at this point means.
+fn doubling(c: &mut Cont<'_>, pt: &mut SweepPoint, reach: f64) -> Option<String> {
+    let nu = c.period;
+    let pd = pt.instability == Some(Instability::PeriodDoubling)
+        && pt.confirmed_by_integration == Some(true);
+    let largest = |s: &Option<Stability>| s.as_ref().map_or(f64::NAN, |s| s.max_floquet_multiplier);
+    if !pd {
+        c.levels.iter_mut().for_each(|l| l.last = None);
+        let m = largest(&pt.stability);
+        return Some(match pt.instability {
+            None => format!(
+                "the period-{nu} orbit is stable again (largest multiplier {m:.4}): the doubled branch merged back into it"
+            ),
+            Some(i) => format!(
+                "the period-{nu} orbit is no longer period-doubling unstable ({}, largest multiplier {m:.4})",
+                i.as_str()
+            ),
+        });
+    }
+    let st = pt.stability.clone()?;
+    let lambda = st.multipliers[0].0;
+    match c.follow_doubling(pt.speed_rpm, &pt.coefficients, &st, reach) {
+        Ok((nu2, k2, d)) => {
+            let (sub, _) = period::subharmonic_amplitude(&d.z, k2, 2);
+            let m2 = largest(&d.stability);
+            pt.period = nu2;
+            pt.harmonics = k2;
+            pt.coefficients = d.z;
+            pt.stability = d.stability;
+            pt.instability = None;
+            pt.confirmed_by_integration = None;
+            pt.iterations = d.iterations;
+            pt.residual_norm = d.residual_norm;
+            pt.truncation_estimate = d.truncation_estimate;
+            Some(format!(
+                "period doubling: the period-{nu} orbit has the multiplier {lambda:.4} beyond -1; the period-{nu2} orbit found from it has half-harmonics up to {sub:.3e} (units of L) and largest multiplier {m2:.4}"
+            ))
+        }
+        Err(why) => {
+            pt.reason = Some(format!(
+                "period doubling (multiplier {lambda:.4}) without a stable period-2^n orbit above it: {why}"
+            ));
+            None
+        }
+    }
+}
+
 /// Whether a time integration started on the orbit leaves it: 200 periods from the HB state
 /// at s = 0 perturbed by 1e-6; an unstable orbit's perturbation grows (multiplier > 1), a
 /// numerically-marginal one's does not.
@@ -529,10 +727,14 @@ pub fn sweep(
         linear_estimates: linear_estimates(&spec.model, o.samples),
         ..Default::default()
     };
-    let nd0 = Nondim::new(&spec.model, grid[0]);
+    let nd0 = Nondim::new(&spec.model, grid[0]).with_period(o.period);
     let mut c = Cont {
         model: &spec.model,
         k: o.harmonics,
+        n: o.samples,
+        period: o.period,
+        levels: Vec::new(),
+        shown: o.period,
         hb: Hb::new(&nd0, o.harmonics, o.samples),
         dim: 2 * (2 * o.harmonics + 1),
         tol: o.tolerance,
@@ -594,6 +796,9 @@ fn run_pass(
     let step = spec.step_rpm;
     let mut branch = 0usize;
     let mut path: Vec<PathPoint> = Vec::new();
+    c.shown = c.period;
+    c.levels.iter_mut().for_each(|l| l.last = None);
+    let period = c.period;
     // Start: from the previous pass's end (same speed) or a cold solve.
     let p0 = speeds[0];
     let z0 = match start {
@@ -616,7 +821,7 @@ fn run_pass(
             if !sol.converged {
                 // Report every point: the pass cannot start.
                 for &p in speeds {
-                    emit_failure(observer, summary, pass, p, k, &sol.coefficients, sol.iterations, sol.residual_norm,
+                    emit_failure(observer, summary, pass, p, (k, period), &sol.coefficients, sol.iterations, sol.residual_norm,
                         format!("the cold solve at the first speed did not converge ({}); the pass could not start", sol.termination.as_str()));
                 }
                 return Ok((path, None));
@@ -639,7 +844,7 @@ fn run_pass(
         let stable = st.as_ref().is_some_and(|s| s.stable);
         let instability = st.as_ref().and_then(classify);
         let confirmed = instability.map(|_| integration_leaves(&c.nd(p), &z, k));
-        let pt = SweepPoint {
+        let mut pt = SweepPoint {
             speed_rpm: p,
             pass,
             converged: true,
@@ -653,7 +858,19 @@ fn run_pass(
             residual_norm: rn,
             reason: None,
             truncation_estimate: truncation,
+            period: c.period,
         };
+        let switch = doubling(c, &mut pt, 2.5 * step);
+        if pt.period != c.shown {
+            summary.period_switches.push(PeriodSwitch {
+                pass,
+                speed_rpm: p,
+                from_period: c.shown,
+                to_period: pt.period,
+                reason: switch.unwrap_or_default(),
+            });
+            c.shown = pt.period;
+        }
         summary.points += 1;
         observer(&pt);
         stable
@@ -717,7 +934,7 @@ fn run_pass(
                     summary,
                     pass,
                     p,
-                    k,
+                    (k, period),
                     &o.z,
                     o.iterations,
                     o.residual_norm,
@@ -740,7 +957,7 @@ fn run_pass(
                     summary,
                     pass,
                     speeds[next],
-                    k,
+                    (k, period),
                     &u_z,
                     0,
                     f64::NAN,
@@ -796,7 +1013,7 @@ fn run_pass(
                     }
                 }
                 None => {
-                    emit_failure(observer, summary, pass, p, k, &u_z, o.iterations, o.residual_norm, format!(
+                    emit_failure(observer, summary, pass, p, (k, period), &u_z, o.iterations, o.residual_norm, format!(
                         "no VC-periodic steady state: the continuation stalled at {u_p:.1} rpm, Newton from the last point stopped ({}), and a time integration from the last state did not settle within {JUMP_PERIODS} periods (quasi-periodic, subharmonic or chaotic response)",
                         o.termination.as_str()));
                 }
@@ -952,7 +1169,7 @@ fn emit_failure(
     summary: &mut SweepSummary,
     pass: Pass,
     p: f64,
-    k: usize,
+    (k, period): (usize, usize),
     z: &[f64],
     it: usize,
     rn: f64,
@@ -974,6 +1191,7 @@ fn emit_failure(
         residual_norm: rn,
         reason: Some(reason),
         truncation_estimate: None,
+        period,
     });
 }
 

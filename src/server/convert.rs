@@ -11,9 +11,10 @@ use super::proto::v1 as pb;
 use crate::api::ops::{
     Amplitudes, CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse,
     DirectionComparisonJson, FoldJson, HarmonicComparisonJson, JumpJson, LinearEstimateJson,
-    LoadPointJson, PeakJson, ResonanceJson, ResonanceRequest, ResonanceResponse, SignalJson,
-    SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse, StiffnessFitRequest,
-    StiffnessFitResponse, SweepPointJson, SweepRequest, SweepSummaryJson, SweepSummaryLine,
+    LoadPointJson, PeakJson, PeriodSwitchJson, ResonanceJson, ResonanceRequest, ResonanceResponse,
+    SignalJson, SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse,
+    StiffnessFitRequest, StiffnessFitResponse, SweepPointJson, SweepRequest, SweepSummaryJson,
+    SweepSummaryLine,
 };
 use crate::api::{
     BearingJson, Coefficients, DefectJson, FrequenciesJson, ModelJson, RotorJson, Series,
@@ -248,6 +249,7 @@ impl From<pb::SolveRequest> for SolveRequest {
             method: r.method,
             initial_guess: r.initial_guess.map(Into::into),
             timeout_ms: r.timeout_ms,
+            period: r.period.map(to_usize),
         }
     }
 }
@@ -265,6 +267,7 @@ impl From<SolveRequest> for pb::SolveRequest {
             method: r.method,
             initial_guess: r.initial_guess.map(Into::into),
             timeout_ms: r.timeout_ms,
+            period: r.period.map(to_u32),
         }
     }
 }
@@ -288,6 +291,7 @@ impl From<SolveResponse> for pb::SolveResponse {
             stability: r.stability.map(Into::into),
             warm_start: r.warm_start,
             truncation_estimate: r.truncation_estimate,
+            period: to_u32(r.period),
         }
     }
 }
@@ -311,6 +315,7 @@ impl From<pb::SolveResponse> for SolveResponse {
             stability: r.stability.map(Into::into),
             warm_start: r.warm_start,
             truncation_estimate: r.truncation_estimate,
+            period: to_usize(r.period),
         }
     }
 }
@@ -365,6 +370,7 @@ impl From<pb::SweepRequest> for SweepRequest {
             tolerance: r.tolerance,
             max_iterations: r.max_iterations.map(to_usize),
             timeout_ms: r.timeout_ms,
+            period: r.period.map(to_usize),
         }
     }
 }
@@ -382,6 +388,7 @@ impl From<SweepRequest> for pb::SweepRequest {
             tolerance: r.tolerance,
             max_iterations: r.max_iterations.map(to_u32),
             timeout_ms: r.timeout_ms,
+            period: r.period.map(to_u32),
         }
     }
 }
@@ -415,6 +422,7 @@ impl From<SweepPointJson> for pb::SweepPoint {
             residual_norm: p.residual_norm,
             truncation_estimate: p.truncation_estimate,
             reason: p.reason,
+            period: to_u32(p.period),
         }
     }
 }
@@ -435,6 +443,31 @@ impl From<pb::SweepPoint> for SweepPointJson {
             iterations: to_usize(p.iterations),
             residual_norm: p.residual_norm,
             truncation_estimate: p.truncation_estimate,
+            reason: p.reason,
+            period: to_usize(p.period).max(1),
+        }
+    }
+}
+
+impl From<PeriodSwitchJson> for pb::PeriodSwitch {
+    fn from(p: PeriodSwitchJson) -> Self {
+        pb::PeriodSwitch {
+            direction: p.direction,
+            speed_rpm: p.speed_rpm,
+            from_period: to_u32(p.from_period),
+            to_period: to_u32(p.to_period),
+            reason: p.reason,
+        }
+    }
+}
+
+impl From<pb::PeriodSwitch> for PeriodSwitchJson {
+    fn from(p: pb::PeriodSwitch) -> Self {
+        PeriodSwitchJson {
+            direction: p.direction,
+            speed_rpm: p.speed_rpm,
+            from_period: to_usize(p.from_period),
+            to_period: to_usize(p.to_period),
             reason: p.reason,
         }
     }
@@ -550,6 +583,7 @@ impl From<SweepSummaryJson> for pb::SweepSummary {
             linear_estimates: map(s.linear_estimates),
             continuation_steps: to_u32(s.continuation_steps),
             failed_points: to_u32(s.failed_points),
+            period_switches: map(s.period_switches),
         }
     }
 }
@@ -564,6 +598,7 @@ impl From<pb::SweepSummary> for SweepSummaryJson {
             linear_estimates: map(s.linear_estimates),
             continuation_steps: to_usize(s.continuation_steps),
             failed_points: to_usize(s.failed_points),
+            period_switches: map(s.period_switches),
         }
     }
 }

@@ -9,9 +9,10 @@ use super::rest;
 use crate::api::ops::{
     Amplitudes, CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse,
     DirectionComparisonJson, FoldJson, HarmonicComparisonJson, JumpJson, LinearEstimateJson,
-    LoadPointJson, PeakJson, ResonanceJson, ResonanceRequest, ResonanceResponse, SignalJson,
-    SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse, StiffnessFitRequest,
-    StiffnessFitResponse, SweepPointJson, SweepRequest, SweepSummaryJson, SweepSummaryLine,
+    LoadPointJson, PeakJson, PeriodSwitchJson, ResonanceJson, ResonanceRequest, ResonanceResponse,
+    SignalJson, SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse,
+    StiffnessFitRequest, StiffnessFitResponse, SweepPointJson, SweepRequest, SweepSummaryJson,
+    SweepSummaryLine,
 };
 use crate::api::{
     BearingJson, Coefficients, DefectJson, DirectionName, FrequenciesJson, MethodName, ModelJson,
@@ -63,6 +64,7 @@ use utoipa::OpenApi;
         Amplitudes,
         SweepSummaryLine,
         SweepSummaryJson,
+        PeriodSwitchJson,
         ResonanceJson,
         JumpJson,
         FoldJson,

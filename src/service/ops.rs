@@ -54,6 +54,7 @@ pub fn sweep_spec(req: &SweepRequest) -> Result<SweepSpec> {
             samples: req.samples,
             tolerance: req.tolerance,
             max_iterations: req.max_iterations,
+            period: req.period,
         }
         .to_engine()?,
         from_rpm: required("from_rpm", req.from_rpm, "first speed in rpm")?,
@@ -98,6 +99,7 @@ pub fn point_json(p: &SweepPoint) -> SweepPointJson {
         residual_norm: p.residual_norm.is_finite().then_some(p.residual_norm),
         truncation_estimate: p.truncation_estimate,
         reason: p.reason.clone(),
+        period: p.period,
     }
 }
 
@@ -150,6 +152,17 @@ pub fn summary_json(s: &SweepSummary) -> SweepSummaryJson {
         linear_estimates: s.linear_estimates.iter().map(linear_json).collect(),
         continuation_steps: s.continuation_steps,
         failed_points: s.failed_points,
+        period_switches: s
+            .period_switches
+            .iter()
+            .map(|p| PeriodSwitchJson {
+                direction: pass_str(p.pass),
+                speed_rpm: p.speed_rpm,
+                from_period: p.from_period,
+                to_period: p.to_period,
+                reason: p.reason.clone(),
+            })
+            .collect(),
     }
 }
 

@@ -535,6 +535,7 @@ impl EngineInput {
             method,
             initial_guess,
             timeout_ms: None,
+            period: None,
         }
     }
 }
@@ -708,6 +709,7 @@ pub fn run_engine(input: &EngineInput) -> &'static str {
                 tolerance: req.tolerance,
                 max_iterations: req.max_iterations,
                 timeout_ms: None,
+                period: req.period,
             };
             let cancel = AtomicBool::new(false);
             let mut n = 0usize;
