@@ -10,9 +10,14 @@
 //! - [`solve`]: the cold/warm solve strategy, static equilibrium, stability
 //! - [`spectrum`]: line and FFT spectra, peak labels, healthy-vs-defective comparison (§7)
 //! - [`identify`]: contact stiffness, clearance and damping from measurements, E21–E23 (§9)
+//! - [`attractor`]: attractors by time integration: Poincaré section, class, Lyapunov exponent
+//!   (Benettin, generic), E31–E32 (§12)
+//! - [`bifurcation`]: multistart search for coexisting attractors, bifurcation diagram E33
 //! - [`cancel`]: cooperative cancellation of the long loops (a job's deadline)
 //! - [`error`]: the one error type
 
+pub mod attractor;
+pub mod bifurcation;
 pub mod cancel;
 pub mod contact;
 pub mod error;

@@ -1,0 +1,837 @@
+//! Attractors where no VC-periodic orbit is stable (MODEL.md §12, E31–E33): time integration
+//! of E12 from a given or the static state, the transient removed, the Poincaré section once
+//! per forcing period `2π/Ω` (`s = Ωt`), its classification, the largest Lyapunov exponent and
+//! the spectrum of the simulated response; [`multistart`] for coexisting attractors and
+//! [`bifurcation`] for the diagram E33. The Benettin routine ([`benettin`]) is generic over a
+//! [`TangentFlow`] so the same code computes λ1 of the Lorenz system in the tests.
+//!
+//! # Transient criterion
+//! The integration runs [`AttractorOptions::transient_periods_min`] periods, then blocks of
+//! [`AttractorOptions::window_periods`] periods. After each block its *statistics* are formed:
+//! the centroid of its Poincaré points, their RMS radius about it, and the period defect
+//! `e = min_{p ≤ max_period} max_n ‖P_{n+p} − P_n‖∞`. The transient is over when `e ≤ tol`
+//! (a periodic orbit reached), or when the centroid and the RMS radius moved by at most
+//! `settle_relative` × the RMS radius (floor `tol`) since the previous block *and* `e` did not
+//! shrink by more than that fraction (a slowly converging spiral keeps shrinking and is not
+//! settled). If that has not happened within [`AttractorOptions::transient_periods_max`]
+//! periods, the answer is `unknown` with the reason "transient not settled after N periods".
+//!
+//! # Classification of the window (E31, E32)
+//! Over the `window_periods` Poincaré points `P_n` after the transient, with the max norm in
+//! units of `L` (δ0) on the state `(X, X', Y, Y')`:
+//! - **period-p**: the smallest `p ≤ max_period` with `max_n ‖P_{n+p} − P_n‖∞ ≤ tol` over the
+//!   whole window;
+//! - **quasi-periodic**: not periodic, λ1 not positive beyond its spread (see below), and the
+//!   points on a closed curve: in the plane of their two principal axes, ordered by angle about
+//!   the centroid, the polyline is short (no step above [`CURVE_MAX_STEP`] of the set's
+//!   diameter, no angular gap above [`CURVE_MAX_GAP`]) and the map advances the angle by a
+//!   steady rotation (every step turns the same way); the radius does not decay over the
+//!   window (a converging spiral is not a torus). The second frequency is the rotation number
+//!   `ρ ∈ (0, ½]` times the forcing frequency; it is checked against the largest peak of the
+//!   spectrum of the Poincaré sequence (within two bins, or `unknown`);
+//! - **chaotic**: not periodic and `λ1 > 3·spread` and `λ1 > lyapunov_floor_per_period / T`;
+//! - otherwise **unknown** with the reason, never a guess.
+//!
+//! λ1 [1/s] (E32) by Benettin: a tangent vector integrated with the variational equations
+//! along the orbit, renormalised every period; the estimate after `n` periods is
+//! `Σ ln g_i / (n T)`, `T = 2π/Ω` seconds. The *spread* is `max − min` of that running
+//! estimate over the last half of the window. The tangent is aligned over
+//! `lyapunov_warmup_periods` periods before the window (those periods count as transient).
+//!
+//! # Tolerance against the integrator's error
+//! Where the rotor loses all contact and strikes again (1070–1100 rpm with the study's defect)
+//! a Dormand–Prince period map at rtol 1e-10 differs from one at rtol 1e-12 by ~2e-6 δ0 (test
+//! `period_map_error_sits_below_the_tolerance` measures it). The default classification
+//! tolerance [`DEFAULT_TOLERANCE`] = 1e-4 δ0 keeps a margin of ≥ 20× above it at the default
+//! rtol 1e-10; we loosen the tolerance rather than tighten the integrator (which would cost 3×).
+
+use super::cancel;
+use super::error::{EngineError, Result};
+use super::model::{validate_speed, Model, Nondim};
+use super::rk::{Integrator, RkOptions};
+use super::spectrum::{signal_spectrum, Spectrum, Window};
+use std::f64::consts::PI;
+
+const TAU: f64 = 2.0 * PI;
+
+/// Default classification tolerance [δ0] (module doc: ≥ 20× the integrator's error).
+pub const DEFAULT_TOLERANCE: f64 = 1e-4;
+/// Quasi-periodic test: the largest step of the angle-ordered polyline, as a fraction of the
+/// point set's diameter.
+pub const CURVE_MAX_STEP: f64 = 0.25;
+/// Quasi-periodic test: the largest angular gap between angle-ordered points [rad].
+pub const CURVE_MAX_GAP: f64 = PI / 4.0;
+/// Most speeds in one bifurcation diagram.
+pub const MAX_BIFURCATION_SPEEDS: usize = 2001;
+/// Most periods of one transient.
+pub const MAX_TRANSIENT_PERIODS: usize = 100_000;
+/// Most periods of one window.
+pub const MAX_WINDOW_PERIODS: usize = 8192;
+/// Most random starts of a multistart search.
+pub const MAX_MULTISTART: usize = 64;
+
+/// Options of [`characterise`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct AttractorOptions {
+    /// Periods always discarded.
+    pub transient_periods_min: usize,
+    /// Most transient periods before the answer is `unknown`.
+    pub transient_periods_max: usize,
+    /// Poincaré points classified (also the transient's block length).
+    pub window_periods: usize,
+    /// Largest period `p` looked for (1..=16).
+    pub max_period: usize,
+    /// Compute λ1 (needed to call a point chaotic).
+    pub lyapunov: bool,
+    /// Periods aligning the tangent vector before the window.
+    pub lyapunov_warmup_periods: usize,
+    /// λ1 below `floor / T` is never called positive (per forcing period).
+    pub lyapunov_floor_per_period: f64,
+    /// Classification tolerance [δ0, max norm].
+    pub tolerance: f64,
+    /// Transient statistics' relative change allowed between blocks.
+    pub settle_relative: f64,
+    /// Compute the spectrum of the response over the window.
+    pub spectrum: bool,
+    /// Samples per forcing period of the response (spectrum, trajectory).
+    pub samples_per_period: usize,
+    /// Periods of `(X, Y)` trajectory kept for the phase portrait (≤ window).
+    pub trajectory_periods: usize,
+    /// Integrator tolerances.
+    pub rk: RkOptions,
+}
+
+impl Default for AttractorOptions {
+    fn default() -> Self {
+        AttractorOptions {
+            transient_periods_min: 200,
+            transient_periods_max: 4000,
+            window_periods: 128,
+            max_period: 16,
+            lyapunov: true,
+            lyapunov_warmup_periods: 32,
+            lyapunov_floor_per_period: 1e-3,
+            tolerance: DEFAULT_TOLERANCE,
+            settle_relative: 0.1,
+            spectrum: true,
+            samples_per_period: 32,
+            trajectory_periods: 8,
+            rk: RkOptions::default(),
+        }
+    }
+}
+
+fn bad(field: &str, msg: String) -> EngineError {
+    EngineError::invalid(field, msg)
+}
+
+fn range_usize(field: &str, v: usize, lo: usize, hi: usize) -> Result<()> {
+    if v < lo || v > hi {
+        return Err(bad(field, format!("must be in {lo}..={hi}, got {v}")));
+    }
+    Ok(())
+}
+
+fn range_f64(field: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if !(v.is_finite() && v >= lo && v <= hi) {
+        return Err(bad(field, format!("must be in [{lo}, {hi}], got {v}")));
+    }
+    Ok(())
+}
+
+impl AttractorOptions {
+    /// The shortest window that can classify with `max_period`: every lag `p` seen at least
+    /// twice over (`3·max_period`) and 32 points for the closed-curve and spectrum tests.
+    pub fn min_window(&self) -> usize {
+        (3 * self.max_period).max(32)
+    }
+
+    /// Checks every option (field names as in the API's `options` object).
+    pub fn validate(&self) -> Result<()> {
+        range_usize("options.max_period", self.max_period, 1, 16)?;
+        range_usize(
+            "options.transient_periods_min",
+            self.transient_periods_min,
+            0,
+            MAX_TRANSIENT_PERIODS,
+        )?;
+        range_usize(
+            "options.transient_periods_max",
+            self.transient_periods_max,
+            self.transient_periods_min,
+            MAX_TRANSIENT_PERIODS,
+        )?;
+        if self.window_periods < self.min_window() {
+            return Err(bad(
+                "options.window_periods",
+                format!(
+                    "too short to classify: must be ≥ {} (32 and 3 × max_period), got {}",
+                    self.min_window(),
+                    self.window_periods
+                ),
+            ));
+        }
+        range_usize(
+            "options.window_periods",
+            self.window_periods,
+            self.min_window(),
+            MAX_WINDOW_PERIODS,
+        )?;
+        range_usize(
+            "options.lyapunov_warmup_periods",
+            self.lyapunov_warmup_periods,
+            0,
+            10_000,
+        )?;
+        range_f64(
+            "options.lyapunov_floor_per_period",
+            self.lyapunov_floor_per_period,
+            0.0,
+            1.0,
+        )?;
+        range_f64("options.tolerance", self.tolerance, 1e-9, 0.1)?;
+        range_f64("options.settle_relative", self.settle_relative, 1e-3, 0.5)?;
+        range_usize(
+            "options.samples_per_period",
+            self.samples_per_period,
+            4,
+            256,
+        )?;
+        range_usize(
+            "options.trajectory_periods",
+            self.trajectory_periods,
+            0,
+            self.window_periods.min(64),
+        )?;
+        range_f64("options.rtol", self.rk.rtol, 1e-13, 1e-6)?;
+        range_f64("options.atol", self.rk.atol, 1e-15, 1e-6)?;
+        Ok(())
+    }
+}
+
+/// The class of an attractor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AttractorClass {
+    /// A periodic orbit of `period` forcing periods.
+    Periodic {
+        /// `p` (1 = VC-periodic).
+        period: usize,
+    },
+    /// A torus: the section is a closed curve.
+    QuasiPeriodic,
+    /// λ1 > 0 beyond its spread.
+    Chaotic,
+    /// Not classified (see the reason).
+    Unknown,
+}
+
+impl AttractorClass {
+    /// `"period-1"`, `"period-p"`, `"quasi-periodic"`, `"chaotic"`, `"unknown"` (API.md).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AttractorClass::Periodic { period: 1 } => "period-1",
+            AttractorClass::Periodic { .. } => "period-p",
+            AttractorClass::QuasiPeriodic => "quasi-periodic",
+            AttractorClass::Chaotic => "chaotic",
+            AttractorClass::Unknown => "unknown",
+        }
+    }
+
+    /// `p` of a periodic class.
+    pub fn period(self) -> Option<usize> {
+        match self {
+            AttractorClass::Periodic { period } => Some(period),
+            _ => None,
+        }
+    }
+}
+
+/// The attractor reached from one start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Attractor {
+    /// Shaft speed [rpm].
+    pub speed_rpm: f64,
+    /// The class.
+    pub class: AttractorClass,
+    /// Why `unknown` (or a caveat), in words.
+    pub reason: Option<String>,
+    /// λ1 [1/s], if computed.
+    pub lyapunov_per_s: Option<f64>,
+    /// Spread of λ1's running estimate over the last half of the window [1/s].
+    pub lyapunov_spread: Option<f64>,
+    /// The second frequency of a torus [Hz].
+    pub second_frequency_hz: Option<f64>,
+    /// Rotation number `ρ ∈ (0, ½]` of a torus (cycles per forcing period).
+    pub rotation_number: Option<f64>,
+    /// The window's Poincaré points `(X, X', Y, Y')` [δ0, nondimensional time `s`].
+    pub poincare: Vec<[f64; 4]>,
+    /// The state `(X, X', Y, Y')` after the window (the next speed's start).
+    pub final_state: [f64; 4],
+    /// Periods discarded as transient (warm-up included).
+    pub transient_periods: usize,
+    /// `min_p max_n ‖P_{n+p} − P_n‖∞` over the window [δ0].
+    pub period_defect: f64,
+    /// The classification tolerance used [δ0].
+    pub tolerance: f64,
+    /// The forcing (VC) frequency [Hz].
+    pub forcing_frequency_hz: f64,
+    /// The spectrum of `(X, Y)` over the window (amplitudes in δ0), if asked for.
+    pub spectrum: Option<Spectrum>,
+    /// `(X, Y)` samples of the last `trajectory_periods` periods [δ0], `samples_per_period`
+    /// per period.
+    pub trajectory: Vec<[f64; 2]>,
+    /// Right-hand-side evaluations.
+    pub evaluations: u64,
+}
+
+/// `[X, Y, X', Y']` (the integrator's layout) to `(X, X', Y, Y')`.
+pub fn section_from_state(z: [f64; 4]) -> [f64; 4] {
+    [z[0], z[2], z[1], z[3]]
+}
+
+/// `(X, X', Y, Y')` to the integrator's `[X, Y, X', Y']`.
+pub fn state_from_section(p: [f64; 4]) -> [f64; 4] {
+    [p[0], p[2], p[1], p[3]]
+}
+
+// ---------------------------------------------------------------------------------------------
+// Benettin (E32), generic.
+
+/// A flow (or map) with its tangent map, advanced one step at a time.
+pub trait TangentFlow {
+    /// Advances `state` by one step and `tangent` by the linearisation along it; returns the
+    /// step's duration (in the exponent's time unit), `None` on failure.
+    fn step(&mut self, state: &mut [f64], tangent: &mut [f64]) -> Option<f64>;
+}
+
+/// λ1 from [`benettin`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct LyapunovEstimate {
+    /// The final estimate.
+    pub exponent: f64,
+    /// `max − min` of the running estimate over the last half of the steps.
+    pub spread: f64,
+    /// The running estimate after each step.
+    pub running: Vec<f64>,
+}
+
+fn norm2(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// The largest Lyapunov exponent by Benettin's method: `warmup` steps align `tangent` (not
+/// counted), then over `steps` steps `λ(n) = Σ ln ‖v_i‖ / Σ Δt_i` with `v` renormalised after
+/// each step. `on_step` sees the state after every counted step. `None` when the flow fails or
+/// the tangent degenerates.
+pub fn benettin<F: TangentFlow>(
+    flow: &mut F,
+    state: &mut [f64],
+    tangent: &mut [f64],
+    warmup: usize,
+    steps: usize,
+    mut on_step: impl FnMut(&[f64]),
+) -> Option<LyapunovEstimate> {
+    let n0 = norm2(tangent);
+    if !(n0.is_finite() && n0 > 0.0) {
+        return None;
+    }
+    tangent.iter_mut().for_each(|v| *v /= n0);
+    let (mut sum, mut time) = (0.0, 0.0);
+    let mut running = Vec::with_capacity(steps);
+    for i in 0..warmup + steps {
+        let dt = flow.step(state, tangent)?;
+        let g = norm2(tangent);
+        if !(g.is_finite() && g > 0.0) {
+            return None;
+        }
+        tangent.iter_mut().for_each(|v| *v /= g);
+        if i >= warmup {
+            sum += g.ln();
+            time += dt;
+            running.push(sum / time);
+            on_step(state);
+        }
+    }
+    let exponent = *running.last()?;
+    let tail = &running[running.len() / 2..];
+    let (lo, hi) = tail
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    Some(LyapunovEstimate {
+        exponent,
+        spread: hi - lo,
+        running,
+    })
+}
+
+/// The bearing's period map as a [`TangentFlow`] (one step = one forcing period, duration in
+/// seconds), sampling `(X, Y)` at `times` within each period into `samples`.
+struct BearingFlow<'a> {
+    it: &'a mut Integrator,
+    period_s: f64,
+    times: Vec<f64>,
+    samples: Vec<[f64; 2]>,
+}
+
+impl BearingFlow<'_> {
+    /// One period of the state alone (`tangent = None`) or with one tangent vector.
+    fn advance(&mut self, state: &mut [f64], tangent: Option<&mut [f64]>) -> Option<()> {
+        let mut y = [0.0; 20];
+        y[..4].copy_from_slice(&state[..4]);
+        // With dim 8 the integrator carries the first column of the variational equations
+        // (y[4..8]) only: the tangent vector.
+        let dim = if let Some(t) = &tangent {
+            y[4..8].copy_from_slice(&t[..4]);
+            8
+        } else {
+            4
+        };
+        let s = self.it.period_at(&mut y, dim, &self.times)?;
+        self.samples.extend(s);
+        state[..4].copy_from_slice(&y[..4]);
+        if let Some(t) = tangent {
+            t[..4].copy_from_slice(&y[4..8]);
+        }
+        if cancel::requested() {
+            return None;
+        }
+        Some(())
+    }
+}
+
+impl TangentFlow for BearingFlow<'_> {
+    fn step(&mut self, state: &mut [f64], tangent: &mut [f64]) -> Option<f64> {
+        self.advance(state, Some(tangent))?;
+        Some(self.period_s)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Section statistics.
+
+fn dist(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    (0..4).fold(0.0f64, |m, i| m.max((a[i] - b[i]).abs()))
+}
+
+/// `(p, max_n ‖P_{n+p} − P_n‖∞)` for the smallest `p ≤ max_p` within `tol`, else the smallest
+/// defect over all `p`.
+fn period_defect(pts: &[[f64; 4]], max_p: usize, tol: f64) -> (Option<usize>, f64) {
+    let mut best = f64::INFINITY;
+    for p in 1..=max_p.min(pts.len().saturating_sub(1)) {
+        let d = (0..pts.len() - p).fold(0.0f64, |m, n| m.max(dist(&pts[n + p], &pts[n])));
+        if d <= tol {
+            return (Some(p), d);
+        }
+        best = best.min(d);
+    }
+    (None, best)
+}
+
+fn centroid(pts: &[[f64; 4]]) -> [f64; 4] {
+    let mut c = [0.0; 4];
+    for p in pts {
+        for i in 0..4 {
+            c[i] += p[i];
+        }
+    }
+    c.map(|v| v / pts.len().max(1) as f64)
+}
+
+fn rms_radius(pts: &[[f64; 4]], c: &[f64; 4]) -> f64 {
+    let s: f64 = pts
+        .iter()
+        .map(|p| (0..4).map(|i| (p[i] - c[i]).powi(2)).sum::<f64>())
+        .sum();
+    (s / pts.len().max(1) as f64).sqrt()
+}
+
+/// The closed-curve test (module doc). `Ok(ρ)` or `Err(reason)`.
+fn closed_curve(pts: &[[f64; 4]]) -> std::result::Result<f64, String> {
+    let n = pts.len();
+    let c = centroid(pts);
+    // Principal axes of the centred points.
+    let mut cov = nalgebra::Matrix4::<f64>::zeros();
+    for p in pts {
+        let d = nalgebra::Vector4::new(p[0] - c[0], p[1] - c[1], p[2] - c[2], p[3] - c[3]);
+        cov += d * d.transpose();
+    }
+    let eig = nalgebra::SymmetricEigen::new(cov);
+    let mut order: Vec<usize> = (0..4).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let (u, v) = (
+        eig.eigenvectors.column(order[0]),
+        eig.eigenvectors.column(order[1]),
+    );
+    let proj: Vec<(f64, f64)> = pts
+        .iter()
+        .map(|p| {
+            let d = nalgebra::Vector4::new(p[0] - c[0], p[1] - c[1], p[2] - c[2], p[3] - c[3]);
+            (d.dot(&u), d.dot(&v))
+        })
+        .collect();
+    let ang: Vec<f64> = proj.iter().map(|(a, b)| b.atan2(*a)).collect();
+    let rad: Vec<f64> = proj.iter().map(|(a, b)| a.hypot(*b)).collect();
+    let rmax = rad.iter().cloned().fold(0.0, f64::max);
+    if rmax <= 0.0 || rad.iter().any(|&r| r < 1e-3 * rmax) {
+        return Err(
+            "Poincaré points pass through their centroid (not a closed curve about it)".into(),
+        );
+    }
+    // Steady rotation.
+    let turns: Vec<f64> = ang
+        .windows(2)
+        .map(|w| (w[1] - w[0] + PI).rem_euclid(TAU) - PI)
+        .collect();
+    let pos = turns.iter().filter(|&&t| t > 0.0).count();
+    if pos != 0 && pos != turns.len() {
+        return Err(format!(
+            "the section does not rotate steadily about its centroid ({pos} of {} steps turn one way)",
+            turns.len()
+        ));
+    }
+    let rho = (turns.iter().sum::<f64>() / turns.len() as f64).abs() / TAU;
+    // Angle-ordered polyline.
+    let mut idx: Vec<usize> = (0..n).collect();
+    idx.sort_by(|&a, &b| ang[a].total_cmp(&ang[b]));
+    let diameter = 2.0 * rmax;
+    let mut max_step = 0.0f64;
+    let mut max_gap = 0.0f64;
+    for k in 0..n {
+        let (a, b) = (idx[k], idx[(k + 1) % n]);
+        max_step = max_step.max(dist(&pts[a], &pts[b]));
+        let gap = (ang[b] - ang[a]).rem_euclid(TAU);
+        max_gap = max_gap.max(if n == 1 { TAU } else { gap });
+    }
+    if max_step > CURVE_MAX_STEP * diameter || max_gap > CURVE_MAX_GAP {
+        return Err(format!(
+            "points not on a closed curve: largest step {:.3} of the diameter, largest angular gap {:.2} rad",
+            max_step / diameter,
+            max_gap
+        ));
+    }
+    Ok(rho)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Characterisation.
+
+/// The static state `(X, X', Y, Y')` at rest (the period-averaged equilibrium, zero velocity).
+pub fn static_start(nd: &Nondim) -> [f64; 4] {
+    let eq = super::solve::static_equilibrium(nd, 256);
+    let (x, y) = (
+        eq.z.first().copied().unwrap_or(0.0),
+        eq.z.get(1).copied().unwrap_or(0.0),
+    );
+    [x, 0.0, y, 0.0]
+}
+
+fn validate_start(field: &str, s: &[f64; 4]) -> Result<()> {
+    for (i, v) in s.iter().enumerate() {
+        if !v.is_finite() || v.abs() > 1e3 {
+            return Err(bad(
+                &format!("{field}[{i}]"),
+                format!("must be finite with |value| ≤ 1000 (δ0), got {v}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn block_stats(pts: &[[f64; 4]], max_p: usize, tol: f64) -> ([f64; 4], f64, f64) {
+    let c = centroid(pts);
+    let r = rms_radius(pts, &c);
+    (c, r, period_defect(pts, max_p, tol).1)
+}
+
+/// The attractor reached from `start` (`(X, X', Y, Y')`; `None` = the static state) at
+/// `speed_rpm`: transient, section, class, λ1, spectrum (module doc).
+///
+/// Errors: invalid model, speed, start (`start[i]`) or options; `Cancelled`.
+pub fn characterise(
+    model: &Model,
+    speed_rpm: f64,
+    start: Option<[f64; 4]>,
+    opts: &AttractorOptions,
+) -> Result<Attractor> {
+    model.validate()?;
+    validate_speed("speed_rpm", speed_rpm)?;
+    opts.validate()?;
+    if let Some(s) = &start {
+        validate_start("start", s)?;
+    }
+    let nd = Nondim::new(model, speed_rpm);
+    let z0 = start.unwrap_or_else(|| static_start(&nd));
+    let out = run(&nd, model, speed_rpm, z0, opts);
+    cancel::check()?;
+    out
+}
+
+fn unknown(base: Attractor, reason: String) -> Attractor {
+    Attractor {
+        class: AttractorClass::Unknown,
+        reason: Some(reason),
+        ..base
+    }
+}
+
+fn run(
+    nd: &Nondim,
+    model: &Model,
+    speed_rpm: f64,
+    z0: [f64; 4],
+    opts: &AttractorOptions,
+) -> Result<Attractor> {
+    let tol = opts.tolerance;
+    let w = opts.window_periods;
+    let forcing_hz = nd.omega / TAU;
+    let mut it = Integrator::new(nd, opts.rk);
+    let mut state = state_from_section(z0);
+    let mut base = Attractor {
+        speed_rpm,
+        class: AttractorClass::Unknown,
+        reason: None,
+        lyapunov_per_s: None,
+        lyapunov_spread: None,
+        second_frequency_hz: None,
+        rotation_number: None,
+        poincare: Vec::new(),
+        final_state: z0,
+        transient_periods: 0,
+        period_defect: f64::INFINITY,
+        tolerance: tol,
+        forcing_frequency_hz: forcing_hz,
+        spectrum: None,
+        trajectory: Vec::new(),
+        evaluations: 0,
+    };
+    let mut flow = BearingFlow {
+        it: &mut it,
+        period_s: TAU / nd.omega,
+        times: Vec::new(),
+        samples: Vec::new(),
+    };
+    let fail = |flow: &BearingFlow, base: Attractor, state: &[f64; 4], periods: usize| {
+        cancel::check()?;
+        Ok(unknown(
+            Attractor {
+                final_state: section_from_state(*state),
+                transient_periods: periods,
+                evaluations: flow.it.evaluations,
+                ..base
+            },
+            format!("the time integration failed after {periods} periods (state left every bound or the step size collapsed)"),
+        ))
+    };
+    // Transient.
+    let mut periods = 0usize;
+    for _ in 0..opts.transient_periods_min {
+        if flow.advance(&mut state, None).is_none() {
+            return fail(&flow, base, &state, periods);
+        }
+        periods += 1;
+    }
+    let mut prev: Option<([f64; 4], f64, f64)> = None;
+    let mut settled = false;
+    let mut block = Vec::with_capacity(w);
+    while periods
+        < opts
+            .transient_periods_max
+            .max(opts.transient_periods_min + 1)
+    {
+        block.clear();
+        for _ in 0..w {
+            if flow.advance(&mut state, None).is_none() {
+                return fail(&flow, base, &state, periods);
+            }
+            periods += 1;
+            block.push(section_from_state(state));
+        }
+        let (c, r, e) = block_stats(&block, opts.max_period, tol);
+        if e <= tol {
+            settled = true;
+            break;
+        }
+        if let Some((pc, pr, pe)) = prev {
+            let scale = r.max(pr).max(tol);
+            let moved = dist(&c, &pc).max((r - pr).abs());
+            if moved <= opts.settle_relative * scale && e >= (1.0 - opts.settle_relative) * pe {
+                settled = true;
+                break;
+            }
+        }
+        prev = Some((c, r, e));
+        if periods >= opts.transient_periods_max {
+            break;
+        }
+    }
+    // The window (with the tangent's warm-up before it).
+    flow.times = (0..opts.samples_per_period)
+        .map(|i| TAU * i as f64 / opts.samples_per_period as f64)
+        .collect();
+    let mut pts: Vec<[f64; 4]> = Vec::with_capacity(w);
+    let mut lyap = None;
+    if opts.lyapunov {
+        let mut tangent = [1.0, 1.0, 1.0, 1.0];
+        let mut st = state;
+        let mut warm_samples = 0usize;
+        let warm = opts.lyapunov_warmup_periods;
+        let est = benettin(&mut flow, &mut st, &mut tangent, warm, w, |s| {
+            pts.push(section_from_state([s[0], s[1], s[2], s[3]]));
+            warm_samples += 1;
+        });
+        state = st;
+        match est {
+            Some(e) => {
+                periods += warm;
+                // Drop the warm-up's samples.
+                let keep = w * opts.samples_per_period;
+                let n = flow.samples.len();
+                flow.samples.drain(..n.saturating_sub(keep));
+                lyap = Some(e);
+            }
+            None => {
+                base.poincare = pts;
+                return fail(&flow, base, &state, periods);
+            }
+        }
+    } else {
+        for _ in 0..w {
+            if flow.advance(&mut state, None).is_none() {
+                base.poincare = pts;
+                return fail(&flow, base, &state, periods);
+            }
+            pts.push(section_from_state(state));
+        }
+    }
+    base.evaluations = flow.it.evaluations;
+    base.transient_periods = periods;
+    base.final_state = section_from_state(state);
+    let samples = std::mem::take(&mut flow.samples);
+    let spp = opts.samples_per_period;
+    let keep_traj = opts.trajectory_periods * spp;
+    base.trajectory = samples[samples.len().saturating_sub(keep_traj)..].to_vec();
+    if opts.spectrum {
+        let xs: Vec<f64> = samples.iter().map(|p| p[0]).collect();
+        let ys: Vec<f64> = samples.iter().map(|p| p[1]).collect();
+        base.spectrum = Some(signal_spectrum(
+            &xs,
+            &ys,
+            forcing_hz * spp as f64,
+            &model.bearing,
+            speed_rpm,
+            Window::Hann,
+        )?);
+    }
+    if let Some(e) = &lyap {
+        base.lyapunov_per_s = Some(e.exponent);
+        base.lyapunov_spread = Some(e.spread);
+    }
+    let (p, defect) = period_defect(&pts, opts.max_period, tol);
+    base.period_defect = defect;
+    base.poincare = pts;
+    if let Some(p) = p {
+        return Ok(Attractor {
+            class: AttractorClass::Periodic { period: p },
+            ..base
+        });
+    }
+    if !settled {
+        return Ok(unknown(
+            base,
+            format!("transient not settled after {periods} periods"),
+        ));
+    }
+    classify_aperiodic(base, lyap.as_ref(), opts, nd)
+}
+
+fn classify_aperiodic(
+    base: Attractor,
+    lyap: Option<&LyapunovEstimate>,
+    opts: &AttractorOptions,
+    nd: &Nondim,
+) -> Result<Attractor> {
+    let period_s = TAU / nd.omega;
+    let floor = opts.lyapunov_floor_per_period / period_s;
+    let pts = &base.poincare;
+    if let Some(l) = lyap {
+        let (lam, sp) = (l.exponent, l.spread);
+        if lam > 3.0 * sp && lam > floor {
+            return Ok(Attractor {
+                class: AttractorClass::Chaotic,
+                ..base
+            });
+        }
+        if lam < -(3.0 * sp).max(floor) {
+            let msg = format!(
+                "no period ≤ {} within {:.1e} δ0 (defect {:.2e}) but λ1 = {:.3e} 1/s < 0 beyond its spread: still converging; raise transient_periods_max or the tolerance",
+                opts.max_period, opts.tolerance, base.period_defect, lam
+            );
+            return Ok(unknown(base, msg));
+        }
+    }
+    // Torus: closed curve, steady rotation, no decay, spectrum agreeing.
+    let rho = match closed_curve(pts) {
+        Ok(r) => r,
+        Err(why) => {
+            let msg = match lyap {
+                Some(l) => format!(
+                    "not periodic (p ≤ {}), λ1 = {:.3e} 1/s not positive beyond 3 × its spread {:.1e}, and {why}",
+                    opts.max_period, l.exponent, l.spread
+                ),
+                None => format!("{why}; λ1 not computed (lyapunov: false), chaos not testable"),
+            };
+            return Ok(unknown(base, msg));
+        }
+    };
+    let half = pts.len() / 2;
+    let (r1, r2) = (
+        rms_radius(&pts[..half], &centroid(pts)),
+        rms_radius(&pts[half..], &centroid(pts)),
+    );
+    if r2 < (1.0 - opts.settle_relative) * r1 {
+        let msg = format!(
+            "the section spirals in (RMS radius {r1:.2e} → {r2:.2e} δ0 over the window): converging to a periodic orbit"
+        );
+        return Ok(unknown(base, msg));
+    }
+    let f_vc = base.forcing_frequency_hz;
+    let f2 = rho * f_vc;
+    // Spectrum of the Poincaré sequence: its largest peak should sit at ρ (cycles/period).
+    let n = pts.len();
+    let c = centroid(pts);
+    let mut best = (0usize, 0.0f64);
+    for k in 1..=n / 2 {
+        let (mut re, mut im) = (0.0, 0.0);
+        for (j, p) in pts.iter().enumerate() {
+            let v = (p[0] - c[0]) + (p[2] - c[2]);
+            let a = TAU * (k * j) as f64 / n as f64;
+            re += v * a.cos();
+            im -= v * a.sin();
+        }
+        let amp = re.hypot(im);
+        if amp > best.1 {
+            best = (k, amp);
+        }
+    }
+    let rho_fft = best.0 as f64 / n as f64;
+    if (rho_fft - rho).abs() > 2.0 / n as f64 {
+        let msg = format!(
+            "closed curve with rotation number {rho:.4} but the section's spectrum peaks at {rho_fft:.4} cycles/period"
+        );
+        return Ok(unknown(base, msg));
+    }
+    let reason = if lyap.is_none() {
+        Some("λ1 not computed (lyapunov: false); classified by the closed-curve test alone".into())
+    } else {
+        None
+    };
+    Ok(Attractor {
+        class: AttractorClass::QuasiPeriodic,
+        second_frequency_hz: Some(f2),
+        rotation_number: Some(rho),
+        reason,
+        ..base
+    })
+}
