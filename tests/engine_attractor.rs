@@ -159,9 +159,10 @@ fn lyapunov_of_a_periodic_orbit_is_its_floquet_rate() {
     assert!((l - rate).abs() <= 3.0 * s + 0.1, "λ1 {l} ± {s} vs {rate}");
 }
 
-/// Where the rotor loses contact (1085 rpm with the study's defect), the period map at the
-/// default rtol 1e-10 and at 1e-12 from the same point of the attractor differ by ≲ 2e-6 δ0;
-/// the default tolerance keeps a margin of at least 20× over that.
+/// Near the contact-loss speeds (1085 rpm with the study's defect, on the period-1 orbit the
+/// static start reaches) the period map at the default rtol 1e-10 and at 1e-12 from the same
+/// point differ by far less than the tolerance (measured 4e-9 δ0; we require a 20× margin; the
+/// chaotic attractor's worse case is checked in `hysteresis_chaos_and_multistart`).
 #[test]
 fn period_map_error_sits_below_the_tolerance() {
     let model = Model::study_defective();
@@ -294,6 +295,32 @@ fn hysteresis_chaos_and_multistart() {
     }
     let c = chaotic[0];
     let nd = Nondim::new(&Model::study_defective(), c.speed_rpm);
+    // The integrator's own error on the chaotic attractor, where the rotor loses contact and
+    // strikes again: one period map at the diagram's rtol 1e-8 and at the default 1e-10 against
+    // rtol 1e-12, over 20 section points, stays ≥ 50× under the tolerance (measured: 1.3e-6 and
+    // 1.1e-8 δ0; 50× leaves room for other points of the attractor).
+    for rtol in [1e-8, 1e-10] {
+        let map = |r: f64, z: [f64; 4]| {
+            let mut it = Integrator::new(
+                &nd,
+                RkOptions {
+                    rtol: r,
+                    atol: r * 1e-2,
+                },
+            );
+            rk::period_map(&mut it, z).unwrap().0
+        };
+        let err = c.attractor.poincare[..20].iter().fold(0.0f64, |m, q| {
+            let z = state_from_section(*q);
+            let (a, b) = (map(rtol, z), map(1e-12, z));
+            (0..4).fold(m, |m, i| m.max((a[i] - b[i]).abs()))
+        });
+        eprintln!(
+            "{} rpm chaotic: period-map error at rtol {rtol:e}: {err:.2e}",
+            c.speed_rpm
+        );
+        assert!(50.0 * err <= DEFAULT_TOLERANCE, "{err}");
+    }
     let t = 1.0 / c.attractor.forcing_frequency_hz;
     let mut it = Integrator::new(&nd, RkOptions::default());
     let mut rates = Vec::new();

@@ -39,11 +39,14 @@
 //! `lyapunov_warmup_periods` periods before the window (those periods count as transient).
 //!
 //! # Tolerance against the integrator's error
-//! Where the rotor loses all contact and strikes again (1070–1100 rpm with the study's defect)
-//! a Dormand–Prince period map at rtol 1e-10 differs from one at rtol 1e-12 by ~2e-6 δ0 (test
-//! `period_map_error_sits_below_the_tolerance` measures it). The default classification
-//! tolerance [`DEFAULT_TOLERANCE`] = 1e-4 δ0 keeps a margin of ≥ 20× above it at the default
-//! rtol 1e-10; we loosen the tolerance rather than tighten the integrator (which would cost 3×).
+//! Where the rotor loses all contact and strikes again (1060–1100 rpm with the study's defect,
+//! on the chaotic attractor of the run-down) one Dormand–Prince period map at rtol 1e-10
+//! differs from one at rtol 1e-12 by ≤ 1.1e-8 δ0 over the attractor's section points, at rtol
+//! 1e-8 by ≤ 1.3e-6 δ0 (the issue quotes ~2e-6 δ0; tests/engine_attractor.rs measures both).
+//! The classification tolerance [`DEFAULT_TOLERANCE`] = 1e-4 δ0 sits ≥ 75× above the larger:
+//! we keep the tolerance loose rather than tighten the integrator, and the bifurcation
+//! diagram runs at rtol 1e-8 ([`super::bifurcation::BifurcationSpec::new`]). The second
+//! frequency of a torus is resolved to about `VC / window_periods`.
 
 use super::cancel;
 use super::error::{EngineError, Result};
@@ -54,7 +57,7 @@ use std::f64::consts::PI;
 
 const TAU: f64 = 2.0 * PI;
 
-/// Default classification tolerance [δ0] (module doc: ≥ 20× the integrator's error).
+/// Default classification tolerance [δ0] (module doc: ≥ 75× the integrator's error).
 pub const DEFAULT_TOLERANCE: f64 = 1e-4;
 /// Quasi-periodic test: the largest step of the angle-ordered polyline, as a fraction of the
 /// point set's diameter.

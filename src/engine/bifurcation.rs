@@ -216,7 +216,12 @@ pub struct BifurcationSpec {
 }
 
 impl BifurcationSpec {
-    /// `from → to` at `step` with the defaults: up, default options, 64 points per speed.
+    /// `from → to` at `step` with the diagram's defaults: up, 64 points per speed, and the
+    /// per-speed options of [`AttractorOptions::default`] except: no spectrum or trajectory,
+    /// 100 transient periods at least (each speed starts on the previous attractor), and the
+    /// integrator at rtol 1e-8 / atol 1e-10 — its period-map error on the chaotic attractor at
+    /// 1080–1100 rpm is ≤ 1.3e-6 δ0 (tests/engine_attractor.rs), 75× under the tolerance
+    /// 1e-4 δ0 — which makes the 101-speed diagram 1000→2000 rpm about 2.5× cheaper.
     pub fn new(model: Model, from_rpm: f64, to_rpm: f64, step_rpm: f64) -> Self {
         BifurcationSpec {
             model,
@@ -227,6 +232,11 @@ impl BifurcationSpec {
             options: AttractorOptions {
                 spectrum: false,
                 trajectory_periods: 0,
+                transient_periods_min: 100,
+                rk: super::rk::RkOptions {
+                    rtol: 1e-8,
+                    atol: 1e-10,
+                },
                 ..AttractorOptions::default()
             },
             max_points_per_speed: 64,
