@@ -71,12 +71,23 @@ fn period_two(c: &mut Criterion) {
     let mut hb2 = Hb::new(&nd2, k, n);
     let mut g = c.benchmark_group("period 2");
     g.sample_size(10);
-    g.bench_function("period-2 orbit from the period-1 orbit, defective 1850", |b| {
-        b.iter(|| {
-            period::double_from_parent(&nd1, &p1.coefficients, 8, &m1, lambda, &mut hb2, &newton)
+    g.bench_function(
+        "period-2 orbit from the period-1 orbit, defective 1850",
+        |b| {
+            b.iter(|| {
+                period::double_from_parent(
+                    &nd1,
+                    &p1.coefficients,
+                    8,
+                    &m1,
+                    lambda,
+                    &mut hb2,
+                    &newton,
+                )
                 .unwrap()
-        })
-    });
+            })
+        },
+    );
     // Warm: the period-2 orbit of the neighbouring speed 1840 rpm (a 10 rpm sweep step).
     let nd_prev = Nondim::new(&model, 1840.0);
     let p_prev = solve(&SolveSpec::new(model.clone(), 1840.0), None).unwrap();

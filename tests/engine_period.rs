@@ -496,3 +496,92 @@ fn sweep_switches_to_period_two_and_back() {
         assert!(step > 0.1, "{} rpm: of period {}", p.speed_rpm, nu / 2);
     }
 }
+
+/// Issue 12, item 5: the study's defective bearing 1000→2000 rpm at 10 rpm, up and down —
+/// every speed answered: a converged period-ν point confirmed by its multipliers (all inside
+/// the unit circle, and for ν > 1 subharmonics present: not a shorter period), or, where no
+/// periodic orbit is stable, the attractor class a time integration reaches (a chaotic one
+/// with λ1 beyond its spread, a quasi-periodic one with its second frequency, an unknown one
+/// with its reason).
+#[test]
+fn defective_sweep_answers_every_speed_with_an_orbit_or_an_attractor() {
+    let spec = SweepSpec {
+        model: Model::study_defective(),
+        options: SolverOptions::default(),
+        from_rpm: 1000.0,
+        to_rpm: 2000.0,
+        step_rpm: 10.0,
+        direction: Direction::UpDown,
+    };
+    let t = std::time::Instant::now();
+    let mut pts: Vec<SweepPoint> = Vec::new();
+    let summary =
+        sweep::sweep(&spec, &mut |p| pts.push(p.clone()), &AtomicBool::new(false)).unwrap();
+    println!("sweep: {:.1} s", t.elapsed().as_secs_f64());
+    assert_eq!(pts.len(), 2 * 101);
+    let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    for p in &pts {
+        if p.stable() {
+            let st = p.stability.as_ref().unwrap();
+            assert!(st.max_floquet_multiplier < 1.0);
+            assert!(p.attractor.is_none());
+            if p.period > 1 {
+                let (sub, _) = subharmonic_amplitude(&p.coefficients, p.harmonics, 2);
+                assert!(
+                    sub > 1e-3,
+                    "{} rpm: period {} without subharmonics",
+                    p.speed_rpm,
+                    p.period
+                );
+            }
+            *counts
+                .entry(format!("period-{} orbit", p.period))
+                .or_default() += 1;
+            continue;
+        }
+        let a = p.attractor.as_ref().unwrap_or_else(|| {
+            panic!(
+                "{} rpm {:?}: neither a stable orbit nor an attractor",
+                p.speed_rpm, p.pass
+            )
+        });
+        println!(
+            "{} rpm {:?}: {} (λ1 {:?} ± {:?}, f2 {:?}) {:?}",
+            p.speed_rpm,
+            p.pass,
+            a.class.as_str(),
+            a.lyapunov_per_s,
+            a.lyapunov_spread,
+            a.second_frequency_hz,
+            a.reason
+        );
+        match a.class {
+            bearing::engine::attractor::AttractorClass::Chaotic => {
+                assert!(a.lyapunov_per_s.unwrap() > a.lyapunov_spread.unwrap());
+            }
+            bearing::engine::attractor::AttractorClass::QuasiPeriodic => {
+                assert!(a.second_frequency_hz.unwrap() > 0.0);
+            }
+            bearing::engine::attractor::AttractorClass::Unknown => assert!(a.reason.is_some()),
+            bearing::engine::attractor::AttractorClass::Periodic { period } => {
+                assert!((1..=16).contains(&period));
+            }
+        }
+        *counts
+            .entry(format!("attractor {}", a.class.as_str()))
+            .or_default() += 1;
+    }
+    println!(
+        "{counts:?}; {} period switches",
+        summary.period_switches.len()
+    );
+    // The run-up and the run-down both meet the period-doubling windows.
+    assert!(summary
+        .period_switches
+        .iter()
+        .any(|s| s.pass == Pass::Up && s.to_period == 2));
+    assert!(summary
+        .period_switches
+        .iter()
+        .any(|s| s.pass == Pass::Down && s.to_period == 2));
+}

@@ -849,7 +849,9 @@ async fn sweep_streams_points_as_solved_then_the_summary_over_rest_and_grpc() {
             "point {i}: {rpm}"
         );
         assert_eq!(p["direction"], "up");
-        assert_eq!(p["amplitude"]["x"].as_array().unwrap().len(), 8);
+        // K = 8 harmonics of VC/ν: 8ν of them for a period-ν point (issue 12).
+        let nu = p["period"].as_u64().expect("a period") as usize;
+        assert_eq!(p["amplitude"]["x"].as_array().unwrap().len(), 8 * nu);
         assert!(p["coefficients"]["y"]["mean"].is_number());
     }
     assert_eq!(summary.1["summary"]["points"], 201, "{}", summary.1);

@@ -95,6 +95,29 @@ pub struct SweepPointJson {
     /// period map over ν VC periods.
     #[serde(default = "one")]
     pub period: usize,
+    /// Where no periodic orbit is stable here (not converged, or unstable without a stable
+    /// period-2ν orbit above it): the attractor a time integration goes to (MODEL.md E31–E32).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attractor: Option<Box<SweepAttractorJson>>,
+}
+
+/// The attractor of a sweep point without a stable periodic orbit.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepAttractorJson {
+    /// `period-1`, `period-p`, `quasi-periodic`, `chaotic` or `unknown`.
+    pub class: String,
+    /// `p` of a periodic class (VC periods).
+    pub period: Option<usize>,
+    /// Largest Lyapunov exponent λ1 [1/s] (Benettin).
+    pub lyapunov_per_s: Option<f64>,
+    /// The spread of λ1's running estimate [1/s]; chaotic means λ1 > 0 beyond it.
+    pub lyapunov_spread: Option<f64>,
+    /// The second frequency of a torus [Hz].
+    pub second_frequency_hz: Option<f64>,
+    /// Why `unknown`, or a caveat.
+    pub reason: Option<String>,
+    /// VC periods discarded as transient.
+    pub transient_periods: usize,
 }
 
 fn one() -> usize {

@@ -25,6 +25,7 @@
 //! merged period-2ν solution is never reported as one). Every switch is in the summary's
 //! `period_switches` with its trigger.
 
+use super::attractor::{self, AttractorClass, AttractorOptions};
 use super::contact::Grid;
 use super::error::{EngineError, Result};
 use super::hb::{norm, Hb, NewtonOptions};
@@ -143,6 +144,66 @@ pub struct SweepPoint {
     /// The orbit's period ν in VC periods (E30): `coefficients` are `harmonics` harmonics of
     /// `Ω/ν`, `stability` is the period-ν map's.
     pub period: usize,
+    /// Where no periodic orbit is stable here (not converged, or converged but unstable with
+    /// no stable period-2ν orbit above it): the attractor a time integration goes to (E31–E32,
+    /// [`attractor::characterise`]), from the state the sweep's own integration reached.
+    pub attractor: Option<SweepAttractor>,
+}
+
+/// The attractor of a sweep point without a stable periodic orbit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepAttractor {
+    /// Period-p, quasi-periodic, chaotic or unknown.
+    pub class: AttractorClass,
+    /// λ1 [1/s].
+    pub lyapunov_per_s: Option<f64>,
+    /// The spread of λ1's running estimate [1/s].
+    pub lyapunov_spread: Option<f64>,
+    /// The second frequency of a torus [Hz].
+    pub second_frequency_hz: Option<f64>,
+    /// Why `unknown`, or a caveat.
+    pub reason: Option<String>,
+    /// VC periods discarded as transient by the characterisation.
+    pub transient_periods: usize,
+}
+
+/// The characterisation's options in a sweep: the defaults (transient criterion, 128-point
+/// window, λ1 by Benettin) without the response spectrum and the trajectory the point does
+/// not carry.
+fn sweep_attractor_options() -> AttractorOptions {
+    AttractorOptions {
+        spectrum: false,
+        trajectory_periods: 0,
+        ..Default::default()
+    }
+}
+
+/// The attractor reached at `p` from `start` (`[X, Y, X', Y']` in E12's time `s = Ωt`), or
+/// `None` when the characterisation fails (a non-finite state or a raised deadline flag).
+fn characterise_at(c: &Cont<'_>, p: f64, start: [f64; 4]) -> Option<SweepAttractor> {
+    let a = attractor::characterise(
+        c.model,
+        p,
+        Some(attractor::section_from_state(start)),
+        &sweep_attractor_options(),
+    )
+    .ok()?;
+    Some(SweepAttractor {
+        class: a.class,
+        lyapunov_per_s: a.lyapunov_per_s,
+        lyapunov_spread: a.lyapunov_spread,
+        second_frequency_hz: a.second_frequency_hz,
+        reason: a.reason,
+        transient_periods: a.transient_periods,
+    })
+}
+
+/// The state at `s = 0` of the period-ν orbit `z` (`k` harmonics) in E12's time `s = Ωt`.
+fn vc_state(z: &[f64], k: usize, nu: usize) -> [f64; 4] {
+    let mut st = state_at_zero(z, k);
+    st[2] /= nu as f64;
+    st[3] /= nu as f64;
+    st
 }
 
 impl SweepPoint {
@@ -651,7 +712,8 @@ fn doubling(c: &mut Cont<'_>, pt: &mut SweepPoint, reach: f64) -> Option<String>
 /// Whether a time integration started on the orbit leaves it: 200 periods from the HB state
 /// at s = 0 perturbed by 1e-6; an unstable orbit's perturbation grows (multiplier > 1), a
 /// numerically-marginal one's does not.
-fn integration_leaves(nd: &Nondim, z: &[f64], k: usize) -> bool {
+/// Also returns the state the integration ended in (`None` if it failed).
+fn integration_from(nd: &Nondim, z: &[f64], k: usize) -> (bool, Option<[f64; 4]>) {
     let mut st = state_at_zero(z, k);
     st[0] += 1e-6;
     st[1] += 1e-6;
@@ -667,14 +729,14 @@ fn integration_leaves(nd: &Nondim, z: &[f64], k: usize) -> bool {
     let z0 = state_at_zero(z, k);
     for _ in 0..200 {
         if it.period(&mut y, 4, None).is_none() {
-            return true;
+            return (true, None);
         }
         let d = (0..4).fold(0.0f64, |m, i| m.max((y[i] - z0[i]).abs()));
         if d > 1e-3 {
-            return true;
+            return (true, Some([y[0], y[1], y[2], y[3]]));
         }
     }
-    false
+    (false, Some([y[0], y[1], y[2], y[3]]))
 }
 
 /// The linearised estimate E17–E20 from the static equilibrium (speed-independent).
@@ -822,7 +884,7 @@ fn run_pass(
                 // Report every point: the pass cannot start.
                 for &p in speeds {
                     emit_failure(observer, summary, pass, p, (k, period), &sol.coefficients, sol.iterations, sol.residual_norm,
-                        format!("the cold solve at the first speed did not converge ({}); the pass could not start", sol.termination.as_str()));
+                        format!("the cold solve at the first speed did not converge ({}); the pass could not start", sol.termination.as_str()), None);
                 }
                 return Ok((path, None));
             }
@@ -843,7 +905,9 @@ fn run_pass(
         let truncation = c.hb.last_truncation_estimate();
         let stable = st.as_ref().is_some_and(|s| s.stable);
         let instability = st.as_ref().and_then(classify);
-        let confirmed = instability.map(|_| integration_leaves(&c.nd(p), &z, k));
+        let left = instability.map(|_| integration_from(&c.nd(p), &z, k));
+        let confirmed = left.map(|l| l.0);
+        let fallback = vc_state(&z, k, c.period);
         let mut pt = SweepPoint {
             speed_rpm: p,
             pass,
@@ -859,8 +923,21 @@ fn run_pass(
             reason: None,
             truncation_estimate: truncation,
             period: c.period,
+            attractor: None,
         };
         let switch = doubling(c, &mut pt, 2.5 * step);
+        if !pt.stable() {
+            // No stable periodic orbit here: where the motion goes, from where the confirming
+            // integration left the orbit (its periods count towards the transient).
+            let start = match left {
+                Some((_, Some(st))) => {
+                    let nu = c.period as f64;
+                    [st[0], st[1], st[2] / nu, st[3] / nu]
+                }
+                _ => fallback,
+            };
+            pt.attractor = characterise_at(c, p, start);
+        }
         if pt.period != c.shown {
             summary.period_switches.push(PeriodSwitch {
                 pass,
@@ -929,6 +1006,8 @@ fn run_pass(
                     branch,
                 );
             } else {
+                let start = vc_state(&interpolate(a.0, a.1, b.0, b.1, p), k, period);
+                let att = characterise_at(c, p, start);
                 emit_failure(
                     observer,
                     summary,
@@ -939,6 +1018,7 @@ fn run_pass(
                     o.iterations,
                     o.residual_norm,
                     format!("{what}: {}", o.termination.as_str()),
+                    att,
                 );
             }
             *next += 1;
@@ -962,6 +1042,7 @@ fn run_pass(
                     0,
                     f64::NAN,
                     format!("continuation step budget ({max_steps}) exhausted before this speed"),
+                    None,
                 );
                 next += 1;
             }
@@ -974,8 +1055,9 @@ fn run_pass(
             let p = speeds[next];
             let n = c.dim;
             let o = c.fixed(p, &u_z);
+            let mut reached = None;
             let landing = if o.converged() {
-                Some((o.z, o.iterations, o.residual_norm, None))
+                Ok((o.z, o.iterations, o.residual_norm, None))
             } else {
                 jump(c, &u_z, p).map(|(z, periods)| {
                     let rn = c.hb.residual_norm(&z);
@@ -983,7 +1065,7 @@ fn run_pass(
                 })
             };
             match landing {
-                Some((z, its, rn, periods)) => {
+                Ok((z, its, rn, periods)) => {
                     if let Some(periods) = periods {
                         summary.jumps.push(Jump {
                             pass,
@@ -1012,12 +1094,17 @@ fn run_pass(
                         t = tt;
                     }
                 }
-                None => {
+                Err(end) => {
+                    reached = end;
+                    // The attractor the run goes to, from where the jump's integration ended
+                    // (its 2500 periods are the transient: the cost does not double).
+                    let att = reached.and_then(|st| characterise_at(c, p, st));
                     emit_failure(observer, summary, pass, p, (k, period), &u_z, o.iterations, o.residual_norm, format!(
                         "no VC-periodic steady state: the continuation stalled at {u_p:.1} rpm, Newton from the last point stopped ({}), and a time integration from the last state did not settle within {JUMP_PERIODS} periods (quasi-periodic, subharmonic or chaotic response)",
-                        o.termination.as_str()));
+                        o.termination.as_str()), att);
                 }
             }
+            let _ = reached;
             next += 1;
             ds = 0.25 * step / RHO;
             continue;
@@ -1087,7 +1174,7 @@ fn run_pass(
                 .max(1e-3 * step);
             let p_j = p_fold + sigma * dp;
             match jump(c, &z_fold, p_j) {
-                Some((z_j, periods)) => {
+                Ok((z_j, periods)) => {
                     summary.jumps.push(Jump {
                         pass,
                         from_rpm: p_fold,
@@ -1121,7 +1208,7 @@ fn run_pass(
                     };
                     ds = 0.25 * step / RHO;
                 }
-                None => {
+                Err(_) => {
                     ds = 0.0; // falls to the stalled branch above with the last point
                     u_z = z_fold;
                     u_p = p_fold;
@@ -1174,6 +1261,7 @@ fn emit_failure(
     it: usize,
     rn: f64,
     reason: String,
+    attractor: Option<SweepAttractor>,
 ) {
     summary.points += 1;
     summary.failed_points += 1;
@@ -1192,6 +1280,7 @@ fn emit_failure(
         reason: Some(reason),
         truncation_estimate: None,
         period,
+        attractor,
     });
 }
 
@@ -1209,8 +1298,13 @@ fn interpolate(z0: &[f64], p0: f64, z1: &[f64], p1: f64, p: f64) -> Vec<f64> {
 const JUMP_PERIODS: usize = 2500;
 
 /// Integrates E12 at `p` from the orbit `z` (the state at the fold) until the period map
-/// settles, then polishes the landing orbit by HB Newton. Returns it and the periods used.
-fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> Option<(Vec<f64>, usize)> {
+/// settles, then polishes the landing orbit by HB Newton. Returns it and the periods used, or
+/// the state the integration reached when it found no stable orbit (`None` if it failed).
+fn jump(
+    c: &mut Cont<'_>,
+    z: &[f64],
+    p: f64,
+) -> std::result::Result<(Vec<f64>, usize), Option<[f64; 4]>> {
     let nd = c.nd(p);
     let k = c.k;
     let n_out = (4 * k + 2).max(256);
@@ -1232,12 +1326,12 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> Option<(Vec<f64>, usize)> {
         let mut change = f64::INFINITY;
         for _ in 0..CHUNK {
             let prev = y;
-            it.period(&mut y, 4, None)?;
+            it.period(&mut y, 4, None).ok_or(None)?;
             change = (0..4).fold(0.0f64, |m, i| m.max((y[i] - prev[i]).abs()));
         }
         periods += CHUNK;
         let mut probe = y;
-        let samples = it.period(&mut probe, 4, Some(n_out))?;
+        let samples = it.period(&mut probe, 4, Some(n_out)).ok_or(None)?;
         let xs: Vec<f64> = samples.iter().map(|q| q[0]).collect();
         let ys: Vec<f64> = samples.iter().map(|q| q[1]).collect();
         let mut proj = super::hb::project(&xs, k);
@@ -1250,13 +1344,14 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> Option<(Vec<f64>, usize)> {
                     .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
             let size = proj.iter().fold(1.0f64, |m, v| m.max(v.abs()));
             if (dist <= 0.05 * size || change <= 1e-6) && c.is_stable(&o.z, p) {
-                return Some((o.z, periods));
+                return Ok((o.z, periods));
             }
         }
     }
     // The transient did not settle on a stable VC-periodic orbit (quasi-periodic,
-    // subharmonic or chaotic response): there is no periodic branch to land on here.
-    None
+    // subharmonic or chaotic response): there is no periodic branch to land on here. The
+    // state reached is where the attractor characterisation goes on from.
+    Err(Some([y[0], y[1], y[2], y[3]]))
 }
 
 /// Local maxima of each harmonic's amplitude along the stable part of the path (per branch),

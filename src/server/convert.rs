@@ -13,8 +13,8 @@ use crate::api::ops::{
     DirectionComparisonJson, FoldJson, HarmonicComparisonJson, JumpJson, LinearEstimateJson,
     LoadPointJson, PeakJson, PeriodSwitchJson, ResonanceJson, ResonanceRequest, ResonanceResponse,
     SignalJson, SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse,
-    StiffnessFitRequest, StiffnessFitResponse, SweepPointJson, SweepRequest, SweepSummaryJson,
-    SweepSummaryLine,
+    StiffnessFitRequest, StiffnessFitResponse, SweepAttractorJson, SweepPointJson, SweepRequest,
+    SweepSummaryJson, SweepSummaryLine,
 };
 use crate::api::{
     BearingJson, Coefficients, DefectJson, FrequenciesJson, ModelJson, RotorJson, Series,
@@ -423,6 +423,15 @@ impl From<SweepPointJson> for pb::SweepPoint {
             truncation_estimate: p.truncation_estimate,
             reason: p.reason,
             period: to_u32(p.period),
+            attractor: p.attractor.map(|a| pb::SweepAttractor {
+                class: a.class,
+                period: a.period.map(to_u32),
+                lyapunov_per_s: a.lyapunov_per_s,
+                lyapunov_spread: a.lyapunov_spread,
+                second_frequency_hz: a.second_frequency_hz,
+                reason: a.reason,
+                transient_periods: to_u32(a.transient_periods),
+            }),
         }
     }
 }
@@ -445,6 +454,17 @@ impl From<pb::SweepPoint> for SweepPointJson {
             truncation_estimate: p.truncation_estimate,
             reason: p.reason,
             period: to_usize(p.period).max(1),
+            attractor: p.attractor.map(|a| {
+                Box::new(SweepAttractorJson {
+                    class: a.class,
+                    period: a.period.map(to_usize),
+                    lyapunov_per_s: a.lyapunov_per_s,
+                    lyapunov_spread: a.lyapunov_spread,
+                    second_frequency_hz: a.second_frequency_hz,
+                    reason: a.reason,
+                    transient_periods: to_usize(a.transient_periods),
+                })
+            }),
         }
     }
 }

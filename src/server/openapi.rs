@@ -11,8 +11,8 @@ use crate::api::ops::{
     DirectionComparisonJson, FoldJson, HarmonicComparisonJson, JumpJson, LinearEstimateJson,
     LoadPointJson, PeakJson, PeriodSwitchJson, ResonanceJson, ResonanceRequest, ResonanceResponse,
     SignalJson, SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse,
-    StiffnessFitRequest, StiffnessFitResponse, SweepPointJson, SweepRequest, SweepSummaryJson,
-    SweepSummaryLine,
+    StiffnessFitRequest, StiffnessFitResponse, SweepAttractorJson, SweepPointJson, SweepRequest,
+    SweepSummaryJson, SweepSummaryLine,
 };
 use crate::api::{
     BearingJson, Coefficients, DefectJson, DirectionName, FrequenciesJson, MethodName, ModelJson,
@@ -65,6 +65,7 @@ use utoipa::OpenApi;
         SweepSummaryLine,
         SweepSummaryJson,
         PeriodSwitchJson,
+        SweepAttractorJson,
         ResonanceJson,
         JumpJson,
         FoldJson,

@@ -100,6 +100,17 @@ pub fn point_json(p: &SweepPoint) -> SweepPointJson {
         truncation_estimate: p.truncation_estimate,
         reason: p.reason.clone(),
         period: p.period,
+        attractor: p.attractor.as_ref().map(|a| {
+            Box::new(SweepAttractorJson {
+                class: a.class.as_str().into(),
+                period: a.class.period(),
+                lyapunov_per_s: a.lyapunov_per_s,
+                lyapunov_spread: a.lyapunov_spread,
+                second_frequency_hz: a.second_frequency_hz,
+                reason: a.reason.clone(),
+                transient_periods: a.transient_periods,
+            })
+        }),
     }
 }
 
