@@ -585,3 +585,28 @@ fn defective_sweep_answers_every_speed_with_an_orbit_or_an_attractor() {
         .iter()
         .any(|s| s.pass == Pass::Down && s.to_period == 2));
 }
+
+/// The wire: `period` on a solve request gives a period-ν response (fundamental VC/ν,
+/// harmonics of it) and is validated with its field name.
+#[test]
+fn solve_request_period_on_the_wire() {
+    use bearing::api::SolveRequest;
+    let req: SolveRequest = serde_json::from_value(serde_json::json!({
+        "speed_rpm": 2500.0, "period": 2, "harmonics": 16, "samples": 2048
+    }))
+    .unwrap();
+    let r = bearing::service::solve(&req).unwrap();
+    assert!(r.converged);
+    assert_eq!(r.period, 2);
+    assert!((r.fundamental_hz - r.frequencies.vc_hz / 2.0).abs() < 1e-12 * r.fundamental_hz);
+    // The healthy bearing's orbit is VC-periodic: its odd harmonics of VC/2 vanish.
+    let odd = (0..16)
+        .step_by(2)
+        .map(|i| r.coefficients.y.cos[i].hypot(r.coefficients.y.sin[i]))
+        .fold(0.0f64, f64::max);
+    assert!(odd < 1e-9, "{odd:e}");
+    let bad: SolveRequest =
+        serde_json::from_value(serde_json::json!({"speed_rpm": 2500.0, "period": 17})).unwrap();
+    let e = bearing::service::solve(&bad).unwrap_err();
+    assert_eq!(e.field(), Some("period"));
+}

@@ -909,7 +909,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                                 format!("  period {} (harmonics of VC/{})", p.period, p.period)
                             } else {
                                 String::new()
-                            }
+                            } + &p.attractor.as_ref().map_or(String::new(), |a| {
+                                format!(
+                                    "  attractor: {}{}",
+                                    a.class,
+                                    a.lyapunov_per_s
+                                        .map_or(String::new(), |l| format!(" (λ1 {l:.3} /s)"))
+                                )
+                            })
                         );
                     }
                 });
