@@ -103,6 +103,10 @@ pub(crate) struct SolveArgs {
     /// AFT samples N (default 1024).
     #[arg(long)]
     pub(crate) samples: Option<usize>,
+    /// Period of the orbit in VC periods (default 1; MODEL.md E30): the fundamental is
+    /// VC/period and --harmonics counts its harmonics.
+    #[arg(long)]
+    pub(crate) period: Option<usize>,
     /// hb (default), rk (brute-force Dormand–Prince) or shooting.
     #[arg(long, value_parser = ["hb", "rk", "shooting"])]
     pub(crate) method: Option<String>,
@@ -141,6 +145,10 @@ pub(crate) struct SweepArgs {
     /// Harmonics K (default 8).
     #[arg(long)]
     pub(crate) harmonics: Option<usize>,
+    /// Period (in VC periods) of the branch to start on (default 1); the sweep switches to
+    /// period 2, 4, … at period doublings by itself.
+    #[arg(long)]
+    pub(crate) period: Option<usize>,
     /// Print the API's NDJSON stream (one point per line, the summary last).
     #[arg(long)]
     pub(crate) json: bool,

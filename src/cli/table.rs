@@ -7,6 +7,15 @@ use crate::api::{FrequenciesJson, SolveResponse};
 
 /// A sweep's summary: folds, jumps, the resonance peaks beside the linearised estimates.
 pub(crate) fn print_summary(s: &SweepSummaryJson) {
+    if !s.period_switches.is_empty() {
+        println!("\nperiod switches:");
+        for p in &s.period_switches {
+            println!(
+                "  {:<4} {:>8.1} rpm: period {} -> {}: {}",
+                p.direction, p.speed_rpm, p.from_period, p.to_period, p.reason
+            );
+        }
+    }
     if !s.folds.is_empty() {
         let f: Vec<String> = s
             .folds
@@ -81,8 +90,13 @@ pub(crate) fn print_solution(r: &SolveResponse, unit: &str) {
         "{status} ({}) in {} iterations ({} in all, route {}), residual {:.2e}, method {}",
         r.termination, r.iterations, r.total_iterations, r.route, r.residual_norm, r.method
     );
+    let vc = if r.period > 1 {
+        format!("VC/{}", r.period)
+    } else {
+        "VC".to_string()
+    };
     println!(
-        "speed {} rpm, fundamental Ω/2π = VC = {:.3} Hz; displacements in units of {} = {:.3e} m\n",
+        "speed {} rpm, fundamental Ω/2π = {vc} = {:.3} Hz; displacements in units of {} = {:.3e} m\n",
         r.speed_rpm, r.fundamental_hz, unit, r.length_scale_m
     );
     println!("{}", expression("X", &r.coefficients.x));

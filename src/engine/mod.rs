@@ -8,11 +8,17 @@
 //! - [`hb`]: HB-AFT residual, exact Jacobian and Newton, E12–E16
 //! - [`rk`]: Dormand–Prince reference, shooting, monodromy (§6)
 //! - [`solve`]: the cold/warm solve strategy, static equilibrium, stability
+//! - [`period`]: period-ν orbits and the switch at a period doubling, E30
 //! - [`spectrum`]: line and FFT spectra, peak labels, healthy-vs-defective comparison (§7)
 //! - [`identify`]: contact stiffness, clearance and damping from measurements, E21–E23 (§9)
+//! - [`attractor`]: attractors by time integration: Poincaré section, class, Lyapunov exponent
+//!   (Benettin, generic), E31–E32 (§12)
+//! - [`bifurcation`]: multistart search for coexisting attractors, bifurcation diagram E33
 //! - [`cancel`]: cooperative cancellation of the long loops (a job's deadline)
 //! - [`error`]: the one error type
 
+pub mod attractor;
+pub mod bifurcation;
 pub mod cancel;
 pub mod contact;
 pub mod error;
@@ -20,6 +26,7 @@ pub mod hb;
 pub mod identify;
 pub mod kinematics;
 pub mod model;
+pub mod period;
 pub mod rk;
 pub mod solve;
 pub mod spectrum;

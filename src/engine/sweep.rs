@@ -12,11 +12,25 @@
 //! A point whose orbit is unstable without a fold (a multiplier leaving through −1: period
 //! doubling; a complex pair: a torus) is reported as such, after a time integration from it
 //! confirms that the transient leaves the orbit.
+//!
+//! At a period doubling the pass switches to the period-2 branch (MODEL.md E30, [`super::period`])
+//! instead of stopping there: the speed is answered with the period-2ν orbit (`period` 2ν, its
+//! coefficients harmonics of `Ω/2ν`, its multipliers those of the 2ν-period map), found from
+//! the period-ν orbit along the Floquet eigenvector of its multiplier beyond −1 and followed
+//! from speed to speed by Newton from the previous period-2ν orbit; if it doubles again, on to
+//! period 4ν (up to [`super::model::MAX_PERIOD`]). The continuation itself stays on the
+//! period-ν branch, so the pass comes back to period ν exactly where the period-ν orbit is
+//! stable again (its multiplier back inside the unit circle through −1), which is where the
+//! doubled branch merges into it (its half-harmonics vanish, [`super::period::is_merged`]: a
+//! merged period-2ν solution is never reported as one). Every switch is in the summary's
+//! `period_switches` with its trigger.
 
+use super::attractor::{self, AttractorClass, AttractorOptions};
 use super::contact::Grid;
 use super::error::{EngineError, Result};
 use super::hb::{norm, Hb, NewtonOptions};
 use super::model::{validate_speed, Model, Nondim, SolverOptions};
+use super::period::{self, Doubled};
 use super::rk::{self, RkOptions};
 use super::solve::{self, stability_from_monodromy, state_at_zero, SolveSpec, Stability};
 use nalgebra::{DMatrix, DVector};
@@ -127,6 +141,69 @@ pub struct SweepPoint {
     /// HB truncation estimate of the orbit (see `Hb::truncation_estimate`); above 1e-2 the
     /// point deserves more harmonics.
     pub truncation_estimate: Option<f64>,
+    /// The orbit's period ν in VC periods (E30): `coefficients` are `harmonics` harmonics of
+    /// `Ω/ν`, `stability` is the period-ν map's.
+    pub period: usize,
+    /// Where no periodic orbit is stable here (not converged, or converged but unstable with
+    /// no stable period-2ν orbit above it): the attractor a time integration goes to (E31–E32,
+    /// [`attractor::characterise`]), from the state the sweep's own integration reached.
+    pub attractor: Option<SweepAttractor>,
+}
+
+/// The attractor of a sweep point without a stable periodic orbit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepAttractor {
+    /// Period-p, quasi-periodic, chaotic or unknown.
+    pub class: AttractorClass,
+    /// λ1 [1/s].
+    pub lyapunov_per_s: Option<f64>,
+    /// The spread of λ1's running estimate [1/s].
+    pub lyapunov_spread: Option<f64>,
+    /// The second frequency of a torus [Hz].
+    pub second_frequency_hz: Option<f64>,
+    /// Why `unknown`, or a caveat.
+    pub reason: Option<String>,
+    /// VC periods discarded as transient by the characterisation.
+    pub transient_periods: usize,
+}
+
+/// The characterisation's options in a sweep: the defaults (transient criterion, 128-point
+/// window, λ1 by Benettin) without the response spectrum and the trajectory the point does
+/// not carry.
+fn sweep_attractor_options() -> AttractorOptions {
+    AttractorOptions {
+        spectrum: false,
+        trajectory_periods: 0,
+        ..Default::default()
+    }
+}
+
+/// The attractor reached at `p` from `start` (`[X, Y, X', Y']` in E12's time `s = Ωt`), or
+/// `None` when the characterisation fails (a non-finite state or a raised deadline flag).
+fn characterise_at(c: &Cont<'_>, p: f64, start: [f64; 4]) -> Option<SweepAttractor> {
+    let a = attractor::characterise(
+        c.model,
+        p,
+        Some(attractor::section_from_state(start)),
+        &sweep_attractor_options(),
+    )
+    .ok()?;
+    Some(SweepAttractor {
+        class: a.class,
+        lyapunov_per_s: a.lyapunov_per_s,
+        lyapunov_spread: a.lyapunov_spread,
+        second_frequency_hz: a.second_frequency_hz,
+        reason: a.reason,
+        transient_periods: a.transient_periods,
+    })
+}
+
+/// The state at `s = 0` of the period-ν orbit `z` (`k` harmonics) in E12's time `s = Ωt`.
+fn vc_state(z: &[f64], k: usize, nu: usize) -> [f64; 4] {
+    let mut st = state_at_zero(z, k);
+    st[2] /= nu as f64;
+    st[3] /= nu as f64;
+    st
 }
 
 impl SweepPoint {
@@ -149,6 +226,21 @@ fn max_amplitude(z: &[f64], k: usize) -> f64 {
 fn amplitude(z: &[f64], kk: usize, d: usize, k: usize) -> f64 {
     let per = 2 * kk + 1;
     z[d * per + 2 * k - 1].hypot(z[d * per + 2 * k])
+}
+
+/// A switch of the reported orbit between a period-ν and a period-ν' branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeriodSwitch {
+    /// The pass.
+    pub pass: Pass,
+    /// The first speed answered on the new branch [rpm].
+    pub speed_rpm: f64,
+    /// Period before (VC periods).
+    pub from_period: usize,
+    /// Period after.
+    pub to_period: usize,
+    /// What triggered it.
+    pub reason: String,
 }
 
 /// A fold (saddle-node) of the branch.
@@ -241,6 +333,8 @@ pub struct SweepSummary {
     pub continuation_steps: usize,
     /// Points not answered with a converged orbit.
     pub failed_points: usize,
+    /// Switches between period-ν branches (period doublings and their reversals), in order.
+    pub period_switches: Vec<PeriodSwitch>,
 }
 
 impl SweepSpec {
@@ -298,11 +392,26 @@ const RHO: f64 = 100.0;
 struct Cont<'a> {
     model: &'a Model,
     k: usize,
+    /// AFT samples of the continued branch.
+    n: usize,
+    /// Period ν of the continued branch (the request's `period`).
+    period: usize,
+    /// The doubled levels 2ν, 4ν, … followed above it where it is period-doubling unstable.
+    levels: Vec<Level>,
+    /// The period of the orbit last reported in the pass (for [`PeriodSwitch`]).
+    shown: usize,
     hb: Hb,
     dim: usize,
     tol: f64,
     opts: NewtonOptions,
     steps: usize,
+}
+
+/// One doubled level of the cascade: its HB problem and its last orbit (the next speed's
+/// Newton start).
+struct Level {
+    hb: Hb,
+    last: Option<(Vec<f64>, f64)>,
 }
 
 /// One converged point of the continuation path.
@@ -319,7 +428,108 @@ struct PathPoint {
 
 impl<'a> Cont<'a> {
     fn nd(&self, p: f64) -> Nondim {
-        Nondim::new(self.model, p)
+        Nondim::new(self.model, p).with_period(self.period)
+    }
+
+    /// The stable orbit of the period-doubling cascade above the period-ν orbit `z` at `p`
+    /// (unstable through −1 with stability `st`): level by level, Newton from that level's
+    /// orbit at the previous speed (within `reach` rpm), else the start from the parent
+    /// ([`period::double_from_parent`]); on to the next level while the orbit found is itself
+    /// period-doubling unstable. Returns `(ν', K', orbit)` of the stable level, or the error
+    /// naming what the cascade found instead.
+    #[allow(clippy::type_complexity)]
+    fn follow_doubling(
+        &mut self,
+        p: f64,
+        z: &[f64],
+        st: &Stability,
+        reach: f64,
+    ) -> std::result::Result<(usize, usize, Doubled), String> {
+        let mut parent_z = z.to_vec();
+        let (mut pk, mut pn) = (self.k, self.n);
+        let mut lambda = st.multipliers[0].0;
+        let mut parent_nd = self.nd(p);
+        let mut best = Err(format!(
+            "no period-{} orbit found from it (Floquet-eigenvector start, up to {} periods of the doubled map, then HB)",
+            2 * self.period,
+            period::DOUBLING_PERIODS
+        ));
+        let mut level = 0;
+        while let Some((k2, n2)) = period::doubled_size(pk, pn) {
+            if parent_nd.period * 2 > super::model::MAX_PERIOD {
+                break;
+            }
+            let nd2 = parent_nd.with_period(2);
+            if self.levels.len() <= level {
+                self.levels.push(Level {
+                    hb: Hb::new(&nd2, k2, n2),
+                    last: None,
+                });
+            }
+            let opts = self.opts;
+            let prev = self.levels[level]
+                .last
+                .take()
+                .filter(|(_, pl)| (pl - p).abs() <= reach);
+            self.levels[level].hb.set_speed(&nd2);
+            let mut found = prev
+                .and_then(|(zl, _)| period::solve_doubled(&mut self.levels[level].hb, &zl, &opts));
+            if found.is_none() {
+                let m = if level == 0 {
+                    self.at(p);
+                    self.hb.monodromy(&parent_z)
+                } else {
+                    self.levels[level - 1].hb.monodromy(&parent_z)
+                };
+                found = period::double_from_parent(
+                    &parent_nd,
+                    &parent_z,
+                    pk,
+                    &m,
+                    lambda,
+                    &mut self.levels[level].hb,
+                    &opts,
+                );
+            }
+            let Some(d) = found else {
+                if level > 0 {
+                    best = Err(format!(
+                        "{}; no period-{} orbit found from that one",
+                        best.err().unwrap_or_default(),
+                        nd2.period
+                    ));
+                }
+                break;
+            };
+            self.levels[level].last = Some((d.z.clone(), p));
+            let inst = d.stability.as_ref().and_then(classify);
+            let next_lambda = d.stability.as_ref().map(|s| s.multipliers[0].0);
+            let m = d
+                .stability
+                .as_ref()
+                .map_or(f64::NAN, |s| s.max_floquet_multiplier);
+            parent_z = d.z.clone();
+            if d.stability.as_ref().is_some_and(|s| s.stable) {
+                best = Ok((nd2.period, k2, d));
+                break;
+            }
+            best = Err(format!(
+                "the period-{} orbit found from it is unstable ({}, largest multiplier {m:.4})",
+                nd2.period,
+                inst.map_or("multipliers undetermined", |i| i.as_str())
+            ));
+            if inst != Some(Instability::PeriodDoubling) {
+                break;
+            }
+            lambda = next_lambda.unwrap_or(-1.0);
+            (pk, pn) = (k2, n2);
+            parent_nd = nd2;
+            level += 1;
+        }
+        for l in self.levels.iter_mut().skip(level + 1) {
+            l.last = None;
+        }
+        best
     }
 
     fn at(&mut self, p: f64) {
@@ -450,10 +660,60 @@ fn classify(st: &Stability) -> Option<Instability> {
     }
 }
 
+/// Answers a period-doubling point `pt` of the period-ν branch with the orbit of the cascade
+/// above it ([`Cont::follow_doubling`]) and forgets the cascade at any other point. Returns
+/// what a switch of the reported period at this point means.
+fn doubling(c: &mut Cont<'_>, pt: &mut SweepPoint, reach: f64) -> Option<String> {
+    let nu = c.period;
+    let pd = pt.instability == Some(Instability::PeriodDoubling)
+        && pt.confirmed_by_integration == Some(true);
+    let largest = |s: &Option<Stability>| s.as_ref().map_or(f64::NAN, |s| s.max_floquet_multiplier);
+    if !pd {
+        c.levels.iter_mut().for_each(|l| l.last = None);
+        let m = largest(&pt.stability);
+        return Some(match pt.instability {
+            None => format!(
+                "the period-{nu} orbit is stable again (largest multiplier {m:.4}): the doubled branch merged back into it"
+            ),
+            Some(i) => format!(
+                "the period-{nu} orbit is no longer period-doubling unstable ({}, largest multiplier {m:.4})",
+                i.as_str()
+            ),
+        });
+    }
+    let st = pt.stability.clone()?;
+    let lambda = st.multipliers[0].0;
+    match c.follow_doubling(pt.speed_rpm, &pt.coefficients, &st, reach) {
+        Ok((nu2, k2, d)) => {
+            let (sub, _) = period::subharmonic_amplitude(&d.z, k2, 2);
+            let m2 = largest(&d.stability);
+            pt.period = nu2;
+            pt.harmonics = k2;
+            pt.coefficients = d.z;
+            pt.stability = d.stability;
+            pt.instability = None;
+            pt.confirmed_by_integration = None;
+            pt.iterations = d.iterations;
+            pt.residual_norm = d.residual_norm;
+            pt.truncation_estimate = d.truncation_estimate;
+            Some(format!(
+                "period doubling: the period-{nu} orbit has the multiplier {lambda:.4} beyond -1; the period-{nu2} orbit found from it has half-harmonics up to {sub:.3e} (units of L) and largest multiplier {m2:.4}"
+            ))
+        }
+        Err(why) => {
+            pt.reason = Some(format!(
+                "period doubling (multiplier {lambda:.4}) without a stable period-2^n orbit above it: {why}"
+            ));
+            None
+        }
+    }
+}
+
 /// Whether a time integration started on the orbit leaves it: 200 periods from the HB state
 /// at s = 0 perturbed by 1e-6; an unstable orbit's perturbation grows (multiplier > 1), a
 /// numerically-marginal one's does not.
-fn integration_leaves(nd: &Nondim, z: &[f64], k: usize) -> bool {
+/// Also returns the state the integration ended in (`None` if it failed).
+fn integration_from(nd: &Nondim, z: &[f64], k: usize) -> (bool, Option<[f64; 4]>) {
     let mut st = state_at_zero(z, k);
     st[0] += 1e-6;
     st[1] += 1e-6;
@@ -469,14 +729,14 @@ fn integration_leaves(nd: &Nondim, z: &[f64], k: usize) -> bool {
     let z0 = state_at_zero(z, k);
     for _ in 0..200 {
         if it.period(&mut y, 4, None).is_none() {
-            return true;
+            return (true, None);
         }
         let d = (0..4).fold(0.0f64, |m, i| m.max((y[i] - z0[i]).abs()));
         if d > 1e-3 {
-            return true;
+            return (true, Some([y[0], y[1], y[2], y[3]]));
         }
     }
-    false
+    (false, Some([y[0], y[1], y[2], y[3]]))
 }
 
 /// The linearised estimate E17–E20 from the static equilibrium (speed-independent).
@@ -529,10 +789,14 @@ pub fn sweep(
         linear_estimates: linear_estimates(&spec.model, o.samples),
         ..Default::default()
     };
-    let nd0 = Nondim::new(&spec.model, grid[0]);
+    let nd0 = Nondim::new(&spec.model, grid[0]).with_period(o.period);
     let mut c = Cont {
         model: &spec.model,
         k: o.harmonics,
+        n: o.samples,
+        period: o.period,
+        levels: Vec::new(),
+        shown: o.period,
         hb: Hb::new(&nd0, o.harmonics, o.samples),
         dim: 2 * (2 * o.harmonics + 1),
         tol: o.tolerance,
@@ -594,6 +858,9 @@ fn run_pass(
     let step = spec.step_rpm;
     let mut branch = 0usize;
     let mut path: Vec<PathPoint> = Vec::new();
+    c.shown = c.period;
+    c.levels.iter_mut().for_each(|l| l.last = None);
+    let period = c.period;
     // Start: from the previous pass's end (same speed) or a cold solve.
     let p0 = speeds[0];
     let z0 = match start {
@@ -616,8 +883,8 @@ fn run_pass(
             if !sol.converged {
                 // Report every point: the pass cannot start.
                 for &p in speeds {
-                    emit_failure(observer, summary, pass, p, k, &sol.coefficients, sol.iterations, sol.residual_norm,
-                        format!("the cold solve at the first speed did not converge ({}); the pass could not start", sol.termination.as_str()));
+                    emit_failure(observer, summary, pass, p, (k, period), &sol.coefficients, sol.iterations, sol.residual_norm,
+                        format!("the cold solve at the first speed did not converge ({}); the pass could not start", sol.termination.as_str()), None);
                 }
                 return Ok((path, None));
             }
@@ -638,8 +905,10 @@ fn run_pass(
         let truncation = c.hb.last_truncation_estimate();
         let stable = st.as_ref().is_some_and(|s| s.stable);
         let instability = st.as_ref().and_then(classify);
-        let confirmed = instability.map(|_| integration_leaves(&c.nd(p), &z, k));
-        let pt = SweepPoint {
+        let left = instability.map(|_| integration_from(&c.nd(p), &z, k));
+        let confirmed = left.map(|l| l.0);
+        let fallback = vc_state(&z, k, c.period);
+        let mut pt = SweepPoint {
             speed_rpm: p,
             pass,
             converged: true,
@@ -653,7 +922,32 @@ fn run_pass(
             residual_norm: rn,
             reason: None,
             truncation_estimate: truncation,
+            period: c.period,
+            attractor: None,
         };
+        let switch = doubling(c, &mut pt, 2.5 * step);
+        if !pt.stable() {
+            // No stable periodic orbit here: where the motion goes, from where the confirming
+            // integration left the orbit (its periods count towards the transient).
+            let start = match left {
+                Some((_, Some(st))) => {
+                    let nu = c.period as f64;
+                    [st[0], st[1], st[2] / nu, st[3] / nu]
+                }
+                _ => fallback,
+            };
+            pt.attractor = characterise_at(c, p, start);
+        }
+        if pt.period != c.shown {
+            summary.period_switches.push(PeriodSwitch {
+                pass,
+                speed_rpm: p,
+                from_period: c.shown,
+                to_period: pt.period,
+                reason: switch.unwrap_or_default(),
+            });
+            c.shown = pt.period;
+        }
         summary.points += 1;
         observer(&pt);
         stable
@@ -712,16 +1006,19 @@ fn run_pass(
                     branch,
                 );
             } else {
+                let start = vc_state(&interpolate(a.0, a.1, b.0, b.1, p), k, period);
+                let att = characterise_at(c, p, start);
                 emit_failure(
                     observer,
                     summary,
                     pass,
                     p,
-                    k,
+                    (k, period),
                     &o.z,
                     o.iterations,
                     o.residual_norm,
                     format!("{what}: {}", o.termination.as_str()),
+                    att,
                 );
             }
             *next += 1;
@@ -740,11 +1037,12 @@ fn run_pass(
                     summary,
                     pass,
                     speeds[next],
-                    k,
+                    (k, period),
                     &u_z,
                     0,
                     f64::NAN,
                     format!("continuation step budget ({max_steps}) exhausted before this speed"),
+                    None,
                 );
                 next += 1;
             }
@@ -757,8 +1055,9 @@ fn run_pass(
             let p = speeds[next];
             let n = c.dim;
             let o = c.fixed(p, &u_z);
+            let mut reached = None;
             let landing = if o.converged() {
-                Some((o.z, o.iterations, o.residual_norm, None))
+                Ok((o.z, o.iterations, o.residual_norm, None))
             } else {
                 jump(c, &u_z, p).map(|(z, periods)| {
                     let rn = c.hb.residual_norm(&z);
@@ -766,7 +1065,7 @@ fn run_pass(
                 })
             };
             match landing {
-                Some((z, its, rn, periods)) => {
+                Ok((z, its, rn, periods)) => {
                     if let Some(periods) = periods {
                         summary.jumps.push(Jump {
                             pass,
@@ -795,12 +1094,17 @@ fn run_pass(
                         t = tt;
                     }
                 }
-                None => {
-                    emit_failure(observer, summary, pass, p, k, &u_z, o.iterations, o.residual_norm, format!(
+                Err(end) => {
+                    reached = end;
+                    // The attractor the run goes to, from where the jump's integration ended
+                    // (its 2500 periods are the transient: the cost does not double).
+                    let att = reached.and_then(|st| characterise_at(c, p, st));
+                    emit_failure(observer, summary, pass, p, (k, period), &u_z, o.iterations, o.residual_norm, format!(
                         "no VC-periodic steady state: the continuation stalled at {u_p:.1} rpm, Newton from the last point stopped ({}), and a time integration from the last state did not settle within {JUMP_PERIODS} periods (quasi-periodic, subharmonic or chaotic response)",
-                        o.termination.as_str()));
+                        o.termination.as_str()), att);
                 }
             }
+            let _ = reached;
             next += 1;
             ds = 0.25 * step / RHO;
             continue;
@@ -870,7 +1174,7 @@ fn run_pass(
                 .max(1e-3 * step);
             let p_j = p_fold + sigma * dp;
             match jump(c, &z_fold, p_j) {
-                Some((z_j, periods)) => {
+                Ok((z_j, periods)) => {
                     summary.jumps.push(Jump {
                         pass,
                         from_rpm: p_fold,
@@ -904,7 +1208,7 @@ fn run_pass(
                     };
                     ds = 0.25 * step / RHO;
                 }
-                None => {
+                Err(_) => {
                     ds = 0.0; // falls to the stalled branch above with the last point
                     u_z = z_fold;
                     u_p = p_fold;
@@ -952,11 +1256,12 @@ fn emit_failure(
     summary: &mut SweepSummary,
     pass: Pass,
     p: f64,
-    k: usize,
+    (k, period): (usize, usize),
     z: &[f64],
     it: usize,
     rn: f64,
     reason: String,
+    attractor: Option<SweepAttractor>,
 ) {
     summary.points += 1;
     summary.failed_points += 1;
@@ -974,6 +1279,8 @@ fn emit_failure(
         residual_norm: rn,
         reason: Some(reason),
         truncation_estimate: None,
+        period,
+        attractor,
     });
 }
 
@@ -991,8 +1298,13 @@ fn interpolate(z0: &[f64], p0: f64, z1: &[f64], p1: f64, p: f64) -> Vec<f64> {
 const JUMP_PERIODS: usize = 2500;
 
 /// Integrates E12 at `p` from the orbit `z` (the state at the fold) until the period map
-/// settles, then polishes the landing orbit by HB Newton. Returns it and the periods used.
-fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> Option<(Vec<f64>, usize)> {
+/// settles, then polishes the landing orbit by HB Newton. Returns it and the periods used, or
+/// the state the integration reached when it found no stable orbit (`None` if it failed).
+fn jump(
+    c: &mut Cont<'_>,
+    z: &[f64],
+    p: f64,
+) -> std::result::Result<(Vec<f64>, usize), Option<[f64; 4]>> {
     let nd = c.nd(p);
     let k = c.k;
     let n_out = (4 * k + 2).max(256);
@@ -1014,12 +1326,12 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> Option<(Vec<f64>, usize)> {
         let mut change = f64::INFINITY;
         for _ in 0..CHUNK {
             let prev = y;
-            it.period(&mut y, 4, None)?;
+            it.period(&mut y, 4, None).ok_or(None)?;
             change = (0..4).fold(0.0f64, |m, i| m.max((y[i] - prev[i]).abs()));
         }
         periods += CHUNK;
         let mut probe = y;
-        let samples = it.period(&mut probe, 4, Some(n_out))?;
+        let samples = it.period(&mut probe, 4, Some(n_out)).ok_or(None)?;
         let xs: Vec<f64> = samples.iter().map(|q| q[0]).collect();
         let ys: Vec<f64> = samples.iter().map(|q| q[1]).collect();
         let mut proj = super::hb::project(&xs, k);
@@ -1032,13 +1344,14 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> Option<(Vec<f64>, usize)> {
                     .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
             let size = proj.iter().fold(1.0f64, |m, v| m.max(v.abs()));
             if (dist <= 0.05 * size || change <= 1e-6) && c.is_stable(&o.z, p) {
-                return Some((o.z, periods));
+                return Ok((o.z, periods));
             }
         }
     }
     // The transient did not settle on a stable VC-periodic orbit (quasi-periodic,
-    // subharmonic or chaotic response): there is no periodic branch to land on here.
-    None
+    // subharmonic or chaotic response): there is no periodic branch to land on here. The
+    // state reached is where the attractor characterisation goes on from.
+    Err(Some([y[0], y[1], y[2], y[3]]))
 }
 
 /// Local maxima of each harmonic's amplitude along the stable part of the path (per branch),

@@ -54,6 +54,7 @@ pub fn sweep_spec(req: &SweepRequest) -> Result<SweepSpec> {
             samples: req.samples,
             tolerance: req.tolerance,
             max_iterations: req.max_iterations,
+            period: req.period,
         }
         .to_engine()?,
         from_rpm: required("from_rpm", req.from_rpm, "first speed in rpm")?,
@@ -98,6 +99,18 @@ pub fn point_json(p: &SweepPoint) -> SweepPointJson {
         residual_norm: p.residual_norm.is_finite().then_some(p.residual_norm),
         truncation_estimate: p.truncation_estimate,
         reason: p.reason.clone(),
+        period: p.period,
+        attractor: p.attractor.as_ref().map(|a| {
+            Box::new(SweepAttractorJson {
+                class: a.class.as_str().into(),
+                period: a.class.period(),
+                lyapunov_per_s: a.lyapunov_per_s,
+                lyapunov_spread: a.lyapunov_spread,
+                second_frequency_hz: a.second_frequency_hz,
+                reason: a.reason.clone(),
+                transient_periods: a.transient_periods,
+            })
+        }),
     }
 }
 
@@ -150,6 +163,17 @@ pub fn summary_json(s: &SweepSummary) -> SweepSummaryJson {
         linear_estimates: s.linear_estimates.iter().map(linear_json).collect(),
         continuation_steps: s.continuation_steps,
         failed_points: s.failed_points,
+        period_switches: s
+            .period_switches
+            .iter()
+            .map(|p| PeriodSwitchJson {
+                direction: pass_str(p.pass),
+                speed_rpm: p.speed_rpm,
+                from_period: p.from_period,
+                to_period: p.to_period,
+                reason: p.reason.clone(),
+            })
+            .collect(),
     }
 }
 

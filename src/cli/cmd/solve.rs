@@ -16,6 +16,7 @@ pub(crate) fn run(args: SolveArgs) -> anyhow::Result<()> {
         model,
         harmonics,
         samples,
+        period,
         method,
         stability,
         repeat,
@@ -36,6 +37,7 @@ pub(crate) fn run(args: SolveArgs) -> anyhow::Result<()> {
         speed_rpm: Some(rpm),
         harmonics,
         samples,
+        period,
         method,
         stability: Some(stability),
         ..Default::default()

@@ -24,6 +24,7 @@ pub(crate) fn run(args: SweepArgs) -> anyhow::Result<()> {
         direction,
         model,
         harmonics,
+        period,
         json,
         csv,
         progress,
@@ -39,6 +40,7 @@ pub(crate) fn run(args: SweepArgs) -> anyhow::Result<()> {
         step_rpm: Some(step),
         direction: Some(direction),
         harmonics,
+        period,
         ..Default::default()
     };
     if split > 1 {
@@ -87,7 +89,18 @@ pub(crate) fn run(args: SweepArgs) -> anyhow::Result<()> {
                         (Some(i), _) => format!("  unstable: {i}"),
                         (None, Some(r)) => format!("  {r}"),
                         _ => String::new(),
-                    }
+                    } + &if p.period > 1 {
+                        format!("  period {} (harmonics of VC/{})", p.period, p.period)
+                    } else {
+                        String::new()
+                    } + &p.attractor.as_ref().map_or(String::new(), |a| {
+                        format!(
+                            "  attractor: {}{}",
+                            a.class,
+                            a.lyapunov_per_s
+                                .map_or(String::new(), |l| format!(" (λ1 {l:.3} /s)"))
+                        )
+                    })
                 );
             }
         });
