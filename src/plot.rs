@@ -5,6 +5,8 @@
 //! text) or PNG (plotters' bitmap backend, text rasterised with the DejaVu Sans font embedded
 //! in the binary, `src/plot/fonts/`, so no system font is needed).
 
+pub mod attractor;
+
 use crate::api::ops::{
     CompareResponse, SimulateResponse, SpectrumResponse, SweepPointJson, SweepSummaryJson,
 };

@@ -50,9 +50,10 @@ fn request_corpus() {
         // `harness::request` is exactly this.
         replay("request", &name, &data, |d| {
             if let Some((&sel, body)) = d.split_first() {
-                let kind = harness::REQUEST_KINDS[sel as usize % harness::REQUEST_KINDS.len()];
+                let k = harness::request_kind(sel);
+                let kind = harness::REQUEST_KINDS[k];
                 *seen
-                    .entry((kind, harness::check_request(sel as usize, body)))
+                    .entry((kind, harness::check_request(k, body)))
                     .or_default() += 1;
             }
         });

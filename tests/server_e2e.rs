@@ -1512,3 +1512,231 @@ async fn a_shutdown_during_the_last_point_of_a_sweep_ends_it_with_unavailable() 
     assert_eq!(points[0]["speed_rpm"], 2345.0);
     assert_eq!(error_of(last).0, "unavailable", "{last}");
 }
+
+// ------------------------------------------------------------------ attractor, bifurcation
+
+use bearing::api::attractor::{AttractorRequest, AttractorResponse, BifurcationRequest};
+use bearing::server::convert::BifurcationLine;
+
+/// Collects a gRPC bifurcation stream as wire lines (the status of a failure, if any, last).
+async fn grpc_bifurcation(
+    g: &mut BearingDynamicsClient<Channel>,
+    req: pb::BifurcationRequest,
+) -> (Vec<BifurcationLine>, Option<tonic::Status>) {
+    let mut s = match g.bifurcation(req).await {
+        Ok(r) => r.into_inner(),
+        Err(e) => return (Vec::new(), Some(e)),
+    };
+    let mut lines = Vec::new();
+    loop {
+        match s.message().await {
+            Ok(Some(ev)) => lines.push(BifurcationLine::from(ev.event.expect("an event"))),
+            Ok(None) => return (lines, None),
+            Err(e) => return (lines, Some(e)),
+        }
+    }
+}
+
+/// Cheap per-speed options for the e2e tests (the classes at these speeds are the same as with
+/// the defaults: tests/engine_attractor.rs checks them there).
+fn quick() -> Value {
+    json!({"transient_periods_min": 100, "window_periods": 64, "lyapunov_warmup_periods": 16})
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn attractor_and_bifurcation_are_equal_over_rest_and_grpc() {
+    let s = TestServer::start(no_cache()).await;
+    // The study's defect at 1310 rpm: a period-2 orbit (its multipliers and the P² fixed point
+    // are checked in tests/engine_attractor.rs), with a two-start multistart.
+    let req = json!({"model": {"defect": {}}, "speed_rpm": 1310.0, "options": quick(),
+                     "multistart": {"count": 1, "size": 0.2, "seed": 3}});
+    let (st, _, rest) = s.post("/v1/attractor", &req).await;
+    assert_eq!(st, 200, "{rest}");
+    assert_eq!(rest["class"], "period-p", "{}", rest["reason"]);
+    assert_eq!(rest["period"], 2);
+    assert_eq!(rest["poincare"].as_array().unwrap().len(), 64);
+    assert!(rest["spectrum"]["peaks"].as_array().unwrap().len() > 1);
+    let found = rest["attractors"].as_array().unwrap();
+    let starts: usize = found
+        .iter()
+        .map(|f| f["starts"].as_array().unwrap().len())
+        .sum();
+    assert_eq!(starts, 2, "the static start and one random start");
+    let wire: AttractorRequest = serde_json::from_value(req).unwrap();
+    let g = s
+        .grpc()
+        .await
+        .attractor(pb::AttractorRequest::from(wire))
+        .await
+        .unwrap()
+        .into_inner();
+    let grpc = serde_json::to_value(AttractorResponse::from(g)).unwrap();
+    assert_close(&rest, &grpc, "attractor");
+
+    // The diagram over 1300–1330 rpm (period 2 throughout in a run-up), REST and gRPC equal.
+    let req = json!({"model": {"defect": {}}, "from_rpm": 1300.0, "to_rpm": 1330.0,
+                     "step_rpm": 10.0, "options": quick(), "max_points_per_speed": 8});
+    let r = s.post_lines("/v1/bifurcation", &req).await;
+    assert_eq!(r.status, 200);
+    assert_eq!(r.content_type, "application/x-ndjson");
+    let (summary, points) = r.lines.split_last().expect("lines");
+    assert_eq!(points.len(), 4);
+    for (i, (_, p)) in points.iter().enumerate() {
+        assert_eq!(p["index"], i);
+        assert_eq!(p["direction"], "up");
+        assert_eq!(p["speed_rpm"].as_f64().unwrap(), 1300.0 + 10.0 * i as f64);
+        assert!(p["class"].is_string());
+        assert_eq!(p["poincare"].as_array().unwrap().len(), 8);
+    }
+    assert_eq!(summary.1["summary"]["points"], 4, "{}", summary.1);
+    let wire: BifurcationRequest = serde_json::from_value(req).unwrap();
+    let (lines, err) = grpc_bifurcation(&mut s.grpc().await, wire.into()).await;
+    assert!(err.is_none(), "{err:?}");
+    let rest = Value::Array(r.lines.into_iter().map(|(_, v)| v).collect());
+    assert_close(&rest, &serde_json::to_value(&lines).unwrap(), "bifurcation");
+    let (_, m) = s.get_text("/metrics").await;
+    for op in ["attractor", "bifurcation"] {
+        for t in ["rest", "grpc"] {
+            let line = format!(
+                "bearing_requests_total{{code=\"ok\",operation=\"{op}\",transport=\"{t}\"}} 1"
+            );
+            assert!(m.lines().any(|l| l == line), "missing {line:?}");
+        }
+    }
+    s.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn attractor_and_bifurcation_bad_input_names_the_field() {
+    let s = TestServer::start(no_cache()).await;
+    let diagram = |extra: Value| {
+        let mut b = json!({"from_rpm": 1000.0, "to_rpm": 2000.0, "step_rpm": 10.0});
+        b.as_object_mut()
+            .unwrap()
+            .extend(extra.as_object().unwrap().clone());
+        b
+    };
+    let cases = [
+        ("/v1/attractor", json!({}), "speed_rpm"),
+        (
+            "/v1/attractor",
+            json!({"speed_rpm": 1500.0, "options": {"window_periods": 40, "max_period": 16}}),
+            "options.window_periods",
+        ),
+        (
+            "/v1/attractor",
+            json!({"speed_rpm": 1500.0, "options": {"max_period": 17}}),
+            "options.max_period",
+        ),
+        (
+            "/v1/attractor",
+            json!({"speed_rpm": 1500.0, "start": [0.0, 1.0, 2.0]}),
+            "start",
+        ),
+        (
+            "/v1/attractor",
+            json!({"speed_rpm": 1500.0, "multistart": {"count": 17}}),
+            "multistart.count",
+        ),
+        (
+            "/v1/attractor",
+            json!({"speed_rpm": 1500.0, "options": {"window": 64}}),
+            "options.window",
+        ),
+        (
+            "/v1/bifurcation",
+            diagram(json!({"step_rpm": 0.01})),
+            "step_rpm",
+        ),
+        (
+            "/v1/bifurcation",
+            diagram(json!({"to_rpm": 900.0})),
+            "to_rpm",
+        ),
+        (
+            "/v1/bifurcation",
+            diagram(json!({"max_points_per_speed": 0})),
+            "max_points_per_speed",
+        ),
+        (
+            "/v1/bifurcation",
+            diagram(json!({"direction": "sideways"})),
+            "direction",
+        ),
+    ];
+    for (path, body, field) in cases {
+        let (status, _, v) = s.post(path, &body).await;
+        assert_eq!(status, 400, "{path} {body} -> {v}");
+        assert_eq!(
+            error_of(&v),
+            ("invalid_argument", Some(field)),
+            "{path} {body} -> {v}"
+        );
+    }
+    let mut g = s.grpc().await;
+    let bad: BifurcationRequest =
+        serde_json::from_value(diagram(json!({"step_rpm": 0.01}))).unwrap();
+    let (lines, e) = grpc_bifurcation(&mut g, bad.into()).await;
+    let e = e.expect("an error");
+    assert!(lines.is_empty());
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert_eq!(e.metadata().get("x-error-field").unwrap(), "step_rpm");
+    let e = g
+        .attractor(pb::AttractorRequest {
+            speed_rpm: Some(1500.0),
+            options: Some(pb::AttractorOptions {
+                max_period: Some(0),
+                ..Default::default()
+            }),
+            ..Default::default()
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+    assert_eq!(
+        e.metadata().get("x-error-field").unwrap(),
+        "options.max_period"
+    );
+    s.stop().await.unwrap();
+}
+
+/// A client that leaves stops the diagram (REST: the connection dropped; gRPC: the call
+/// cancelled): the pool is idle again within a couple of periods' integration.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bifurcation_stops_when_the_client_disconnects() {
+    let s = TestServer::start(no_cache()).await;
+    let long = json!({"model": {"defect": {}}, "from_rpm": 1000.0, "to_rpm": 2000.0,
+                      "step_rpm": 1.0, "options": quick()});
+    let mut r = s
+        .http
+        .post(s.url("/v1/bifurcation"))
+        .json(&long)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    let chunk = r.chunk().await.unwrap().expect("a first chunk");
+    let first: Value =
+        serde_json::from_slice(chunk.split(|&b| b == b'\n').next().unwrap()).unwrap();
+    assert_eq!(first["speed_rpm"], 1000.0);
+    assert_eq!(s.in_flight().await, 1, "the diagram is running");
+    drop(r);
+    let t = s.idle_within(Duration::from_secs(2)).await;
+    eprintln!("REST: pool idle {t:?} after the disconnect");
+    let wire: BifurcationRequest = serde_json::from_value(long).unwrap();
+    let mut g = s.grpc().await;
+    let mut stream = g
+        .bifurcation(pb::BifurcationRequest::from(wire))
+        .await
+        .unwrap()
+        .into_inner();
+    let ev = stream.message().await.unwrap().unwrap();
+    assert!(matches!(
+        ev.event,
+        Some(pb::bifurcation_event::Event::Point(_))
+    ));
+    drop(stream);
+    let t = s.idle_within(Duration::from_secs(2)).await;
+    eprintln!("gRPC: pool idle {t:?} after the cancel");
+    s.stop().await.unwrap();
+}

@@ -11,6 +11,7 @@ use crate::engine::solve::{Method, Solution};
 use crate::engine::{EngineError, Result};
 use serde::{Deserialize, Serialize};
 
+pub mod attractor;
 pub mod csv;
 pub mod ops;
 

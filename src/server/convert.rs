@@ -8,6 +8,8 @@
 //! carry intervals, so only clients read them).
 
 use super::proto::v1 as pb;
+
+mod attractor;
 use crate::api::ops::{
     Amplitudes, CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse,
     DirectionComparisonJson, FoldJson, HarmonicComparisonJson, JumpJson, LinearEstimateJson,
@@ -19,12 +21,13 @@ use crate::api::{
     BearingJson, Coefficients, DefectJson, FrequenciesJson, ModelJson, RotorJson, Series,
     SolveRequest, SolveResponse, StabilityJson,
 };
+pub use attractor::BifurcationLine;
 
-fn to_u32(n: usize) -> u32 {
+pub(crate) fn to_u32(n: usize) -> u32 {
     u32::try_from(n).unwrap_or(u32::MAX)
 }
 
-fn to_usize(n: u32) -> usize {
+pub(crate) fn to_usize(n: u32) -> usize {
     usize::try_from(n).unwrap_or(usize::MAX)
 }
 

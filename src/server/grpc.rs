@@ -7,6 +7,7 @@ use super::metrics::Transport;
 use super::ops::{self, names};
 use super::proto::v1 as pb;
 use super::AppState;
+use crate::api::attractor::{AttractorRequest, BifurcationRequest};
 use crate::api::ops::{
     CompareRequest, DampingFitRequest, ResonanceRequest, SimulateRequest, SpectrumRequest,
     StiffnessFitRequest, SweepRequest,
@@ -235,6 +236,38 @@ impl BearingDynamics for Service {
         })
         .await?;
         Ok(Response::new(r.into()))
+    }
+
+    async fn attractor(
+        &self,
+        request: Request<pb::AttractorRequest>,
+    ) -> Result<Response<pb::AttractorResponse>, Status> {
+        let st = &self.state;
+        let r = ops::track(st, names::ATTRACTOR, Transport::Grpc, async {
+            let timeout = grpc_timeout(request.metadata())?;
+            let req = AttractorRequest::from(request.into_inner());
+            let deadline = ops::deadline(st, req.timeout_ms, timeout)?;
+            ops::attractor(st, req, deadline).await
+        })
+        .await?;
+        Ok(Response::new(r.into()))
+    }
+
+    type BifurcationStream = ResponseStream<pb::BifurcationEvent>;
+
+    async fn bifurcation(
+        &self,
+        request: Request<pb::BifurcationRequest>,
+    ) -> Result<Response<Self::BifurcationStream>, Status> {
+        let st = &self.state;
+        let job = ops::track(st, names::BIFURCATION, Transport::Grpc, async {
+            let timeout = grpc_timeout(request.metadata())?;
+            let req = BifurcationRequest::from(request.into_inner());
+            let deadline = ops::deadline(st, req.timeout_ms, timeout)?;
+            ops::bifurcation(st, req, deadline).await
+        })
+        .await?;
+        Ok(Response::new(stream(job)))
     }
 }
 

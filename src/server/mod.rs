@@ -52,6 +52,8 @@
 //! | FitStiffness | `POST /v1/stiffness/fit` | `FitStiffness` |
 //! | FitDamping | `POST /v1/damping/fit` | `FitDamping` |
 //! | Simulate | `POST /v1/simulate` | `Simulate` |
+//! | Attractor | `POST /v1/attractor` | `Attractor` |
+//! | Bifurcation | `POST /v1/bifurcation` (`application/x-ndjson`) | `Bifurcation` (server-streaming `BifurcationEvent`) |
 
 pub mod convert;
 pub mod error;

@@ -3,9 +3,14 @@
 //! and committed in `openapi/openapi.json`; `tests/server_e2e.rs` fails when the two differ
 //! (`UPDATE_OPENAPI=1 cargo test --release --test server_e2e openapi` rewrites the file).
 
-use super::convert::{FrequenciesRequest, SweepLine};
+use super::convert::{BifurcationLine, FrequenciesRequest, SweepLine};
 use super::error::{ErrorBody, ErrorDetail};
 use super::rest;
+use crate::api::attractor::{
+    AttractorJson, AttractorOptionsJson, AttractorRequest, AttractorResponse, BifurcationPointJson,
+    BifurcationRequest, BifurcationSummaryJson, BifurcationSummaryLine, FoundAttractorJson,
+    HysteresisJson, MultistartJson, StartJson, TrajectoryJson,
+};
 use crate::api::ops::{
     Amplitudes, CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse,
     DirectionComparisonJson, FoldJson, HarmonicComparisonJson, JumpJson, LinearEstimateJson,
@@ -26,7 +31,9 @@ use utoipa::OpenApi;
         title = "bearing",
         description = "Rotor–ball-bearing dynamics: HB-AFT steady states, streamed sweeps \
                        (NDJSON), spectra, healthy/defective comparison, resonances, stiffness \
-                       and damping identification, RK time series, characteristic frequencies. \
+                       and damping identification, RK time series, attractors (Poincaré sections, \
+                       Lyapunov exponents) and bifurcation diagrams (NDJSON), characteristic \
+                       frequencies. \
                        gRPC `bearing.v1.BearingDynamics` serves the \
                        same operations on the same port (proto/bearing/v1/bearing.proto)."
     ),
@@ -41,6 +48,8 @@ use utoipa::OpenApi;
         rest::fit_stiffness,
         rest::fit_damping,
         rest::simulate,
+        rest::attractor::attractor,
+        rest::attractor::bifurcation,
         rest::healthz,
         rest::readyz,
         rest::metrics,
@@ -84,6 +93,20 @@ use utoipa::OpenApi;
         DampingFitResponse,
         SimulateRequest,
         SimulateResponse,
+        AttractorRequest,
+        AttractorOptionsJson,
+        MultistartJson,
+        AttractorResponse,
+        AttractorJson,
+        TrajectoryJson,
+        FoundAttractorJson,
+        StartJson,
+        BifurcationRequest,
+        BifurcationLine,
+        BifurcationPointJson,
+        BifurcationSummaryLine,
+        BifurcationSummaryJson,
+        HysteresisJson,
         ErrorBody,
         ErrorDetail,
         rest::StatusBody,

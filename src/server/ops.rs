@@ -2,11 +2,14 @@
 //! runtime), answer from the cache when it can, otherwise run the CPU work on the bounded pool
 //! under the request's deadline. [`track`] counts and times a request for `/metrics`.
 
-use super::convert::{FrequenciesRequest, SweepLine};
+use super::convert::{BifurcationLine, FrequenciesRequest, SweepLine};
 use super::error::ServerError;
 use super::metrics::Transport;
 use super::pool::{Deadline, JobCtx, JobStream};
 use super::AppState;
+use crate::api::attractor::{
+    AttractorRequest, AttractorResponse, BifurcationRequest, BifurcationSummaryLine,
+};
 use crate::api::ops::{
     CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse, ResonanceRequest,
     ResonanceResponse, SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse,
@@ -14,6 +17,7 @@ use crate::api::ops::{
 };
 use crate::api::{FrequenciesJson, SolveRequest, SolveResponse};
 use crate::engine::EngineError;
+use crate::service::attractor as attractor_service;
 use crate::service::cache::{Lookup, Outcome};
 use crate::service::ops as service;
 use std::future::Future;
@@ -40,6 +44,10 @@ pub mod names {
     pub const FIT_DAMPING: &str = "fit_damping";
     /// `Simulate`.
     pub const SIMULATE: &str = "simulate";
+    /// `Attractor`.
+    pub const ATTRACTOR: &str = "attractor";
+    /// `Bifurcation` (streamed).
+    pub const BIFURCATION: &str = "bifurcation";
 }
 
 /// Runs one request's future, counting it by result code and timing it.
@@ -288,4 +296,66 @@ pub async fn simulate(
 ) -> Result<SimulateResponse, ServerError> {
     service::validate_simulate(&req)?;
     on_pool(state, deadline, move |_| service::simulate(&req)).await
+}
+
+/// `Attractor`: a time integration (several, with `multistart`), stopped by the job's flag.
+pub async fn attractor(
+    state: &AppState,
+    req: AttractorRequest,
+    deadline: Deadline,
+) -> Result<AttractorResponse, ServerError> {
+    attractor_service::validate_attractor(&req)?;
+    on_pool(state, deadline, move |_| attractor_service::attractor(&req)).await
+}
+
+/// `Bifurcation`: like [`sweep`]: validated here, run on the pool, one line per speed as it is
+/// characterised and the summary last; the client leaving, the deadline or the shutdown raise
+/// the job's flag, which the engine checks between periods.
+pub async fn bifurcation(
+    state: &AppState,
+    req: BifurcationRequest,
+    deadline: Deadline,
+) -> Result<JobStream<BifurcationLine>, ServerError> {
+    attractor_service::bifurcation_spec(&req)?;
+    let budget_ms = deadline.budget_ms();
+    let ready = state.ready.clone();
+    let job = state.pool.stream(deadline, SWEEP_BUFFER, move |ctx, out| {
+        let cancel = ctx.cancel_flag();
+        let mut sent = 0usize;
+        let r = attractor_service::bifurcation(&req, &mut |p| {
+            let stop = ctx.is_cancelled() || !ready.load(Ordering::SeqCst);
+            if stop || !out.send(BifurcationLine::Point(Box::new(p))) {
+                cancel.store(true, Ordering::Relaxed);
+                false
+            } else {
+                sent += 1;
+                true
+            }
+        });
+        let stopped = |sent: usize| {
+            if Instant::now() >= ctx.deadline() {
+                tracing::debug!(points = sent, "bifurcation stopped at its deadline");
+                Err(ServerError::DeadlineExceeded(budget_ms))
+            } else if !ready.load(Ordering::SeqCst) {
+                tracing::info!(points = sent, "bifurcation ended by the shutdown");
+                Err(ServerError::ShuttingDown)
+            } else {
+                tracing::debug!(points = sent, "bifurcation stopped: the client left");
+                Ok(())
+            }
+        };
+        match r {
+            Ok(_) if cancel.load(Ordering::Relaxed) => stopped(sent),
+            Ok(summary) => {
+                if out.send(BifurcationLine::Summary(BifurcationSummaryLine { summary })) {
+                    Ok(())
+                } else {
+                    stopped(sent)
+                }
+            }
+            Err(EngineError::Cancelled) => stopped(sent),
+            Err(e) => Err(e.into()),
+        }
+    })?;
+    job.started().await
 }

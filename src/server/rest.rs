@@ -8,6 +8,7 @@ use super::metrics::Transport;
 use super::ops::{self, names};
 use super::pool::{Deadline, JobStream};
 use super::AppState;
+pub mod attractor;
 use crate::api::ops::{
     CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse, ResonanceRequest,
     ResonanceResponse, SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse,
@@ -124,6 +125,8 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/stiffness/fit", post(fit_stiffness))
         .route("/v1/damping/fit", post(fit_damping))
         .route("/v1/simulate", post(simulate))
+        .route("/v1/attractor", post(attractor::attractor))
+        .route("/v1/bifurcation", post(attractor::bifurcation))
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))
         .route("/metrics", get(metrics))

@@ -10,6 +10,7 @@ use crate::engine::model::validate_speed;
 use crate::engine::solve::{self, Guess, Solution, SolveSpec};
 use crate::engine::{EngineError, Result};
 
+pub mod attractor;
 pub mod cache;
 pub mod ops;
 

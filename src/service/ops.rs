@@ -15,11 +15,11 @@ use crate::engine::sweep::{
 use crate::engine::{rk, EngineError, Result};
 use std::sync::atomic::AtomicBool;
 
-fn required(field: &str, v: Option<f64>, what: &str) -> Result<f64> {
+pub(crate) fn required(field: &str, v: Option<f64>, what: &str) -> Result<f64> {
     v.ok_or_else(|| EngineError::invalid(field, format!("is required ({what})")))
 }
 
-fn model_of(m: &Option<ModelJson>) -> Result<Model> {
+pub(crate) fn model_of(m: &Option<ModelJson>) -> Result<Model> {
     m.clone().unwrap_or_default().to_engine()
 }
 
@@ -187,7 +187,7 @@ fn parse_window(w: Option<&str>) -> Result<Window> {
     }
 }
 
-fn spectrum_json(
+pub(crate) fn spectrum_json(
     s: &spectrum::Spectrum,
     source: &str,
     units: &str,

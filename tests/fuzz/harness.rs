@@ -19,6 +19,7 @@
 #![allow(dead_code)]
 
 use arbitrary::{Arbitrary, Unstructured};
+use bearing::api::attractor::{AttractorRequest, BifurcationRequest};
 use bearing::api::csv::read_columns;
 use bearing::api::ops::{
     CompareRequest, DampingFitRequest, LoadPointJson, ResonanceRequest, SignalJson,
@@ -33,7 +34,7 @@ use bearing::server::convert::FrequenciesRequest;
 use bearing::server::rest::decode_json;
 use bearing::server::{ops as server_ops, ServerError};
 use bearing::service::cache::{CacheConfig, SolveCache};
-use bearing::service::{self, ops as service_ops};
+use bearing::service::{self, attractor as attractor_service, ops as service_ops};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::fmt::Debug;
@@ -42,8 +43,8 @@ use std::sync::OnceLock;
 
 // ------------------------------------------------------------------------------- requests
 
-/// The request types, selected by the first input byte (`byte % 9`).
-pub const REQUEST_KINDS: [&str; 9] = [
+/// The request types, selected by the first input byte ([`request_kind`]).
+pub const REQUEST_KINDS: [&str; 11] = [
     "solve",
     "sweep",
     "spectrum",
@@ -53,7 +54,20 @@ pub const REQUEST_KINDS: [&str; 9] = [
     "stiffness_fit",
     "damping_fit",
     "frequencies",
+    "attractor",
+    "bifurcation",
 ];
+
+/// The request type of a first byte: `byte % 9` as before the attractor operations came (so
+/// the committed corpora keep their meaning), except the bytes 250..=255, which no committed
+/// input starts with: even ones select `attractor`, odd ones `bifurcation`.
+pub fn request_kind(sel: u8) -> usize {
+    if sel >= 250 {
+        9 + usize::from(sel % 2)
+    } else {
+        usize::from(sel) % 9
+    }
+}
 
 /// Every field name a request has (the segments of a valid error path).
 pub const FIELDS: &[&str] = &[
@@ -107,6 +121,19 @@ pub const FIELDS: &[&str] = &[
     "fit_clearance",
     "balls_in_contact",
     "time_s",
+    "options",
+    "multistart",
+    "count",
+    "size",
+    "seed",
+    "transient_periods_min",
+    "transient_periods_max",
+    "window_periods",
+    "max_period",
+    "lyapunov",
+    "lyapunov_warmup_periods",
+    "rtol",
+    "max_points_per_speed",
 ];
 
 /// A dotted error path (`model.bearing.balls`, `measurements[3].load_n`) whose every segment is
@@ -232,6 +259,17 @@ pub fn check_request(kind: usize, body: &[u8]) -> bool {
                 let req: DampingFitRequest = decode(body)?;
                 check_damping_fit(&req)?;
             }
+            9 => {
+                let req: AttractorRequest = decode(body)?;
+                server_ops::request_timeout(req.timeout_ms)?;
+                attractor_service::validate_attractor(&req)?;
+            }
+            10 => {
+                let req: BifurcationRequest = decode(body)?;
+                server_ops::request_timeout(req.timeout_ms)?;
+                let spec = attractor_service::bifurcation_spec(&req)?;
+                assert!(spec.grid().len() <= 2_002, "{req:?}");
+            }
             _ => {
                 let req: FrequenciesRequest = decode(body)?;
                 let f = server_ops::frequencies(&req)?;
@@ -277,7 +315,7 @@ fn check_damping_fit(req: &DampingFitRequest) -> Result<(), ServerError> {
 /// Target `request`: byte 0 selects the request type, the rest is the body.
 pub fn request(data: &[u8]) {
     if let Some((&sel, body)) = data.split_first() {
-        check_request(sel as usize, body);
+        check_request(request_kind(sel), body);
     }
 }
 

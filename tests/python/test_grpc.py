@@ -132,3 +132,53 @@ def test_fit_stiffness_interval_has_two_entries(stubs, channel):
     assert len(r.ci95) == 2 and r.ci95[0] <= r.contact_stiffness_n_per_m1_5 <= r.ci95[1]
     assert len(r.clearance_ci95) == 0
     assert r.points == 10
+
+
+def test_attractor_period_two_with_multistart(stubs, channel):
+    pb2, pb2_grpc = stubs
+    stub = pb2_grpc.BearingDynamicsStub(channel)
+    # The study's defect at 1310 rpm: a period-2 orbit (tests/engine_attractor.rs checks it
+    # against Newton on the twice-iterated period map).
+    req = pb2.AttractorRequest(
+        model=pb2.Model(defect=pb2.Defect()),
+        speed_rpm=1310.0,
+        options=pb2.AttractorOptions(transient_periods_min=100, window_periods=64),
+        multistart=pb2.Multistart(count=1, size=0.2, seed=3),
+    )
+    r = stub.Attractor(req, timeout=60)
+    a = r.attractor
+    assert a.__getattribute__("class") == "period-p"
+    assert a.period == 2
+    assert len(a.poincare) == 64 and all(len(p.v) == 4 for p in a.poincare)
+    # Period 2: every other section point repeats to the tolerance.
+    for p, q in zip(a.poincare, a.poincare[2:]):
+        assert max(abs(u - v) for u, v in zip(p.v, q.v)) <= a.tolerance
+    assert a.HasField("lyapunov_per_s") and a.lyapunov_per_s < 0
+    assert len(a.spectrum.peaks) > 0
+    assert sum(len(f.starts) for f in r.attractors) == 2
+    assert {s.kind for f in r.attractors for s in f.starts} == {"static", "random"}
+
+
+def test_bifurcation_streams_points_then_summary(stubs, channel):
+    pb2, pb2_grpc = stubs
+    stub = pb2_grpc.BearingDynamicsStub(channel)
+    req = pb2.BifurcationRequest(
+        model=pb2.Model(defect=pb2.Defect()),
+        from_rpm=1300,
+        to_rpm=1320,
+        step_rpm=10,
+        options=pb2.AttractorOptions(transient_periods_min=100, window_periods=64),
+        max_points_per_speed=4,
+    )
+    events = list(stub.Bifurcation(req, timeout=60))
+    assert len(events) == 4
+    assert all(e.WhichOneof("event") == "point" for e in events[:-1])
+    points = [e.point for e in events[:-1]]
+    assert [p.attractor.speed_rpm for p in points] == [1300.0, 1310.0, 1320.0]
+    assert all(len(p.attractor.poincare) == 4 and p.direction == "up" for p in points)
+    assert events[-1].WhichOneof("event") == "summary"
+    assert events[-1].summary.points == 3
+    with pytest.raises(grpc.RpcError) as e:
+        list(stub.Bifurcation(pb2.BifurcationRequest(from_rpm=1000, to_rpm=1e5, step_rpm=1), timeout=30))
+    assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+    assert e.value.details().startswith("step_rpm:")

@@ -1,11 +1,12 @@
 """Schemathesis hooks for the bearing server (loaded by tests/schemathesis/run.sh through
 SCHEMATHESIS_HOOKS).
 
-1. An NDJSON deserializer for POST /v1/sweep (`application/x-ndjson`): every line is parsed and
-   validated against the document's own schemas — `SweepPointJson` for each point,
-   `SweepSummaryLine` or `ErrorBody` for the last line, nothing after it, and
-   `summary.points` equal to the number of point lines. The first line is handed back to
-   schemathesis for its response-schema check against `SweepLine`.
+1. An NDJSON deserializer for POST /v1/sweep and POST /v1/bifurcation (`application/x-ndjson`):
+   every line is parsed and validated against the document's own schemas — `SweepPointJson`
+   (`BifurcationPointJson`) for each point, `SweepSummaryLine` (`BifurcationSummaryLine`) or
+   `ErrorBody` for the last line, nothing after it, and `summary.points` equal to the number of
+   point lines. The first line is handed back to schemathesis for its response-schema check
+   against `SweepLine` (`BifurcationLine`).
 
 2. The cross-field rules of the server's validation that JSON Schema cannot state (each is
    listed in the 400 description of its operation in the document). Positive (schema-valid)
@@ -38,6 +39,14 @@ from schemathesis.generation import GenerationMode
 BALL_D, PITCH_D, INNER_D, OUTER_D = 0.02202, 0.09565, 0.07362, 0.11767
 DEFAULT_HARMONICS = 8
 MAX_POINTS = 20001
+MAX_BIFURCATION_SPEEDS = 2001
+# Positive /v1/attractor and /v1/bifurcation cases are kept cheap (a few hundred periods per
+# speed, a handful of speeds, a few starts) so they answer well inside the 2 s deadline; the
+# values stay inside the schema's limits.
+CHEAP_TRANSIENT = 300
+CHEAP_WINDOW = 64
+CHEAP_SPEEDS = 4
+CHEAP_STARTS = 2
 MAX_SIMULATE_SAMPLES = 400_000.0
 MAX_TIMEOUT_MS = 3_600_000
 CASE_TIMEOUT_MS = 3_000
@@ -69,20 +78,23 @@ def ndjson(ctx, response):
     lines = [json.loads(line) for line in text.splitlines()]
     if not lines:
         raise ValueError("NDJSON: empty stream")
+    names = {
+        "/v1/bifurcation": ("BifurcationPointJson", "BifurcationSummaryLine"),
+    }.get(ctx.operation.path, ("SweepPointJson", "SweepSummaryLine"))
     point, summary, error = (
-        _validator(raw, "SweepPointJson"),
-        _validator(raw, "SweepSummaryLine"),
+        _validator(raw, names[0]),
+        _validator(raw, names[1]),
         _validator(raw, "ErrorBody"),
     )
     *points, last = lines
     for i, p in enumerate(points):
         errors = list(point.iter_errors(p))
         if errors:
-            raise ValueError(f"NDJSON line {i + 1} is not a SweepPointJson: {errors[0].message}")
+            raise ValueError(f"NDJSON line {i + 1} is not a {names[0]}: {errors[0].message}")
     if "summary" in last:
         errors = list(summary.iter_errors(last))
         if errors:
-            raise ValueError(f"NDJSON last line is not a SweepSummaryLine: {errors[0].message}")
+            raise ValueError(f"NDJSON last line is not a {names[1]}: {errors[0].message}")
         if last["summary"]["points"] != len(points):
             raise ValueError(
                 f"NDJSON summary.points = {last['summary']['points']}, but {len(points)} point lines"
@@ -99,7 +111,8 @@ def ndjson(ctx, response):
             "NDJSON: the stream ends without a summary or error line"
             + (f" (and its last line is no point: {errors[0].message})" if errors else "")
         )
-    # What schemathesis checks against the 200 schema (SweepLine = point | summary).
+    # What schemathesis checks against the 200 schema (SweepLine / BifurcationLine = point |
+    # summary).
     return lines[0] if (points or "summary" in last) else last
 
 
@@ -126,7 +139,7 @@ def _fix_samples(body):
         body["samples"] = 4 * k + 2  # ≤ 514 ≤ 65536
 
 
-def _fix_range(body, lo_default=None, hi_default=None):
+def _fix_range(body, lo_default=None, hi_default=None, max_points=MAX_POINTS):
     lo = _value(body, "from_rpm", lo_default)
     hi = _value(body, "to_rpm", hi_default)
     step = _value(body, "step_rpm", 25.0)
@@ -136,7 +149,7 @@ def _fix_range(body, lo_default=None, hi_default=None):
         lo, hi = hi, lo
     if lo == hi:
         lo, hi = (lo, lo + 1.0) if lo <= 99_999.0 else (lo - 1.0, lo)
-    if (hi - lo) / step + 1 > MAX_POINTS - 1:
+    if (hi - lo) / step + 1 > max_points - 1:
         step = (hi - lo) / 100.0
     body["from_rpm"], body["to_rpm"], body["step_rpm"] = lo, hi, step
 
@@ -168,6 +181,28 @@ def _fix_increasing(body):
         body["time_s"] = s
 
 
+def _fix_attractor_options(o):
+    if not isinstance(o, dict):
+        return
+    lo = min(_value(o, "transient_periods_min", 100), CHEAP_TRANSIENT)
+    o["transient_periods_min"] = lo
+    o["transient_periods_max"] = max(lo, min(_value(o, "transient_periods_max", CHEAP_TRANSIENT), CHEAP_TRANSIENT))
+    p = _value(o, "max_period", 16)
+    o["window_periods"] = max(32, 3 * p, min(_value(o, "window_periods", CHEAP_WINDOW), CHEAP_WINDOW))
+    o["lyapunov_warmup_periods"] = min(_value(o, "lyapunov_warmup_periods", 16), 32)
+    if o.get("rtol") is not None and o["rtol"] < 1e-10:
+        o["rtol"] = 1e-10
+
+
+def _cheap_attractor(body: dict):
+    if not isinstance(body.get("options"), dict):
+        body["options"] = {}
+    _fix_attractor_options(body["options"])
+    m = body.get("multistart")
+    if isinstance(m, dict):
+        m["count"] = min(_value(m, "count", CHEAP_STARTS), CHEAP_STARTS)
+
+
 def _map_positive(path: str, body: dict):
     _fix_bearing(body.get("model"))
     if path in ("/v1/solve", "/v1/sweep", "/v1/spectrum", "/v1/compare"):
@@ -176,6 +211,14 @@ def _map_positive(path: str, body: dict):
         _fix_coefficients(body.get("initial_guess"))
     elif path == "/v1/sweep":
         _fix_range(body)
+    elif path == "/v1/attractor":
+        _cheap_attractor(body)
+    elif path == "/v1/bifurcation":
+        _fix_range(body, max_points=MAX_BIFURCATION_SPEEDS)
+        lo, hi = body.get("from_rpm"), body.get("to_rpm")
+        if lo is not None and hi is not None:
+            body["step_rpm"] = max(_value(body, "step_rpm", 25.0), (hi - lo) / (CHEAP_SPEEDS - 1))
+        _cheap_attractor(body)
     elif path == "/v1/resonance":
         _fix_range(body, 1000.0, 6000.0)
     elif path == "/v1/spectrum" and isinstance(body.get("signal"), dict):
