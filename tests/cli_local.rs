@@ -317,3 +317,93 @@ fn plots_are_svg_with_axis_labels() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--plot"));
 }
+
+/// `bearing attractor` and `bearing bifurcation` (issue 12): the study's defect at 1310 rpm is
+/// period 2 (tests/engine_attractor.rs checks it against Newton on the twice-iterated map);
+/// a short diagram prints one line per speed and the summary, writes its CSV (one row per
+/// speed) and both plots (PNG signature, SVG with the axis labels).
+#[test]
+fn attractor_and_bifurcation_commands() {
+    let o = bearing(&[
+        "attractor",
+        "--local",
+        "--rpm",
+        "1310",
+        "--defect",
+        "--json",
+        "--multistart",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["class"], "period-p");
+    assert_eq!(v["period"], 2);
+    assert!(!v["attractors"].as_array().unwrap().is_empty());
+    let png = tmp("attractor.png");
+    let o = bearing(&[
+        "attractor",
+        "--local",
+        "--rpm",
+        "1310",
+        "--defect",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout(&o).starts_with("1310.0 rpm: period-p, p = 2"),
+        "{}",
+        stdout(&o)
+    );
+    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+
+    let (csv, svg) = (tmp("bifurcation.csv"), tmp("bifurcation.svg"));
+    let o = bearing(&[
+        "bifurcation",
+        "--local",
+        "--from",
+        "1300",
+        "--to",
+        "1320",
+        "--step",
+        "10",
+        "--defect",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = stdout(&o);
+    assert_eq!(
+        out.lines().filter(|l| l.starts_with("up")).count(),
+        3,
+        "{out}"
+    );
+    assert!(out.contains("3 speeds: 3 periodic"), "{out}");
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(rows.lines().count(), 4, "{rows}");
+    assert!(
+        rows.lines()
+            .nth(1)
+            .unwrap()
+            .starts_with("1300,up,period-p,2,"),
+        "{rows}"
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("shaft speed [rpm]") && text.contains("period-p (up)"));
+    // Bad input: one line naming the field, exit 1.
+    let o = bearing(&[
+        "bifurcation",
+        "--local",
+        "--from",
+        "1000",
+        "--to",
+        "100000",
+        "--step",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.starts_with("error: step_rpm:"), "{err}");
+}

@@ -86,6 +86,70 @@ pub(crate) enum Command {
     /// Characteristic frequencies (E1–E5) at one speed: in-process unless `--server` (or
     /// BEARING_SERVER) names a server.
     Frequencies(FrequenciesArgs),
+    /// The attractor at one speed by time integration: Poincaré section, class (period-p,
+    /// quasi-periodic, chaotic or unknown with the reason), λ1, second frequency (MODEL.md §12).
+    Attractor(AttractorArgs),
+    /// The bifurcation diagram over a speed grid: each speed's attractor, started from the
+    /// previous one (MODEL.md E33).
+    Bifurcation(BifurcationArgs),
+}
+
+#[derive(Args)]
+pub(crate) struct AttractorArgs {
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    /// Shaft speed [rpm].
+    #[arg(long)]
+    pub(crate) rpm: f64,
+    #[command(flatten)]
+    pub(crate) model: ModelArgs,
+    /// Also N seeded random starts, and report every distinct attractor.
+    #[arg(long, value_name = "N")]
+    pub(crate) multistart: Option<usize>,
+    /// Seed of the random starts.
+    #[arg(long, default_value_t = 1)]
+    pub(crate) seed: u64,
+    /// Print the /v1/attractor JSON response.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Draw the Poincaré section and the phase portrait to this SVG or PNG file.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    pub(crate) plot: Option<std::path::PathBuf>,
+}
+
+#[derive(Args)]
+pub(crate) struct BifurcationArgs {
+    #[command(flatten)]
+    pub(crate) target: TargetArgs,
+    /// First speed [rpm].
+    #[arg(long)]
+    pub(crate) from: f64,
+    /// Last speed [rpm].
+    #[arg(long)]
+    pub(crate) to: f64,
+    /// Grid step [rpm].
+    #[arg(long)]
+    pub(crate) step: f64,
+    #[command(flatten)]
+    pub(crate) model: ModelArgs,
+    /// up, down or up_down.
+    #[arg(long, default_value = "up", value_parser = ["up", "down", "up_down"])]
+    pub(crate) direction: String,
+    /// Poincaré points per speed.
+    #[arg(long, default_value_t = 64)]
+    pub(crate) points: usize,
+    /// Draw the diagram (Poincaré Y against speed, coloured by class) to this SVG or PNG file.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    pub(crate) plot: Option<std::path::PathBuf>,
+    /// Write speed, direction, class, period, λ1, f2 and the Poincaré points to this CSV file.
+    #[arg(long, value_name = "FILE.csv")]
+    pub(crate) csv: Option<std::path::PathBuf>,
+    /// Show the progress bar also when stderr is not a terminal.
+    #[arg(long)]
+    pub(crate) progress: bool,
+    /// Print each line as JSON (NDJSON, the summary last).
+    #[arg(long)]
+    pub(crate) json: bool,
 }
 
 #[derive(Args)]

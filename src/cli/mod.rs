@@ -57,5 +57,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Completions(a) => cmd::misc::completions(a),
         Command::Health(a) => cmd::misc::health(a),
         Command::Frequencies(a) => cmd::misc::frequencies(a),
+        Command::Attractor(a) => cmd::attractor::attractor(a),
+        Command::Bifurcation(a) => cmd::attractor::bifurcation(a),
     }
 }

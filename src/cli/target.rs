@@ -4,6 +4,7 @@
 
 use super::args::TargetArgs;
 use super::progress::INTERRUPTED;
+use crate::api::attractor::*;
 use crate::api::ops::*;
 use crate::api::{FrequenciesJson, SolveRequest, SolveResponse};
 use crate::server::convert::FrequenciesRequest;
@@ -86,6 +87,100 @@ impl Remote {
             Remote::Rest(r) => r.sweep(req, on_point),
             Remote::Grpc(g) => g.sweep(req, on_point),
         }
+    }
+}
+
+impl Remote {
+    /// A bifurcation diagram, each speed to `on_point` as it arrives; the summary at the end.
+    pub(crate) fn bifurcation(
+        &self,
+        req: &BifurcationRequest,
+        on_point: &mut dyn FnMut(BifurcationPointJson),
+    ) -> anyhow::Result<BifurcationSummaryJson> {
+        match self {
+            Remote::Rest(r) => r.bifurcation(req, on_point),
+            Remote::Grpc(g) => g.bifurcation(req, on_point),
+        }
+    }
+}
+
+impl Rest {
+    /// Streams `/v1/bifurcation`: each NDJSON point line to `on_point` as it arrives.
+    fn bifurcation(
+        &self,
+        req: &BifurcationRequest,
+        on_point: &mut dyn FnMut(BifurcationPointJson),
+    ) -> anyhow::Result<BifurcationSummaryJson> {
+        use std::io::BufRead;
+        let resp = self.send("/v1/bifurcation", req)?;
+        let mut n = 0usize;
+        for line in std::io::BufReader::new(resp).lines() {
+            if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                bail!("interrupted");
+            }
+            let line = line.context("reading the bifurcation stream")?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            let v: serde_json::Value =
+                serde_json::from_str(&line).context("a bifurcation line is not JSON")?;
+            if v.get("summary").is_some() {
+                let s: BifurcationSummaryLine = serde_json::from_value(v)?;
+                return Ok(s.summary);
+            }
+            if v.get("error").is_some() {
+                bail!(
+                    "the diagram stopped after {n} speeds: {}",
+                    server_error(200, &line)
+                );
+            }
+            on_point(serde_json::from_value(v).context("decoding a bifurcation point")?);
+            n += 1;
+        }
+        bail!("the bifurcation stream ended before its summary ({n} speeds received)")
+    }
+}
+
+impl Grpc {
+    /// The `Bifurcation` server stream, like [`Grpc::sweep`].
+    fn bifurcation(
+        &self,
+        req: &BifurcationRequest,
+        on_point: &mut dyn FnMut(BifurcationPointJson),
+    ) -> anyhow::Result<BifurcationSummaryJson> {
+        use crate::server::convert::BifurcationLine;
+        let mut client = self.client.clone();
+        self.rt.block_on(async {
+            let mut stream = client
+                .bifurcation(pb::BifurcationRequest::from(req.clone()))
+                .await
+                .map_err(|s| anyhow::anyhow!(grpc_error(&s)))?
+                .into_inner();
+            let mut n = 0usize;
+            loop {
+                if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                    bail!("interrupted");
+                }
+                let next = tokio::select! {
+                    m = stream.message() => m,
+                    () = tokio::time::sleep(std::time::Duration::from_millis(100)) => continue,
+                };
+                match next {
+                    Err(s) => bail!("the diagram stopped after {n} speeds: {}", grpc_error(&s)),
+                    Ok(None) => {
+                        bail!("the bifurcation stream ended before its summary ({n} speeds)")
+                    }
+                    Ok(Some(ev)) => match ev.event.map(BifurcationLine::from) {
+                        Some(BifurcationLine::Point(p)) => {
+                            on_point(*p);
+                            n += 1;
+                        }
+                        Some(BifurcationLine::Summary(s)) => return Ok(s.summary),
+                        None => bail!("a bifurcation event with neither a point nor a summary"),
+                    },
+                }
+            }
+        })
     }
 }
 
@@ -306,6 +401,7 @@ rpcs! {
     SimulateRequest => pb::SimulateRequest, simulate -> SimulateResponse;
     StiffnessFitRequest => pb::FitStiffnessRequest, fit_stiffness -> StiffnessFitResponse;
     DampingFitRequest => pb::FitDampingRequest, fit_damping -> DampingFitResponse;
+    AttractorRequest => pb::AttractorRequest, attractor -> AttractorResponse;
 }
 
 /// A gRPC status as one line, like the REST errors: the server puts `"field: message"` in the

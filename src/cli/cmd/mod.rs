@@ -3,6 +3,7 @@
 //! [`spectrum`] (spectrum and compare), [`simulate`], [`fit`] (fit-stiffness, fit-damping),
 //! [`misc`] (frequencies, resonance, health, completions). Here: the `--plot` checks they share.
 
+pub(crate) mod attractor;
 pub(crate) mod fit;
 pub(crate) mod misc;
 pub(crate) mod simulate;
