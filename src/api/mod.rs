@@ -142,8 +142,12 @@ choice!(
 choice!(
     /// The race carrying a defect.
     RaceName {
-        /// The fixed outer race (the only one modelled).
+        /// The fixed outer race (E11).
         Outer,
+        /// The inner race, turning with the shaft (E25).
+        Inner,
+        /// A rolling element (E26).
+        Ball,
     }
 );
 
@@ -270,24 +274,75 @@ pub struct RotorJson {
     /// Extra horizontal spring [N/m].
     #[schema(minimum = 0.0, maximum = 1e12)]
     pub extra_horizontal_stiffness_n_per_m: Option<f64>,
+    /// The whole rotor's static unbalance m_u·e [kg·m] (MODEL.md E24; default 0).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub unbalance_kg_m: Option<f64>,
+    /// The unbalance's phase at t = 0 [rad], from +x towards +y (default 0).
+    #[schema(minimum = -100.0, maximum = 100.0)]
+    pub unbalance_phase_rad: Option<f64>,
 }
 
 /// A local defect; absent fields take the study's defect.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DefectJson {
-    /// `"outer"` (the only race modelled).
+    /// `"outer"` (default), `"inner"` or `"ball"` (MODEL.md E11, E25, E26).
     #[schema(value_type = Option<RaceName>)]
     pub race: Option<String>,
-    /// Centre angle [rad] from +x towards +y.
+    /// Centre angle [rad] from +x towards +y; for an inner-race defect its angle at t = 0 (it
+    /// turns with the shaft); unused for a ball.
     #[schema(minimum = -100.0, maximum = 100.0)]
     pub center_rad: Option<f64>,
-    /// Angular span [rad], in (0, π).
+    /// Angular span [rad], in (0, π): on the race, or seen from the ball's centre.
     #[schema(schema_with = defect_span_schema)]
     pub span_rad: Option<f64>,
     /// Depth [m].
     #[schema(exclusive_minimum = 0.0, maximum = 0.1)]
     pub depth_m: Option<f64>,
+    /// Ball defect: the ball, 0..balls (ball 0 is at θ = 0 at t = 0; default 0).
+    #[schema(minimum = 0, maximum = 63)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
+    pub ball: Option<u32>,
+    /// Ball defect: spin phase ψ0 at t = 0 [rad] (0 faces the outer race; default 0).
+    #[schema(minimum = -100.0, maximum = 100.0)]
+    pub spin_phase_rad: Option<f64>,
+}
+
+impl DefectJson {
+    /// The engine defect (absent fields: the study's defect); `field` is its JSON path.
+    fn to_engine(&self, field: &str) -> Result<Defect> {
+        let d = Defect::default();
+        let race = match self.race.as_deref() {
+            None | Some("outer") => Race::Outer,
+            Some("inner") => Race::Inner,
+            Some("ball") => Race::Ball,
+            Some(other) => {
+                return Err(EngineError::invalid(
+                    format!("{field}.race"),
+                    format!("must be one of \"outer\", \"inner\", \"ball\", got {other:?}"),
+                ))
+            }
+        };
+        Ok(Defect {
+            race,
+            center_rad: self.center_rad.unwrap_or(d.center_rad),
+            span_rad: self.span_rad.unwrap_or(d.span_rad),
+            depth_m: self.depth_m.unwrap_or(d.depth_m),
+            ball: self.ball.unwrap_or(d.ball),
+            spin_phase_rad: self.spin_phase_rad.unwrap_or(d.spin_phase_rad),
+        })
+    }
+
+    fn from_engine(d: &Defect) -> DefectJson {
+        DefectJson {
+            race: Some(d.race.name().into()),
+            center_rad: Some(d.center_rad),
+            span_rad: Some(d.span_rad),
+            depth_m: Some(d.depth_m),
+            ball: (d.race == Race::Ball).then_some(d.ball),
+            spin_phase_rad: (d.race == Race::Ball).then_some(d.spin_phase_rad),
+        }
+    }
 }
 
 /// The model; omitted parts are the study's 6312 case without defect.
@@ -298,8 +353,12 @@ pub struct ModelJson {
     pub bearing: Option<BearingJson>,
     /// Rotor overrides.
     pub rotor: Option<RotorJson>,
-    /// `null` or absent: healthy.
+    /// One defect (the study's form); `null` or absent with no `defects`: healthy. Means the
+    /// same as a one-element `defects`; not together with it.
     pub defect: Option<DefectJson>,
+    /// Any list of defects (at most 16; MODEL.md §11); their reductions add.
+    #[schema(max_items = 16)]
+    pub defects: Option<Vec<DefectJson>>,
 }
 
 impl ModelJson {
@@ -330,26 +389,49 @@ impl ModelJson {
                 extra_horizontal_stiffness_n_per_m: r
                     .extra_horizontal_stiffness_n_per_m
                     .unwrap_or(d.extra_horizontal_stiffness_n_per_m),
+                unbalance_kg_m: r.unbalance_kg_m.unwrap_or(d.unbalance_kg_m),
+                unbalance_phase_rad: r.unbalance_phase_rad.unwrap_or(d.unbalance_phase_rad),
             };
         }
-        if let Some(df) = &self.defect {
-            let d = Defect::default();
-            let race = match df.race.as_deref() {
-                None | Some("outer") => Race::Outer,
-                Some(other) => {
+        let listed: Vec<(String, &DefectJson)> = match (&self.defect, &self.defects) {
+            (Some(_), Some(_)) => {
+                return Err(EngineError::invalid(
+                    "model.defect",
+                    "must not be given together with model.defects (a single defect is a \
+                     one-element defects list)",
+                ))
+            }
+            (Some(d), None) => vec![("model.defect".into(), d)],
+            (None, Some(list)) => {
+                if list.len() > crate::engine::model::MAX_DEFECTS {
                     return Err(EngineError::invalid(
-                        "model.defect.race",
-                        format!("must be \"outer\" (the only race modelled), got {other:?}"),
-                    ))
+                        "model.defects",
+                        format!(
+                            "must hold at most {} defects, got {}",
+                            crate::engine::model::MAX_DEFECTS,
+                            list.len()
+                        ),
+                    ));
                 }
-            };
-            m.defect = Some(Defect {
-                race,
-                center_rad: df.center_rad.unwrap_or(d.center_rad),
-                span_rad: df.span_rad.unwrap_or(d.span_rad),
-                depth_m: df.depth_m.unwrap_or(d.depth_m),
-            });
+                list.iter()
+                    .enumerate()
+                    .map(|(i, d)| (format!("model.defects[{i}]"), d))
+                    .collect()
+            }
+            (None, None) => Vec::new(),
+        };
+        // Each defect is checked under its own wire path before the list is stored as the
+        // engine's `defect` (the first) and `defects` (the rest).
+        m.bearing.validate("model.bearing")?;
+        let mut all = Vec::with_capacity(listed.len());
+        for (field, d) in &listed {
+            let e = d.to_engine(field)?;
+            e.validate(field, m.bearing.balls)?;
+            all.push(e);
         }
+        let mut it = all.into_iter();
+        m.defect = it.next();
+        m.defects = it.collect();
         m.validate()?;
         Ok(m)
     }
@@ -374,13 +456,21 @@ impl ModelJson {
                 load_n: Some(r.load_n),
                 damping_n_s_per_m: Some(r.damping_n_s_per_m),
                 extra_horizontal_stiffness_n_per_m: Some(r.extra_horizontal_stiffness_n_per_m),
+                unbalance_kg_m: Some(r.unbalance_kg_m),
+                unbalance_phase_rad: Some(r.unbalance_phase_rad),
             }),
-            defect: m.defect.as_ref().map(|d| DefectJson {
-                race: Some("outer".into()),
-                center_rad: Some(d.center_rad),
-                span_rad: Some(d.span_rad),
-                depth_m: Some(d.depth_m),
-            }),
+            // One defect stays the single `defect` (the study's form, as before); several are
+            // the `defects` list.
+            defect: if m.defects.is_empty() {
+                m.defect.as_ref().map(DefectJson::from_engine)
+            } else {
+                None
+            },
+            defects: if m.defects.is_empty() {
+                None
+            } else {
+                Some(m.all_defects().map(DefectJson::from_engine).collect())
+            },
         }
     }
 }
@@ -705,7 +795,7 @@ pub(crate) mod tests {
             parse_method("method", Some(&m)).unwrap();
         }
         assert!(parse_method("method", Some("newton")).is_err());
-        for r in names(&[RaceName::Outer]) {
+        for r in names(&[RaceName::Outer, RaceName::Inner, RaceName::Ball]) {
             let m = ModelJson {
                 defect: Some(DefectJson {
                     race: Some(r),
@@ -715,5 +805,42 @@ pub(crate) mod tests {
             };
             m.to_engine().unwrap();
         }
+    }
+
+    /// MODEL.md §11 on the wire: `defects` lists, `defect` beside it refused, each error naming
+    /// its element's path; a one-element list is the study's single defect.
+    #[test]
+    fn defect_lists_and_unbalance_are_validated_by_path() {
+        let parse = |j: &str| serde_json::from_str::<ModelJson>(j).unwrap().to_engine();
+        let one = parse(r#"{"defects": [{"race": "outer"}]}"#).unwrap();
+        assert_eq!(one, Model::study_defective());
+        assert!(one.is_study_form());
+        let e = parse(r#"{"defect": {}, "defects": [{}]}"#).unwrap_err();
+        assert_eq!(e.field(), Some("model.defect"));
+        let e = parse(r#"{"defects": [{}, {}, {"race": "ball", "ball": 9}]}"#).unwrap_err();
+        assert_eq!(e.field(), Some("model.defects[2].ball"));
+        assert!(e.to_string().contains("must be in 0..8, got 9"), "{e}");
+        let e = parse(r#"{"defects": [{"race": "cage"}]}"#).unwrap_err();
+        assert_eq!(e.field(), Some("model.defects[0].race"));
+        let e = parse(r#"{"defects": [{}, {"span_rad": 0.0}]}"#).unwrap_err();
+        assert_eq!(e.field(), Some("model.defects[1].span_rad"));
+        let e = parse(r#"{"defects": [{"race": "inner", "depth_m": -1e-5}]}"#).unwrap_err();
+        assert_eq!(e.field(), Some("model.defects[0].depth_m"));
+        let e = parse(r#"{"rotor": {"unbalance_kg_m": -1e-4}}"#).unwrap_err();
+        assert_eq!(e.field(), Some("model.rotor.unbalance_kg_m"));
+        let e = parse(r#"{"rotor": {"unbalance_kg_m": 2.0}}"#).unwrap_err();
+        assert!(e.to_string().contains("<= 1 kg m"), "{e}");
+        let e = parse(&format!(r#"{{"defects": [{}]}}"#, vec!["{}"; 17].join(","))).unwrap_err();
+        assert_eq!(e.field(), Some("model.defects"));
+        // Several defects and unbalance survive the round trip through the full echo.
+        let m = parse(
+            r#"{"rotor": {"unbalance_kg_m": 2.6e-4, "unbalance_phase_rad": 0.5},
+                "defects": [{"race": "inner", "center_rad": 1.0},
+                            {"race": "ball", "ball": 3, "spin_phase_rad": 0.2, "span_rad": 0.26}]}"#,
+        )
+        .unwrap();
+        assert!(!m.is_study_form());
+        assert_eq!(m.all_defects().count(), 2);
+        assert_eq!(ModelJson::from_engine(&m).to_engine().unwrap(), m);
     }
 }

@@ -27,7 +27,7 @@ pub struct Frequencies {
     pub vc_hz: f64,
     /// Ball-pass frequency of the outer race, identical to VC (E4).
     pub bpfo_hz: f64,
-    /// Ball-pass frequency of the inner race (E5).
+    /// Ball-pass frequency of the inner race `Nb·(f_s − FTF)` (E5).
     pub bpfi_hz: f64,
     /// Ball spin frequency (E5).
     pub bsf_hz: f64,
@@ -66,7 +66,9 @@ impl Frequencies {
             cage_hz: cage,
             vc_hz: nb * cage,
             bpfo_hz: nb * cage,
-            bpfi_hz: 0.5 * nb * (1.0 + ratio) * fs,
+            // E5: the rate at which a point of the inner race meets the balls, from the same
+            // cage ratio as FTF and VC.
+            bpfi_hz: nb * (fs - cage),
             bsf_hz: bearing.pitch_diameter_m / (2.0 * bearing.ball_diameter_m)
                 * (1.0 - ratio * ratio)
                 * fs,
@@ -106,9 +108,15 @@ mod tests {
         // E4: BPFO is VC by kinematics.
         assert_eq!(r.vc_hz, r.bpfo_hz);
         assert!((r.vc_hz - 208.08).abs() < 0.01);
-        // BPFO + BPFI = Nb·f_s for the textbook form (a closed-form identity).
-        let s = t.bpfo_hz + t.bpfi_hz;
-        assert!((s - 8.0 * t.shaft_hz).abs() < 1e-9);
+        // BPFO + BPFI = Nb·f_s for either form (a closed-form identity).
+        for f in [r, t] {
+            let s = f.bpfo_hz + f.bpfi_hz;
+            assert!((s - 8.0 * f.shaft_hz).abs() < 1e-9);
+        }
+        // The raceway form at 4055 rpm (MODEL.md E5): 8·(1 − 73.62/191.29)·4055/60 Hz.
+        assert!((r.bpfi_hz - 332.585).abs() < 5e-4, "{}", r.bpfi_hz);
+        // The textbook form (Nb/2)(1 + d/D)·f_s, the value reported before E5 fixed the form.
+        assert!((t.bpfi_hz - 332.568).abs() < 5e-4, "{}", t.bpfi_hz);
     }
 
     #[test]

@@ -5,6 +5,8 @@
 //! - [`model`]: parameters, defaults (the study's 6312 case), validation, the nondimensional form (§4)
 //! - [`kinematics`]: characteristic frequencies E1–E5
 //! - [`contact`]: Hertzian forces and stiffness with the defect, E7–E11, E19
+//! - [`excitation`]: unbalance, inner-race and ball defects, several defects, base frequencies
+//!   and line labels, E24–E27
 //! - [`hb`]: HB-AFT residual, exact Jacobian and Newton, E12–E16
 //! - [`rk`]: Dormand–Prince reference, shooting, monodromy (§6)
 //! - [`solve`]: the cold/warm solve strategy, static equilibrium, stability
@@ -16,6 +18,7 @@
 pub mod cancel;
 pub mod contact;
 pub mod error;
+pub mod excitation;
 pub mod hb;
 pub mod identify;
 pub mod kinematics;

@@ -1,5 +1,6 @@
-//! The physical model (MODEL.md §1–§4, §10): bearing geometry, rotor, optional local outer-race
-//! defect, solver options, their validation, and the nondimensional form E12 the solvers use.
+//! The physical model (MODEL.md §1–§4, §10, §11): bearing geometry, rotor (with its unbalance,
+//! E24), local defects on the outer race (E11), the inner race (E25) or a ball (E26), solver
+//! options, their validation, and the nondimensional form E12 the solvers use.
 //!
 //! Every `Default` is the study's 6312 test case (MODEL.md §10). Validation names the field in
 //! the API's dotted JSON form and the limit it broke; it never panics.
@@ -57,6 +58,10 @@ pub struct Rotor {
     pub damping_n_s_per_m: f64,
     /// Extra horizontal spring `k_bar` [N/m] (E19; a loading device's guide bar).
     pub extra_horizontal_stiffness_n_per_m: f64,
+    /// The whole rotor's static unbalance `U = m_u·e` [kg·m] (E24; shared by the two bearings).
+    pub unbalance_kg_m: f64,
+    /// Its phase `φ_u` [rad] at t = 0, from +x towards +y.
+    pub unbalance_phase_rad: f64,
 }
 
 impl Default for Rotor {
@@ -66,30 +71,52 @@ impl Default for Rotor {
             load_n: 44.0 * GRAVITY / 2.0,
             damping_n_s_per_m: 200.0,
             extra_horizontal_stiffness_n_per_m: 0.0,
+            unbalance_kg_m: 0.0,
+            unbalance_phase_rad: 0.0,
         }
     }
 }
 
-/// Which race carries the defect. Only the fixed outer race is modelled (MODEL.md §3); the enum
-/// leaves room for the inner-race and ball defects named there as optional.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which part carries a defect (MODEL.md §3, §11).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum Race {
-    /// The fixed outer race.
+    /// The fixed outer race (E11).
     Outer,
+    /// The inner race, turning with the shaft (E25).
+    Inner,
+    /// A rolling element (E26).
+    Ball,
 }
 
-/// A rectangular pit on the outer race (MODEL.md §3, E11).
+impl Race {
+    /// The wire name (`outer`, `inner`, `ball`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Race::Outer => "outer",
+            Race::Inner => "inner",
+            Race::Ball => "ball",
+        }
+    }
+}
+
+/// A rectangular pit (MODEL.md E11, E25, E26).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Defect {
-    /// The race it is on.
+    /// The part it is on.
     pub race: Race,
-    /// Centre angle `φ` [rad], measured from +x towards +y (3π/2 is the bottom).
+    /// Outer race: the centre angle `φ` [rad], from +x towards +y (3π/2 is the bottom). Inner
+    /// race: the centre's angle at t = 0 (`φ_i0`, E25; it turns with the shaft). Unused for a
+    /// ball.
     pub center_rad: f64,
-    /// Angular span `Δθ` [rad], in (0, π).
+    /// Angular span [rad], in (0, π): `Δθ` on a race, `Δψ` seen from the ball's centre.
     pub span_rad: f64,
     /// Depth `δ_d` [m].
     pub depth_m: f64,
+    /// Ball defect: the ball's index `j_d` in `0..Nb` (ball 0 is at θ = 0 at t = 0).
+    pub ball: u32,
+    /// Ball defect: the spin phase `ψ0` [rad] at t = 0 (0 faces the outer race, π the inner).
+    pub spin_phase_rad: f64,
 }
 
 impl Default for Defect {
@@ -100,19 +127,34 @@ impl Default for Defect {
             center_rad: 1.5 * PI,
             span_rad: PI / 64.0,
             depth_m: 1e-4,
+            ball: 0,
+            spin_phase_rad: 0.0,
         }
     }
 }
 
-/// Bearing, rotor and optional defect.
+/// Most defects in one model (bounds the cost of a right-hand-side evaluation).
+pub const MAX_DEFECTS: usize = 16;
+/// Largest static unbalance [kg·m]: far beyond any balancing grade (the study's rotor at ISO
+/// G2.5 carries 2.6e-4), and keeps the excitation of a random valid request bounded.
+pub const MAX_UNBALANCE_KG_M: f64 = 1.0;
+
+/// Bearing, rotor and defects.
+///
+/// The model's defects are `defect` followed by `defects`. The single `defect` is the study's
+/// form (the d = 1 harmonic balance of §5 handles exactly one outer-race defect on a balanced
+/// rotor); `defects` holds any further ones (the wire's `model.defects` list). Use
+/// [`Model::all_defects`] to see all of them.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Model {
     /// Geometry and contact.
     pub bearing: Bearing,
-    /// Mass, load, damping.
+    /// Mass, load, damping, unbalance.
     pub rotor: Rotor,
-    /// `None`: a healthy bearing.
+    /// The first defect; `None` with `defects` empty: a healthy bearing.
     pub defect: Option<Defect>,
+    /// Further defects (their reductions add, MODEL.md §11).
+    pub defects: Vec<Defect>,
 }
 
 impl Model {
@@ -122,6 +164,25 @@ impl Model {
             defect: Some(Defect::default()),
             ..Model::default()
         }
+    }
+
+    /// Every defect: `defect`, then `defects`.
+    pub fn all_defects(&self) -> impl Iterator<Item = &Defect> {
+        self.defect.iter().chain(self.defects.iter())
+    }
+
+    /// Whether this is the study's form of the model: a balanced rotor with at most one defect,
+    /// on the outer race. Then the d = 1 harmonic balance (§5) solves it as it always has.
+    pub fn is_study_form(&self) -> bool {
+        self.rotor.unbalance_kg_m == 0.0
+            && self.defects.is_empty()
+            && self.defect.as_ref().is_none_or(|d| d.race == Race::Outer)
+    }
+
+    /// Removes every defect (the healthy bearing of the same rotor).
+    pub fn clear_defects(&mut self) {
+        self.defect = None;
+        self.defects.clear();
     }
 }
 
@@ -321,13 +382,28 @@ impl Rotor {
             self.extra_horizontal_stiffness_n_per_m,
         )?;
         at_most(&f("extra_horizontal_stiffness_n_per_m"), kb, 1e12, "N/m")?;
+        let u = non_negative(&f("unbalance_kg_m"), self.unbalance_kg_m)?;
+        at_most(&f("unbalance_kg_m"), u, MAX_UNBALANCE_KG_M, "kg m")?;
+        let p = finite(&f("unbalance_phase_rad"), self.unbalance_phase_rad)?;
+        if p.abs() > 100.0 {
+            return Err(EngineError::invalid(
+                f("unbalance_phase_rad"),
+                format!("must be in [-100, 100] rad, got {p}"),
+            ));
+        }
         Ok(())
     }
 }
 
 impl Defect {
-    /// Checks every field; `prefix` is the JSON path of the defect object.
-    pub fn validate(&self, prefix: &str) -> Result<()> {
+    /// Checks every field of a defect on a bearing with `balls` balls; `prefix` is the JSON path
+    /// of the defect object.
+    ///
+    /// The span is in (0, π) on every part: on a race a wider pit would hold several balls of
+    /// the study's bearing at once and the rectangular model stops describing a local defect;
+    /// on a ball (E26) the windows about ψ = 0 and ψ = π merge at Δψ = π, and the pit would be
+    /// in contact all the time.
+    pub fn validate(&self, prefix: &str, balls: u32) -> Result<()> {
         let f = |name: &str| format!("{prefix}.{name}");
         let c = finite(&f("center_rad"), self.center_rad)?;
         if c.abs() > 100.0 {
@@ -343,6 +419,19 @@ impl Defect {
                 format!("must be in (0, pi), got {s}"),
             ));
         }
+        let p = finite(&f("spin_phase_rad"), self.spin_phase_rad)?;
+        if p.abs() > 100.0 {
+            return Err(EngineError::invalid(
+                f("spin_phase_rad"),
+                format!("must be in [-100, 100] rad, got {p}"),
+            ));
+        }
+        if self.race == Race::Ball && self.ball >= balls {
+            return Err(EngineError::invalid(
+                f("ball"),
+                format!("must be in 0..{balls}, got {}", self.ball),
+            ));
+        }
         let d = positive(&f("depth_m"), self.depth_m)?;
         at_most(&f("depth_m"), d, 0.1, "m")?;
         Ok(())
@@ -354,8 +443,21 @@ impl Model {
     pub fn validate(&self) -> Result<()> {
         self.bearing.validate("model.bearing")?;
         self.rotor.validate("model.rotor")?;
+        let nb = self.bearing.balls;
         if let Some(d) = &self.defect {
-            d.validate("model.defect")?;
+            d.validate("model.defect", nb)?;
+        }
+        if self.defects.len() + usize::from(self.defect.is_some()) > MAX_DEFECTS {
+            return Err(EngineError::invalid(
+                "model.defects",
+                format!(
+                    "must hold at most {MAX_DEFECTS} defects, got {}",
+                    self.defects.len() + usize::from(self.defect.is_some())
+                ),
+            ));
+        }
+        for (i, d) in self.defects.iter().enumerate() {
+            d.validate(&format!("model.defects[{i}]"), nb)?;
         }
         Ok(())
     }
@@ -447,8 +549,12 @@ pub struct Nondim {
     pub gap: f64,
     /// `k_bar/(mΩ²)`.
     pub kbar: f64,
-    /// The defect, if any.
+    /// The study's single outer-race defect, if any: `Some` only for a model in the study's
+    /// form ([`Model::is_study_form`]), the one the d = 1 HB path (contact.rs `Grid`) models.
     pub defect: Option<NdDefect>,
+    /// The whole excitation (MODEL.md §11): every defect and the unbalance. When
+    /// `excitation.general` the d = 1 HB path does not apply and the time integrator uses it.
+    pub excitation: super::excitation::Excitation,
     /// `L` [m].
     pub length_scale_m: f64,
     /// The fundamental `Ω = ω_vc` [rad/s].
@@ -479,11 +585,16 @@ impl Nondim {
             load: w / (mo2 * l),
             gap: d0 / l,
             kbar: model.rotor.extra_horizontal_stiffness_n_per_m / mo2,
-            defect: model.defect.as_ref().map(|d| NdDefect {
-                center: d.center_rad.rem_euclid(2.0 * PI),
-                span: d.span_rad,
-                depth: d.depth_m / l,
-            }),
+            excitation: super::excitation::Excitation::new(model, &kin, l),
+            defect: model
+                .defect
+                .as_ref()
+                .filter(|_| model.is_study_form())
+                .map(|d| NdDefect {
+                    center: d.center_rad.rem_euclid(2.0 * PI),
+                    span: d.span_rad,
+                    depth: d.depth_m / l,
+                }),
             length_scale_m: l,
             omega,
         }

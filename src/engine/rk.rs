@@ -8,8 +8,16 @@
 //! - [`monodromy`]: the monodromy matrix along an orbit, whose eigenvalues are the Floquet
 //!   multipliers;
 //! - [`orbit_samples`] and the projection of one period onto the harmonics.
+//!
+//! The general excitation of MODEL.md §11 (unbalance E24, inner-race and ball defects E25–E26,
+//! several defects) is no longer periodic in one VC period: the integrator then keeps the
+//! absolute time, and splits each period's step grid at the edge times the excitation gives in
+//! closed form (excitation.rs). Its "period" is still one VC period `2π` of `s`, so the period
+//! map is the once-per-VC-period section. The study's form keeps its own path: the same edges,
+//! masks and numbers as always.
 
 use super::contact::{defect_edges, PointForce};
+use super::excitation::Excitation;
 use super::hb::project;
 use super::model::Nondim;
 use nalgebra::{Matrix4, Vector4};
@@ -46,6 +54,14 @@ pub struct Integrator {
     h: f64,
     /// Right-hand-side evaluations so far.
     pub evaluations: u64,
+    /// The general excitation (`None` for the study's form).
+    general: Option<Excitation>,
+    /// VC periods integrated so far (the absolute time of the next period is `2π·periods`).
+    periods: u64,
+    /// The general path's per-ball reductions in the current segment.
+    red: Vec<f64>,
+    /// The absolute time of the current period's start.
+    t0: f64,
 }
 
 // Dormand–Prince 5(4) tableau.
@@ -102,18 +118,40 @@ impl Integrator {
             opts,
             h: 1e-2,
             evaluations: 0,
+            general: nd.excitation.general.then_some(nd.excitation),
+            periods: 0,
+            red: vec![0.0; nd.balls],
+            t0: 0.0,
         }
+    }
+
+    /// The absolute time `s = Ωt` of the start of the next period (`2π` × periods done). Only
+    /// the general excitation depends on it; the study's form is periodic in one period.
+    pub fn time(&self) -> f64 {
+        TAU * self.periods as f64
+    }
+
+    /// Sets the number of periods done, i.e. the absolute time `2π·periods` of the next period.
+    pub fn set_periods(&mut self, periods: u64) {
+        self.periods = periods;
     }
 
     fn rhs(&mut self, s: f64, y: &[f64; MAXD], dim: usize, mask: u64, dy: &mut [f64; MAXD]) {
         self.evaluations += 1;
         let var = dim > 4;
-        let o = self.pf.eval(s, y[0], y[1], mask, var);
+        let (o, (ux, uy)) = match &self.general {
+            None => (self.pf.eval(s, y[0], y[1], mask, var), (0.0, 0.0)),
+            Some(ex) => {
+                let t = self.t0 + s;
+                let o = ex.contact(t, y[0], y[1], &self.red, self.nd.gap, self.nd.kappa, var);
+                (o, ex.unbalance_force(t))
+            }
+        };
         let (z, kb) = (self.nd.zeta, self.nd.kbar);
         dy[0] = y[2];
         dy[1] = y[3];
-        dy[2] = -z * y[2] - o.fx - kb * y[0];
-        dy[3] = -z * y[3] - o.fy - self.nd.load;
+        dy[2] = -z * y[2] - o.fx - kb * y[0] + ux;
+        dy[3] = -z * y[3] - o.fy - self.nd.load + uy;
         if var {
             // Φ' = A Φ, Φ column-major in y[4..20].
             for c in 0..4 {
@@ -222,6 +260,10 @@ impl Integrator {
         dim: usize,
         times: &[f64],
     ) -> Option<Vec<[f64; 2]>> {
+        if self.general.is_some() {
+            return self.general_period_at(y, dim, times);
+        }
+        self.periods += 1;
         let mut samples = Vec::with_capacity(times.len());
         let mut bps: Vec<(f64, u64, bool)> = Vec::with_capacity(self.edges.len() + times.len());
         for (w, &m) in self.edges.windows(2).zip(&self.masks) {
@@ -241,6 +283,56 @@ impl Integrator {
             let s1 = if i + 1 < bps.len() { bps[i + 1].0 } else { TAU };
             if s1 > s0 && !self.segment(y, dim, s0, s1, mask) {
                 return None;
+            }
+        }
+        if y[..dim].iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        Some(samples)
+    }
+
+    /// [`Integrator::period_at`] for the general excitation: the period `[t0, t0 + 2π)` of
+    /// absolute time, split at the excitation's edges in it and at the output times.
+    fn general_period_at(
+        &mut self,
+        y: &mut [f64; MAXD],
+        dim: usize,
+        times: &[f64],
+    ) -> Option<Vec<[f64; 2]>> {
+        let ex = self.general?;
+        let t0 = TAU * self.periods as f64;
+        self.t0 = t0;
+        self.periods += 1;
+        let edges: Vec<f64> = ex.edges(t0, t0 + TAU).iter().map(|e| e - t0).collect();
+        // (local time, is an output)
+        let mut bps: Vec<(f64, bool)> = Vec::with_capacity(edges.len() + times.len() + 1);
+        bps.push((0.0, false));
+        bps.extend(edges.iter().map(|&e| (e, false)));
+        bps.extend(times.iter().map(|&t| (t, true)));
+        bps.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
+        let mut samples = Vec::with_capacity(times.len());
+        let mut bounds = edges.clone();
+        bounds.insert(0, 0.0);
+        bounds.push(TAU);
+        for i in 0..bps.len() {
+            let (s0, out) = bps[i];
+            if out {
+                samples.push([y[0], y[1]]);
+            }
+            let s1 = if i + 1 < bps.len() { bps[i + 1].0 } else { TAU };
+            if s1 > s0 {
+                // The reductions are constant between consecutive edges: evaluate them at the
+                // middle of the edge segment that holds this piece.
+                let seg = bounds
+                    .partition_point(|&e| e <= s0)
+                    .clamp(1, bounds.len() - 1);
+                let mid = t0 + 0.5 * (bounds[seg - 1] + bounds[seg]);
+                for j in 0..self.nd.balls {
+                    self.red[j] = ex.reduction(j, mid);
+                }
+                if !self.segment(y, dim, s0, s1, 0) {
+                    return None;
+                }
             }
         }
         if y[..dim].iter().any(|v| !v.is_finite()) {

@@ -380,6 +380,7 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
 /// start when Newton fails from it).
 pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
     spec.validate()?;
+    super::excitation::require_study_form(&spec.model, "a solve")?;
     let nd = Nondim::new(&spec.model, spec.speed_rpm);
     let o = &spec.options;
     let (k, n) = (o.harmonics, o.samples);

@@ -247,6 +247,7 @@ impl SweepSpec {
     /// Validates the sweep: speeds, step, point count (≤ 20 001), model, options.
     pub fn validate(&self) -> Result<()> {
         self.model.validate()?;
+        super::excitation::require_study_form(&self.model, "a sweep")?;
         self.options.validate()?;
         validate_speed("from_rpm", self.from_rpm)?;
         validate_speed("to_rpm", self.to_rpm)?;

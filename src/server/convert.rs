@@ -82,6 +82,8 @@ impl From<pb::Rotor> for RotorJson {
             load_n: r.load_n,
             damping_n_s_per_m: r.damping_n_s_per_m,
             extra_horizontal_stiffness_n_per_m: r.extra_horizontal_stiffness_n_per_m,
+            unbalance_kg_m: r.unbalance_kg_m,
+            unbalance_phase_rad: r.unbalance_phase_rad,
         }
     }
 }
@@ -93,6 +95,8 @@ impl From<RotorJson> for pb::Rotor {
             load_n: r.load_n,
             damping_n_s_per_m: r.damping_n_s_per_m,
             extra_horizontal_stiffness_n_per_m: r.extra_horizontal_stiffness_n_per_m,
+            unbalance_kg_m: r.unbalance_kg_m,
+            unbalance_phase_rad: r.unbalance_phase_rad,
         }
     }
 }
@@ -104,6 +108,8 @@ impl From<pb::Defect> for DefectJson {
             center_rad: d.center_rad,
             span_rad: d.span_rad,
             depth_m: d.depth_m,
+            ball: d.ball,
+            spin_phase_rad: d.spin_phase_rad,
         }
     }
 }
@@ -115,6 +121,8 @@ impl From<DefectJson> for pb::Defect {
             center_rad: d.center_rad,
             span_rad: d.span_rad,
             depth_m: d.depth_m,
+            ball: d.ball,
+            spin_phase_rad: d.spin_phase_rad,
         }
     }
 }
@@ -125,6 +133,9 @@ impl From<pb::Model> for ModelJson {
             bearing: m.bearing.map(Into::into),
             rotor: m.rotor.map(Into::into),
             defect: m.defect.map(Into::into),
+            // proto3 cannot tell an empty repeated field from an absent one: empty is absent.
+            defects: (!m.defects.is_empty())
+                .then(|| m.defects.into_iter().map(Into::into).collect()),
         }
     }
 }
@@ -135,6 +146,12 @@ impl From<ModelJson> for pb::Model {
             bearing: m.bearing.map(Into::into),
             rotor: m.rotor.map(Into::into),
             defect: m.defect.map(Into::into),
+            defects: m
+                .defects
+                .unwrap_or_default()
+                .into_iter()
+                .map(Into::into)
+                .collect(),
         }
     }
 }

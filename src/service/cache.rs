@@ -430,6 +430,40 @@ mod tests {
         assert!(s.stability.is_some());
     }
 
+    /// The family is the whole model: unbalance, every defect's race, ball and spin phase, and
+    /// the defect list all tell models apart (MODEL.md §11).
+    #[test]
+    fn the_family_keys_on_every_model_field() {
+        use crate::engine::model::{Defect, Race};
+        let family = |m: &crate::engine::Model| Family::of(&SolveSpec::new(m.clone(), 4055.0));
+        let base = crate::engine::Model::study_defective();
+        let mut variants = vec![base.clone()];
+        let mut m = base.clone();
+        m.rotor.unbalance_kg_m = 2.6e-4;
+        variants.push(m.clone());
+        m.rotor.unbalance_phase_rad = 0.5;
+        variants.push(m);
+        for race in [Race::Inner, Race::Ball] {
+            let mut m = base.clone();
+            m.defect.as_mut().unwrap().race = race;
+            variants.push(m);
+        }
+        let mut m = base.clone();
+        m.defect = Some(Defect {
+            race: Race::Ball,
+            ball: 2,
+            ..Defect::default()
+        });
+        variants.push(m.clone());
+        m.defect.as_mut().unwrap().spin_phase_rad = 0.1;
+        variants.push(m);
+        let mut m = base.clone();
+        m.defects.push(Defect::default());
+        variants.push(m);
+        let fams: std::collections::HashSet<_> = variants.iter().map(family).collect();
+        assert_eq!(fams.len(), variants.len());
+    }
+
     #[test]
     fn disabled_cache_never_answers() {
         let c = SolveCache::new(CacheConfig {

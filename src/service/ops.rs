@@ -291,7 +291,7 @@ fn compare_inputs(
     req: &CompareRequest,
 ) -> Result<(Model, f64, crate::engine::model::SolverOptions)> {
     let mut defective = model_of(&req.model)?;
-    if defective.defect.is_none() {
+    if defective.all_defects().next().is_none() {
         defective.defect = Some(crate::engine::Defect::default());
     }
     let rpm = required("speed_rpm", req.speed_rpm, "shaft speed in rpm")?;
@@ -317,7 +317,7 @@ pub fn validate_compare(req: &CompareRequest) -> Result<()> {
 pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
     let (defective, rpm, options) = compare_inputs(req)?;
     let mut healthy = defective.clone();
-    healthy.defect = None;
+    healthy.clear_defects();
     let run = |m: Model| {
         let mut s = SolveSpec::new(m, rpm);
         s.options = options.clone();
@@ -499,7 +499,9 @@ pub fn simulate(req: &SimulateRequest) -> Result<SimulateResponse> {
         let st = solve::static_equilibrium(&nd, 1024);
         [st.z[0], st.z[1], 0.0, 0.0]
     };
-    let start = if from_steady {
+    // A model outside the study's form has no periodic steady state to start on: it starts at
+    // rest (the static equilibrium), like `start: "rest"`.
+    let start = if from_steady && spec.model.is_study_form() {
         let s = solve::solve(&spec, None)?;
         if s.converged {
             s.initial_state()

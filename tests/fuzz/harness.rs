@@ -77,6 +77,11 @@ pub const FIELDS: &[&str] = &[
     "center_rad",
     "span_rad",
     "depth_m",
+    "defects",
+    "unbalance_kg_m",
+    "unbalance_phase_rad",
+    "ball",
+    "spin_phase_rad",
     "speed_rpm",
     "harmonics",
     "samples",
@@ -397,6 +402,32 @@ pub struct EngineInput {
     pub extra: Knob,
     /// Sweep direction / simulate start.
     pub flag: u8,
+    /// Beyond the study (MODEL.md §11): unbalance and a list of further defects. Last, so the
+    /// older corpora decode their earlier fields as before (and this as `None`).
+    pub excitation: Option<ExcitationKnobs>,
+}
+
+/// Unbalance and further defects (inner race, ball, outer).
+#[derive(Debug, Clone, Arbitrary)]
+pub struct ExcitationKnobs {
+    unbalance: Knob,
+    phase: Knob,
+    /// Bit 0: also keep `defect` beside `defects` (a 400 naming `model.defect`).
+    mode: u8,
+    defects: Vec<ExtraDefectKnobs>,
+}
+
+/// One further defect.
+#[derive(Debug, Clone, Copy, Arbitrary)]
+pub struct ExtraDefectKnobs {
+    /// 0: outer, 1: inner, 2: ball, 3: an unknown race.
+    race: u8,
+    center: Knob,
+    span: Knob,
+    depth: Knob,
+    /// A ball index, out of range at times.
+    ball: u8,
+    spin: Knob,
 }
 
 /// Bearing knobs.
@@ -464,22 +495,47 @@ impl EngineInput {
                 radial_clearance_m: b.clearance.value_or_zero(1e-8, 1e-3),
             }
         });
-        let rotor = self.rotor.map(|r| RotorJson {
+        let mut rotor = self.rotor.map(|r| RotorJson {
             mass_kg: r.mass.value(0.1, 1e4),
             load_n: r.load.value_or_zero(1e-2, 1e6),
             damping_n_s_per_m: r.damping.value_or_zero(1e-1, 1e6),
             extra_horizontal_stiffness_n_per_m: r.extra_stiffness.value_or_zero(1e3, 1e10),
+            unbalance_kg_m: None,
+            unbalance_phase_rad: None,
         });
-        let defect = self.defect.map(|d| DefectJson {
+        let mut defect = self.defect.map(|d| DefectJson {
             race: None,
             center_rad: d.center.value(-7.0, 7.0),
             span_rad: d.span.value(1e-4, 3.1),
             depth_m: d.depth.value(1e-8, 1e-2),
+            ..DefectJson::default()
         });
+        let mut defects = None;
+        if let Some(ex) = &self.excitation {
+            let r = rotor.get_or_insert_with(RotorJson::default);
+            r.unbalance_kg_m = ex.unbalance.value_or_zero(1e-6, 1.0);
+            r.unbalance_phase_rad = ex.phase.value(-7.0, 7.0);
+            if !ex.defects.is_empty() {
+                let mut list: Vec<DefectJson> = defect.iter().cloned().collect();
+                list.extend(ex.defects.iter().take(20).map(|d| DefectJson {
+                    race: Some(["outer", "inner", "ball", "cage"][usize::from(d.race % 4)].into()),
+                    center_rad: d.center.value(-7.0, 7.0),
+                    span_rad: d.span.value(1e-4, 3.1),
+                    depth_m: d.depth.value(1e-8, 1e-2),
+                    ball: Some(u32::from(d.ball % 70)),
+                    spin_phase_rad: d.spin.value(-7.0, 7.0),
+                }));
+                if ex.mode & 1 == 0 {
+                    defect = None;
+                }
+                defects = Some(list);
+            }
+        }
         ModelJson {
             bearing,
             rotor,
             defect,
+            defects,
         }
     }
 
@@ -580,6 +636,12 @@ fn integrable(req: &SolveRequest) -> bool {
     nd.kappa * nd.balls as f64 <= caps::MAX_KAPPA_RK && nd.zeta >= caps::MIN_ZETA_RK
 }
 
+/// Whether the request's model is beyond the study's form (unbalance, inner-race or ball
+/// defects, several defects): its solve, compare and sweep have no route yet (a 422).
+fn beyond_study(req: &SolveRequest) -> bool {
+    service::solve_spec(req).is_ok_and(|s| !s.model.is_study_form())
+}
+
 fn engine_error(e: EngineError, numerical_ok: bool, input: &dyn Debug) {
     match &e {
         EngineError::Cancelled => panic!("cancelled without a flag: {input:?}"),
@@ -602,7 +664,11 @@ pub fn run_engine(input: &EngineInput) -> &'static str {
         Op::Solve | Op::SolveGuess | Op::SolveStability | Op::Shooting | Op::Rk => {
             match service::solve(&req) {
                 Ok(r) => check_solve_response(&r, &req),
-                Err(e) => engine_error(e, matches!(input.op, Op::Shooting | Op::Rk), &req),
+                Err(e) => engine_error(
+                    e,
+                    matches!(input.op, Op::Shooting | Op::Rk) || beyond_study(&req),
+                    &req,
+                ),
             }
             "solve"
         }
@@ -648,7 +714,7 @@ pub fn run_engine(input: &EngineInput) -> &'static str {
                         }
                     }
                 }
-                Err(e) => engine_error(e, false, &creq),
+                Err(e) => engine_error(e, beyond_study(&req), &creq),
             }
             "compare"
         }

@@ -119,6 +119,23 @@ def _fix_bearing(model):
         b["outer_race_diameter_m"] = min(10.0, 2.0 * inner)  # inner < 10 m by the schema
 
 
+def _fix_defects(model):
+    """MODEL.md §11: `defect` and `defects` are exclusive, and a ball defect's index is below
+    the bearing's ball count (8 unless given)."""
+    if not isinstance(model, dict):
+        return
+    if model.get("defect") is not None and model.get("defects") is not None:
+        del model["defect"]
+    b = model.get("bearing")
+    balls = b.get("balls") if isinstance(b, dict) else None
+    if not isinstance(balls, int) or balls < 3:
+        balls = 8
+    listed = model.get("defects") if isinstance(model.get("defects"), list) else []
+    for d in listed + [model.get("defect")]:
+        if isinstance(d, dict) and isinstance(d.get("ball"), int):
+            d["ball"] = d["ball"] % balls
+
+
 def _fix_samples(body):
     k = _value(body, "harmonics", DEFAULT_HARMONICS)
     n = body.get("samples")
@@ -170,6 +187,7 @@ def _fix_increasing(body):
 
 def _map_positive(path: str, body: dict):
     _fix_bearing(body.get("model"))
+    _fix_defects(body.get("model"))
     if path in ("/v1/solve", "/v1/sweep", "/v1/spectrum", "/v1/compare"):
         _fix_samples(body)
     if path == "/v1/solve":
