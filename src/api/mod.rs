@@ -572,6 +572,7 @@ pub fn method_name(m: Method) -> &'static str {
         Method::Hb => "hb",
         Method::Rk => "rk",
         Method::Shooting => "shooting",
+        Method::RkFit => "rk_fit",
     }
 }
 

@@ -9,6 +9,7 @@
 //!   and line labels, E24–E27
 //! - [`hb`]: HB-AFT residual, exact Jacobian and Newton, E12–E16
 //! - [`rk`]: Dormand–Prince reference, shooting, monodromy (§6)
+//! - [`linefit`]: the RK steady state of a several-base model and its fitted line spectrum
 //! - [`solve`]: the cold/warm solve strategy, static equilibrium, stability
 //! - [`spectrum`]: line and FFT spectra, peak labels, healthy-vs-defective comparison (§7)
 //! - [`identify`]: contact stiffness, clearance and damping from measurements, E21–E23 (§9)
@@ -22,6 +23,7 @@ pub mod excitation;
 pub mod hb;
 pub mod identify;
 pub mod kinematics;
+pub mod linefit;
 pub mod model;
 pub mod rk;
 pub mod solve;

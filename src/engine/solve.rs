@@ -29,6 +29,9 @@ pub enum Method {
     Rk,
     /// Shooting: Newton on the period map.
     Shooting,
+    /// A model with several base frequencies: the RK steady state's line spectrum, fitted by
+    /// least squares on the model's line set (linefit.rs). Chosen by the engine, never asked.
+    RkFit,
 }
 
 /// How the solution was reached.
@@ -380,7 +383,9 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
 /// start when Newton fails from it).
 pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
     spec.validate()?;
-    super::excitation::require_study_form(&spec.model, "a solve")?;
+    if !spec.model.is_study_form() {
+        return super::linefit::solve_general(spec).map(|r| r.0);
+    }
     let nd = Nondim::new(&spec.model, spec.speed_rpm);
     let o = &spec.options;
     let (k, n) = (o.harmonics, o.samples);
@@ -403,6 +408,8 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 truncation_estimate: run.out.truncation_estimate,
             }
         }
+        // Only models beyond the study's form take this route, and they returned above.
+        Method::RkFit => return super::linefit::solve_general(spec).map(|r| r.0),
         Method::Rk | Method::Shooting => {
             let st = static_equilibrium(&nd, n);
             let start = match guess {

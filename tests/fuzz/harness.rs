@@ -653,10 +653,11 @@ fn engine_error(e: EngineError, numerical_ok: bool, input: &dyn Debug) {
 /// Runs one engine input; what ran (for the replay test's census).
 pub fn run_engine(input: &EngineInput) -> &'static str {
     let req = input.solve_request();
+    // A model beyond the study's form is solved by the integrator (the RK line fit) too.
     let uses_integrator = matches!(
         input.op,
         Op::Shooting | Op::Rk | Op::Simulate | Op::Sweep | Op::SolveStability
-    );
+    ) || beyond_study(&req);
     if uses_integrator && !integrable(&req) {
         return "skipped";
     }

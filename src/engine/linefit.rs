@@ -1,0 +1,418 @@
+//! The steady state of a model with several base frequencies (MODEL.md E27) from the time
+//! integrator, until the multi-frequency HB (E28) exists: the RK transient from the static
+//! equilibrium, then a least-squares fit of the response's line spectrum on the frequency set
+//! `𝒦` of the model's bases (API.md's general line-spectrum form).
+//!
+//! - The line set ([`line_set`]): integer vectors `k` with `|k_i| ≤ K_i` per base and
+//!   `0 < k·Ω ≤` a cut-off, one of each ± pair. Defaults ([`default_orders`]): VC and 1X: orders
+//!   (K, max(K, Nb + 4)) (so BPFI ± 4X are in) and cut-off K·VC, K the request's harmonics (8); FTF, (1X,) BSF: orders (2·Nb, (2,) 4) and cut-off 3·VC.
+//! - Stationarity ([`rk_fit`]): the record is taken in blocks of `block` VC periods; the fit of
+//!   one block, continued in time, must predict the next block's once-per-VC-period section
+//!   points `(X, Y)(2πn)` to `tol` (max norm), or to 4× the fit's RMS residual when that is
+//!   larger, and not before the linear damping has decayed the transient by 1e-4. A quasi-periodic response never repeats on the
+//!   section, but a stationary one is what its line spectrum predicts. Bounded by a period cap;
+//!   the integrator honours the cancellation flag.
+//! - Accuracy: the fit's RMS residual over its block (units of `L`), reported with the answer.
+
+use super::error::{EngineError, Result};
+use super::excitation::Base;
+use super::hb::Termination;
+use super::model::Nondim;
+use super::rk::{Integrator, RkOptions};
+use super::solve::{Method, Route, Solution, SolveSpec};
+use nalgebra::DMatrix;
+use std::f64::consts::PI;
+
+const TAU: f64 = 2.0 * PI;
+const MAXD: usize = 20;
+
+/// The per-base orders and the frequency cut-off (in units of VC) of the line set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineOrders {
+    /// `K_i` per base.
+    pub orders: Vec<i64>,
+    /// Largest line frequency, in units of VC.
+    pub cutoff_vc: f64,
+}
+
+/// The default line set of `bases` (names as [`super::excitation::bases`] gives them).
+pub fn default_orders(bases: &[Base], balls: u32, harmonics: usize) -> LineOrders {
+    let k = harmonics as i64;
+    if bases.iter().any(|b| b.name == "BSF") {
+        let orders = bases
+            .iter()
+            .map(|b| match b.name {
+                "FTF" => 2 * i64::from(balls),
+                "1X" => 2,
+                _ => 4,
+            })
+            .collect();
+        LineOrders {
+            orders,
+            cutoff_vc: 3.0,
+        }
+    } else {
+        // 1X orders reach BPFI ± 4X (BPFI = Nb·1X − VC).
+        let orders = bases
+            .iter()
+            .map(|b| {
+                if b.name == "1X" {
+                    k.max(i64::from(balls) + 4)
+                } else {
+                    k
+                }
+            })
+            .collect();
+        LineOrders {
+            orders,
+            cutoff_vc: harmonics as f64,
+        }
+    }
+}
+
+/// Most lines a fit takes (bounds the least-squares cost: 2·lines + 1 unknowns per direction).
+pub const MAX_LINES: usize = 600;
+
+/// The line set: every `k` with `|k_i| ≤ orders[i]` and `0 < Σ k_i·rates[i] ≤ cutoff` (rates
+/// and cut-off in one unit), the representative of each ± pair with positive frequency, sorted
+/// by frequency.
+pub fn line_set(rates: &[f64], o: &LineOrders) -> Vec<Vec<i64>> {
+    let d = rates.len();
+    let mut out: Vec<(f64, Vec<i64>)> = Vec::new();
+    let mut k = vec![0i64; d];
+    let mut idx: Vec<i64> = o.orders.iter().map(|&m| -m).collect();
+    loop {
+        k.copy_from_slice(&idx);
+        let f: f64 = k.iter().zip(rates).map(|(&a, &r)| a as f64 * r).sum();
+        if f > 1e-9 && f <= o.cutoff_vc * (1.0 + 1e-12) {
+            out.push((f, k.clone()));
+        }
+        // Next index vector (odometer).
+        let mut i = 0;
+        loop {
+            if i == d {
+                out.sort_by(|a, b| a.0.total_cmp(&b.0));
+                return out.into_iter().map(|p| p.1).collect();
+            }
+            idx[i] += 1;
+            if idx[i] > o.orders[i] {
+                idx[i] = -o.orders[i];
+                i += 1;
+            } else {
+                break;
+            }
+        }
+    }
+}
+
+/// A fitted line spectrum (lengths in units of `L`, time `s = Ωt` from the model's t = 0).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineFit {
+    /// The lines' integer vectors.
+    pub k: Vec<Vec<i64>>,
+    /// Their frequencies in units of Ω (`k·rates`).
+    pub freq: Vec<f64>,
+    /// Mean of X and Y.
+    pub mean: [f64; 2],
+    /// Per line `[x cos, x sin, y cos, y sin]`.
+    pub coef: Vec<[f64; 4]>,
+    /// RMS of the fit's residual over the record, max of the two directions.
+    pub residual_rms: f64,
+}
+
+impl LineFit {
+    /// `(X, Y)` at time `s`.
+    pub fn eval(&self, s: f64) -> [f64; 2] {
+        let mut x = self.mean;
+        for (f, c) in self.freq.iter().zip(&self.coef) {
+            let (sn, cs) = (f * s).sin_cos();
+            x[0] += c[0] * cs + c[1] * sn;
+            x[1] += c[2] * cs + c[3] * sn;
+        }
+        x
+    }
+
+    /// `(X', Y')` (derivative in `s`) at time `s`.
+    pub fn eval_rate(&self, s: f64) -> [f64; 2] {
+        let mut v = [0.0; 2];
+        for (f, c) in self.freq.iter().zip(&self.coef) {
+            let (sn, cs) = (f * s).sin_cos();
+            v[0] += f * (-c[0] * sn + c[1] * cs);
+            v[1] += f * (-c[2] * sn + c[3] * cs);
+        }
+        v
+    }
+}
+
+/// Least squares of `samples` (`(s, X, Y)`) on the mean and the lines of frequencies `freq`
+/// (normal equations, Cholesky; `None` when they are singular, i.e. the record cannot resolve
+/// two lines).
+pub fn fit(samples: &[[f64; 3]], k: &[Vec<i64>], freq: &[f64]) -> Option<LineFit> {
+    let p = 1 + 2 * freq.len();
+    let mut ata = DMatrix::<f64>::zeros(p, p);
+    let mut atb = DMatrix::<f64>::zeros(p, 2);
+    let mut row = vec![0.0; p];
+    for q in samples {
+        row[0] = 1.0;
+        for (i, f) in freq.iter().enumerate() {
+            let (sn, cs) = (f * q[0]).sin_cos();
+            row[1 + 2 * i] = cs;
+            row[2 + 2 * i] = sn;
+        }
+        for a in 0..p {
+            let ra = row[a];
+            atb[(a, 0)] += ra * q[1];
+            atb[(a, 1)] += ra * q[2];
+            for b in a..p {
+                ata[(a, b)] += ra * row[b];
+            }
+        }
+    }
+    for a in 0..p {
+        for b in 0..a {
+            ata[(a, b)] = ata[(b, a)];
+        }
+    }
+    let ch = ata.cholesky()?;
+    let sol = ch.solve(&atb);
+    let coef = (0..freq.len())
+        .map(|i| {
+            [
+                sol[(1 + 2 * i, 0)],
+                sol[(2 + 2 * i, 0)],
+                sol[(1 + 2 * i, 1)],
+                sol[(2 + 2 * i, 1)],
+            ]
+        })
+        .collect();
+    let mut f = LineFit {
+        k: k.to_vec(),
+        freq: freq.to_vec(),
+        mean: [sol[(0, 0)], sol[(0, 1)]],
+        coef,
+        residual_rms: 0.0,
+    };
+    let mut ss = [0.0f64; 2];
+    for q in samples {
+        let v = f.eval(q[0]);
+        ss[0] += (q[1] - v[0]).powi(2);
+        ss[1] += (q[2] - v[1]).powi(2);
+    }
+    let n = samples.len().max(1) as f64;
+    f.residual_rms = (ss[0] / n).sqrt().max((ss[1] / n).sqrt());
+    Some(f)
+}
+
+/// The result of [`rk_fit`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RkFit {
+    /// The fitted line spectrum of the last block.
+    pub fit: LineFit,
+    /// VC periods integrated (transient and record).
+    pub periods: usize,
+    /// The last prediction error on the section (max norm, units of `L`).
+    pub section_change: f64,
+    /// Whether it met the tolerance.
+    pub converged: bool,
+    /// The state `[X, Y, X', Y']` at the end, and the period index it is at.
+    pub end_state: ([f64; 4], u64),
+}
+
+/// Longest block [VC periods].
+pub const MAX_BLOCK: usize = 2000;
+
+/// Settings of [`rk_fit`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RkFitOptions {
+    /// The line set.
+    pub orders: LineOrders,
+    /// VC periods per block (the record of one fit); 0: from the closest two lines.
+    pub block: usize,
+    /// Samples per VC period in a block.
+    pub per_period: usize,
+    /// Stationarity tolerance on the section prediction (units of `L`).
+    pub tol: f64,
+    /// Period cap (transient included).
+    pub max_periods: usize,
+    /// Integrator tolerances.
+    pub rk: RkOptions,
+}
+
+/// The steady state of `nd` (a general excitation) with the line set of `bases`: from `start`
+/// at period `start_period`, blocks of `o.block` periods until a block's fit predicts the next
+/// block's section points to `o.tol`. `None` when the integration fails (or is cancelled).
+pub fn rk_fit(
+    nd: &Nondim,
+    bases: &[Base],
+    start: [f64; 4],
+    start_period: u64,
+    o: &RkFitOptions,
+) -> Option<RkFit> {
+    let vc = bases
+        .iter()
+        .find(|b| b.name == "VC")
+        .map(|b| b.hz)
+        .unwrap_or_else(|| {
+            // VC = Nb·FTF.
+            bases[0].hz * nd.balls as f64
+        });
+    let rates: Vec<f64> = bases.iter().map(|b| b.hz / vc).collect();
+    let mut lines = line_set(&rates, &o.orders);
+    lines.truncate(MAX_LINES);
+    let freq: Vec<f64> = lines
+        .iter()
+        .map(|k| k.iter().zip(&rates).map(|(&a, &r)| a as f64 * r).sum())
+        .collect();
+    // A block must resolve the two closest lines (a record of 3/Δf periods separates lines Δf
+    // apart well enough for the normal equations), within bounds.
+    let block = if o.block > 0 {
+        o.block
+    } else {
+        let mut f = freq.clone();
+        f.insert(0, 0.0);
+        f.sort_by(|a, b| a.total_cmp(b));
+        let gap = f
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min);
+        ((3.0 / gap).ceil() as usize).clamp(16, MAX_BLOCK)
+    };
+    let o = &RkFitOptions { block, ..o.clone() };
+    let mut it = Integrator::new(nd, o.rk);
+    it.set_periods(start_period);
+    let mut y = [0.0; MAXD];
+    y[..4].copy_from_slice(&start);
+    let times: Vec<f64> = (0..o.per_period)
+        .map(|i| TAU * i as f64 / o.per_period as f64)
+        .collect();
+    let record = |it: &mut Integrator, y: &mut [f64; MAXD]| -> Option<Vec<[f64; 3]>> {
+        let mut out = Vec::with_capacity(o.block * o.per_period);
+        for _ in 0..o.block {
+            let t0 = it.time();
+            let pts = it.period_at(y, 4, &times)?;
+            for (t, p) in times.iter().zip(pts) {
+                out.push([t0 + t, p[0], p[1]]);
+            }
+        }
+        Some(out)
+    };
+    // No stationarity test before the homogeneous solution has decayed by 1e-4 at the linear
+    // damping rate (e^{−πζ} per VC period): a poor fit's 4×RMS limit must not pass a transient.
+    let min_periods = if nd.zeta > 0.0 {
+        ((1e4f64.ln() / (PI * nd.zeta)).ceil() as usize).min(o.max_periods / 2)
+    } else {
+        o.max_periods / 2
+    };
+    let mut prev: Option<LineFit> = None;
+    let mut periods = 0usize;
+    let mut change = f64::INFINITY;
+    loop {
+        let rec = record(&mut it, &mut y)?;
+        periods += o.block;
+        if let Some(p) = &prev {
+            change = rec
+                .iter()
+                .step_by(o.per_period)
+                .map(|q| {
+                    let v = p.eval(q[0]);
+                    (v[0] - q[1]).abs().max((v[1] - q[2]).abs())
+                })
+                .fold(0.0, f64::max);
+        }
+        let f = fit(&rec, &lines, &freq)?;
+        // Stationary when the previous block's lines predict this block's section to the
+        // tolerance, or to 4× the fit's RMS residual when that is larger: a line set that
+        // cannot follow the response to `tol` is stationary at its own accuracy, and the max
+        // over a block's ~100 section points of a residual is 2.5–3 times its RMS (measured:
+        // 2.7× for unbalance alone at 4055 rpm with the orders (8, 8)).
+        let limit = o.tol.max(4.0 * f.residual_rms);
+        if (periods >= min_periods && change <= limit) || periods + o.block > o.max_periods {
+            return Some(RkFit {
+                fit: f,
+                periods,
+                section_change: change,
+                converged: change <= limit,
+                end_state: ([y[0], y[1], y[2], y[3]], it.time().div_euclid(TAU) as u64),
+            });
+        }
+        prev = Some(f);
+    }
+}
+
+/// Stationarity tolerance of the solve's RK fit (units of `L`): the section points predicted
+/// by one block's lines agree with the next block's to this.
+pub const SOLVE_FIT_TOL: f64 = 1e-5;
+/// Period cap of the solve's RK fit (bounds a request's cost).
+pub const SOLVE_FIT_MAX_PERIODS: usize = 4000;
+
+/// `Solve` for a model beyond the study's form: [`rk_fit`] from the static equilibrium with the
+/// default line set; `coefficients` hold the mean and the lines that are pure VC harmonics
+/// (`k = h·VC`, `h = 1..K`), `residual_norm` the fit's RMS residual, `iterations` the VC
+/// periods integrated, `converged` the stationarity test.
+pub fn solve_general(spec: &SolveSpec) -> Result<(Solution, Vec<Base>, LineFit)> {
+    let nd = Nondim::new(&spec.model, spec.speed_rpm);
+    let kin = super::kinematics::Frequencies::new(&spec.model.bearing, spec.speed_rpm);
+    let bases = super::excitation::bases(&spec.model, &kin);
+    let k = spec.options.harmonics;
+    let orders = default_orders(&bases, spec.model.bearing.balls, k);
+    let cutoff = orders.cutoff_vc;
+    let st = super::solve::static_equilibrium(&nd, spec.options.samples);
+    let opts = RkFitOptions {
+        orders,
+        block: 0,
+        per_period: ((4.0 * cutoff).ceil() as usize).max(16),
+        tol: SOLVE_FIT_TOL,
+        max_periods: SOLVE_FIT_MAX_PERIODS,
+        rk: RkOptions::default(),
+    };
+    let r = rk_fit(&nd, &bases, [st.z[0], st.z[1], 0.0, 0.0], 0, &opts).ok_or_else(|| {
+        super::cancel::check().err().unwrap_or_else(|| {
+            EngineError::Numerical(
+                "time integration or line fit failed (state not finite or lines unresolved)".into(),
+            )
+        })
+    })?;
+    // The VC direction: e_VC, or Nb·e_FTF with a ball defect.
+    let vc_k: Vec<i64> = bases
+        .iter()
+        .map(|b| match b.name {
+            "VC" => 1,
+            "FTF" => i64::from(spec.model.bearing.balls),
+            _ => 0,
+        })
+        .collect();
+    let per = 2 * k + 1;
+    let mut z = vec![0.0; 2 * per];
+    z[0] = r.fit.mean[0];
+    z[per] = r.fit.mean[1];
+    for h in 1..=k {
+        let target: Vec<i64> = vc_k.iter().map(|&a| a * h as i64).collect();
+        if let Some(i) = r.fit.k.iter().position(|kk| *kk == target) {
+            let c = r.fit.coef[i];
+            z[2 * h - 1] = c[0];
+            z[2 * h] = c[1];
+            z[per + 2 * h - 1] = c[2];
+            z[per + 2 * h] = c[3];
+        }
+    }
+    let sol = Solution {
+        speed_rpm: spec.speed_rpm,
+        nondim: nd,
+        harmonics: k,
+        coefficients: z,
+        converged: r.converged,
+        termination: if r.converged {
+            Termination::Converged
+        } else {
+            Termination::MaxIterations
+        },
+        iterations: r.periods,
+        total_iterations: r.periods,
+        residual_norm: r.fit.residual_rms,
+        route: Route::Integration,
+        method: Method::RkFit,
+        stability: None,
+        truncation_estimate: None,
+    };
+    Ok((sol, bases, r.fit))
+}
