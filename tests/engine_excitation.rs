@@ -266,3 +266,41 @@ fn the_spectra_show_the_labelled_lines() {
         let _ = bases;
     }
 }
+
+/// The wire form (API.md): every solve answer carries its line spectrum; with one base,
+/// `lines[k−1]` is harmonic k of `coefficients`; a model with several bases answers with
+/// `method: "rk_fit"`, its bases and labelled lines.
+#[test]
+fn every_solve_answer_carries_its_line_spectrum() {
+    use bearing::api::SolveRequest;
+    let r = bearing::service::solve(&SolveRequest {
+        speed_rpm: Some(4055.0),
+        ..Default::default()
+    })
+    .unwrap();
+    assert_eq!(r.method, "hb");
+    assert_eq!(r.bases.len(), 1);
+    assert_eq!(r.bases[0].name, "VC");
+    assert_eq!(r.lines.len(), r.harmonics);
+    for (i, l) in r.lines.iter().enumerate() {
+        assert_eq!(l.k, [i as i64 + 1]);
+        assert_eq!(l.x.cos, r.coefficients.x.cos[i]);
+        assert_eq!(l.y.sin, r.coefficients.y.sin[i]);
+        assert!((l.frequency_hz - (i + 1) as f64 * r.fundamental_hz).abs() < 1e-9);
+    }
+    assert_eq!(r.lines[1].label, "2VC/2BPFO");
+    assert_eq!(r.mean.y, r.coefficients.y.mean);
+    let req: SolveRequest = serde_json::from_str(
+        r#"{"speed_rpm": 4055, "model": {"rotor": {"unbalance_kg_m": 2.6e-4},
+            "defects": [{"race": "inner"}]}}"#,
+    )
+    .unwrap();
+    let r = bearing::service::solve(&req).unwrap();
+    assert_eq!(r.method, "rk_fit");
+    assert!(r.converged);
+    let names: Vec<&str> = r.bases.iter().map(|b| b.name.as_str()).collect();
+    assert_eq!(names, ["VC", "1X"]);
+    let bpfi = r.lines.iter().find(|l| l.label == "BPFI").unwrap();
+    assert!((bpfi.frequency_hz - r.frequencies.bpfi_hz).abs() < 1e-9);
+    assert_eq!(bpfi.k, [-1, 8]);
+}

@@ -727,7 +727,11 @@ pub struct SolveResponse {
     pub length_scale_m: f64,
     /// Harmonics K.
     pub harmonics: usize,
-    /// `hb`, `rk` or `shooting`.
+    /// `hb`, `rk` or `shooting`; `rk_fit` for a model with several base frequencies (MODEL.md
+    /// E27: unbalance, inner-race or ball defects, several defects): the RK steady state's
+    /// line spectrum fitted by least squares on the model's line set, `residual_norm` then
+    /// being the fit's RMS residual (units of `length_scale_m`) and `iterations` the VC periods
+    /// integrated.
     pub method: String,
     /// How the solution was reached: `guess`, `static`, `damping_continuation`,
     /// `depth_continuation`, `integration`.
@@ -745,6 +749,62 @@ pub struct SolveResponse {
     /// `length_scale_m`); above ~1e-2, raise `harmonics`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub truncation_estimate: Option<f64>,
+    /// The base frequencies of the line spectrum (MODEL.md E27): `VC` alone in the study's
+    /// form; `VC`, `1X`; or `FTF`, (`1X`,) `BSF`.
+    #[serde(default)]
+    pub bases: Vec<BaseJson>,
+    /// The mean of X and Y (units of `length_scale_m`).
+    #[serde(default)]
+    pub mean: MeanJson,
+    /// Every line of the solution's harmonic set: `X(t) = mean.x + Σ (x.cos·cos 2πft +
+    /// x.sin·sin 2πft)`, t in seconds from the model's t = 0. With one base, `lines[k−1]` is
+    /// harmonic k of `coefficients`.
+    #[serde(default)]
+    pub lines: Vec<LineJson>,
+}
+
+/// One base frequency.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct BaseJson {
+    /// `VC`, `1X`, `FTF` or `BSF`.
+    pub name: String,
+    /// [Hz].
+    pub hz: f64,
+}
+
+/// The mean of the two directions.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct MeanJson {
+    /// X.
+    pub x: f64,
+    /// Y.
+    pub y: f64,
+}
+
+/// One direction's cos/sin coefficient of a line.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct CosSin {
+    /// Of `cos(2πft)`.
+    pub cos: f64,
+    /// Of `sin(2πft)`.
+    pub sin: f64,
+}
+
+/// One line `Σ k_i·bases[i]` of a line spectrum.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct LineJson {
+    /// Integer coefficients on `bases`.
+    pub k: Vec<i64>,
+    /// Its frequency [Hz].
+    pub frequency_hz: f64,
+    /// Its combination (`BPFI`, `BPFI−1X`, `2VC/2BPFO`, `2BSF−FTF`, …).
+    pub label: String,
+    /// X coefficients.
+    pub x: CosSin,
+    /// Y coefficients.
+    pub y: CosSin,
+    /// `√(cos² + sin²)` per direction.
+    pub amplitude: MeanJson,
 }
 
 #[cfg(test)]

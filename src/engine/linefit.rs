@@ -413,6 +413,7 @@ pub fn solve_general(spec: &SolveSpec) -> Result<(Solution, Vec<Base>, LineFit)>
         method: Method::RkFit,
         stability: None,
         truncation_estimate: None,
+        fit: Some(Box::new((bases.clone(), r.fit.clone()))),
     };
     Ok((sol, bases, r.fit))
 }

@@ -103,6 +103,8 @@ pub struct Solution {
     /// HB only: the a posteriori truncation estimate ([`Hb::truncation_estimate`]), the
     /// amplitude the dropped harmonics `K+1..2K` would have (units of `L`).
     pub truncation_estimate: Option<f64>,
+    /// `rk_fit` only: the model's bases and the fitted line spectrum.
+    pub fit: Option<Box<(Vec<super::excitation::Base>, super::linefit::LineFit)>>,
 }
 
 impl Solution {
@@ -406,6 +408,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 method: Method::Hb,
                 stability: None,
                 truncation_estimate: run.out.truncation_estimate,
+                fit: None,
             }
         }
         // Only models beyond the study's form take this route, and they returned above.
@@ -480,6 +483,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 method: spec.method,
                 stability: None,
                 truncation_estimate: None,
+                fit: None,
             }
         }
     };

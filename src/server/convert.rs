@@ -305,6 +305,29 @@ impl From<SolveResponse> for pb::SolveResponse {
             stability: r.stability.map(Into::into),
             warm_start: r.warm_start,
             truncation_estimate: r.truncation_estimate,
+            bases: r
+                .bases
+                .into_iter()
+                .map(|b| pb::Base {
+                    name: b.name,
+                    hz: b.hz,
+                })
+                .collect(),
+            mean_x: r.mean.x,
+            mean_y: r.mean.y,
+            lines: r
+                .lines
+                .into_iter()
+                .map(|l| pb::Line {
+                    k: l.k,
+                    frequency_hz: l.frequency_hz,
+                    label: l.label,
+                    x_cos: l.x.cos,
+                    x_sin: l.x.sin,
+                    y_cos: l.y.cos,
+                    y_sin: l.y.sin,
+                })
+                .collect(),
         }
     }
 }
@@ -328,6 +351,39 @@ impl From<pb::SolveResponse> for SolveResponse {
             stability: r.stability.map(Into::into),
             warm_start: r.warm_start,
             truncation_estimate: r.truncation_estimate,
+            bases: r
+                .bases
+                .into_iter()
+                .map(|b| crate::api::BaseJson {
+                    name: b.name,
+                    hz: b.hz,
+                })
+                .collect(),
+            mean: crate::api::MeanJson {
+                x: r.mean_x,
+                y: r.mean_y,
+            },
+            lines: r
+                .lines
+                .into_iter()
+                .map(|l| crate::api::LineJson {
+                    k: l.k,
+                    frequency_hz: l.frequency_hz,
+                    label: l.label,
+                    amplitude: crate::api::MeanJson {
+                        x: l.x_cos.hypot(l.x_sin),
+                        y: l.y_cos.hypot(l.y_sin),
+                    },
+                    x: crate::api::CosSin {
+                        cos: l.x_cos,
+                        sin: l.x_sin,
+                    },
+                    y: crate::api::CosSin {
+                        cos: l.y_cos,
+                        sin: l.y_sin,
+                    },
+                })
+                .collect(),
         }
     }
 }

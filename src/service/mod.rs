@@ -2,8 +2,8 @@
 //! The CLI's `--local` mode and (later) both transports call only this layer.
 
 use crate::api::{
-    method_name, parse_method, Coefficients, FrequenciesJson, ModelJson, SolveRequest,
-    SolveResponse, StabilityJson,
+    method_name, parse_method, BaseJson, Coefficients, CosSin, FrequenciesJson, LineJson, MeanJson,
+    ModelJson, SolveRequest, SolveResponse, StabilityJson,
 };
 use crate::engine::kinematics::Frequencies;
 use crate::engine::model::validate_speed;
@@ -34,7 +34,7 @@ pub fn solve_spec(req: &SolveRequest) -> Result<SolveSpec> {
 /// The response for an engine solution.
 pub fn solve_response(spec: &SolveSpec, s: &Solution, warm_start: &str) -> SolveResponse {
     let f = Frequencies::new(&spec.model.bearing, spec.speed_rpm);
-    SolveResponse {
+    let mut r = SolveResponse {
         converged: s.converged,
         termination: s.termination.as_str().into(),
         iterations: s.iterations,
@@ -55,6 +55,81 @@ pub fn solve_response(spec: &SolveSpec, s: &Solution, warm_start: &str) -> Solve
         }),
         warm_start: warm_start.into(),
         truncation_estimate: s.truncation_estimate,
+        bases: Vec::new(),
+        mean: MeanJson::default(),
+        lines: Vec::new(),
+    };
+    let (bases, lines) = line_spectrum(spec, s);
+    r.bases = bases;
+    r.lines = lines;
+    r.mean = MeanJson {
+        x: s.direction(0).0,
+        y: s.direction(1).0,
+    };
+    r
+}
+
+/// The general line-spectrum form of a solution (API.md): the fitted lines of an `rk_fit`
+/// answer, or the K harmonics of VC of every other.
+fn line_spectrum(spec: &SolveSpec, s: &Solution) -> (Vec<BaseJson>, Vec<LineJson>) {
+    use crate::engine::excitation::{label, Base};
+    let f = Frequencies::new(&spec.model.bearing, spec.speed_rpm);
+    let balls = spec.model.bearing.balls;
+    let line = |bases: &[Base], k: Vec<i64>, hz: f64, c: [f64; 4]| LineJson {
+        label: label(bases, &k, balls),
+        k,
+        frequency_hz: hz,
+        x: CosSin {
+            cos: c[0],
+            sin: c[1],
+        },
+        y: CosSin {
+            cos: c[2],
+            sin: c[3],
+        },
+        amplitude: MeanJson {
+            x: c[0].hypot(c[1]),
+            y: c[2].hypot(c[3]),
+        },
+    };
+    let json = |b: &[Base]| {
+        b.iter()
+            .map(|b| BaseJson {
+                name: b.name.into(),
+                hz: b.hz,
+            })
+            .collect()
+    };
+    match &s.fit {
+        Some(fit) => {
+            let (bases, lf) = &**fit;
+            let lines =
+                lf.k.iter()
+                    .zip(&lf.freq)
+                    .zip(&lf.coef)
+                    .map(|((k, fr), c)| line(bases, k.clone(), fr * f.vc_hz, *c))
+                    .collect();
+            (json(bases), lines)
+        }
+        None => {
+            let bases = [Base {
+                name: "VC",
+                hz: f.vc_hz,
+            }];
+            let (_, xc, xs) = s.direction(0);
+            let (_, yc, ys) = s.direction(1);
+            let lines = (0..s.harmonics)
+                .map(|h| {
+                    line(
+                        &bases,
+                        vec![h as i64 + 1],
+                        (h + 1) as f64 * f.vc_hz,
+                        [xc[h], xs[h], yc[h], ys[h]],
+                    )
+                })
+                .collect();
+            (json(&bases), lines)
+        }
     }
 }
 
