@@ -304,3 +304,28 @@ fn every_solve_answer_carries_its_line_spectrum() {
     assert!((bpfi.frequency_hz - r.frequencies.bpfi_hz).abs() < 1e-9);
     assert_eq!(bpfi.k, [-1, 8]);
 }
+
+/// Sweeps of a model with several bases are refused (422) with the bases named, until the
+/// multi-frequency HB exists; the study's sweeps validate as before.
+#[test]
+fn sweeps_beyond_the_study_are_a_422_naming_the_bases() {
+    use bearing::engine::sweep::{Direction, SweepSpec};
+    use bearing::engine::EngineError;
+    let spec = |m: Model| SweepSpec {
+        model: m,
+        options: Default::default(),
+        from_rpm: 1000.0,
+        to_rpm: 2000.0,
+        step_rpm: 100.0,
+        direction: Direction::Up,
+    };
+    spec(Model::study_defective()).validate().unwrap();
+    match spec(model(vec![inner()], 2.6e-4)).validate() {
+        Err(EngineError::Numerical(msg)) => assert!(msg.contains("VC, 1X"), "{msg}"),
+        other => panic!("{other:?}"),
+    }
+    match spec(model(vec![ball()], 0.0)).validate() {
+        Err(EngineError::Numerical(msg)) => assert!(msg.contains("FTF, BSF"), "{msg}"),
+        other => panic!("{other:?}"),
+    }
+}
