@@ -5,8 +5,11 @@
 //! - [`model`]: parameters, defaults (the study's 6312 case), validation, the nondimensional form (§4)
 //! - [`kinematics`]: characteristic frequencies E1–E5
 //! - [`contact`]: Hertzian forces and stiffness with the defect, E7–E11, E19
+//! - [`excitation`]: unbalance, inner-race and ball defects, several defects, base frequencies
+//!   and line labels, E24–E27
 //! - [`hb`]: HB-AFT residual, exact Jacobian and Newton, E12–E16
 //! - [`rk`]: Dormand–Prince reference, shooting, monodromy (§6)
+//! - [`linefit`]: the RK steady state of a several-base model and its fitted line spectrum
 //! - [`solve`]: the cold/warm solve strategy, static equilibrium, stability
 //! - [`period`]: period-ν orbits and the switch at a period doubling, E30
 //! - [`spectrum`]: line and FFT spectra, peak labels, healthy-vs-defective comparison (§7)
@@ -22,9 +25,11 @@ pub mod bifurcation;
 pub mod cancel;
 pub mod contact;
 pub mod error;
+pub mod excitation;
 pub mod hb;
 pub mod identify;
 pub mod kinematics;
+pub mod linefit;
 pub mod model;
 pub mod period;
 pub mod rk;

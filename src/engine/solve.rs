@@ -29,6 +29,9 @@ pub enum Method {
     Rk,
     /// Shooting: Newton on the period map.
     Shooting,
+    /// A model with several base frequencies: the RK steady state's line spectrum, fitted by
+    /// least squares on the model's line set (linefit.rs). Chosen by the engine, never asked.
+    RkFit,
 }
 
 /// How the solution was reached.
@@ -101,6 +104,8 @@ pub struct Solution {
     /// HB only: the a posteriori truncation estimate ([`Hb::truncation_estimate`]), the
     /// amplitude the dropped harmonics `K+1..2K` would have (units of `L`).
     pub truncation_estimate: Option<f64>,
+    /// `rk_fit` only: the model's bases and the fitted line spectrum.
+    pub fit: Option<Box<(Vec<super::excitation::Base>, super::linefit::LineFit)>>,
 }
 
 impl Solution {
@@ -388,6 +393,18 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
 /// start when Newton fails from it).
 pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
     spec.validate()?;
+    if !spec.model.is_study_form() {
+        if spec.options.period != 1 {
+            return Err(EngineError::invalid(
+                "period",
+                format!(
+                    "must be 1 for a model with more than one base frequency (unbalance, inner-race or ball defects), got {}",
+                    spec.options.period
+                ),
+            ));
+        }
+        return super::linefit::solve_general(spec).map(|r| r.0);
+    }
     // A period-ν orbit (E30) is solved in its own time s = Ωt/ν; ν = 1 is E12 unchanged.
     let nd = Nondim::new(&spec.model, spec.speed_rpm).with_period(spec.options.period);
     let o = &spec.options;
@@ -409,8 +426,11 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 method: Method::Hb,
                 stability: None,
                 truncation_estimate: run.out.truncation_estimate,
+                fit: None,
             }
         }
+        // Only models beyond the study's form take this route, and they returned above.
+        Method::RkFit => return super::linefit::solve_general(spec).map(|r| r.0),
         Method::Rk | Method::Shooting => {
             let st = static_equilibrium(&nd, n);
             let start = match guess {
@@ -481,6 +501,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 method: spec.method,
                 stability: None,
                 truncation_estimate: None,
+                fit: None,
             }
         }
     };

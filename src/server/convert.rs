@@ -86,6 +86,8 @@ impl From<pb::Rotor> for RotorJson {
             load_n: r.load_n,
             damping_n_s_per_m: r.damping_n_s_per_m,
             extra_horizontal_stiffness_n_per_m: r.extra_horizontal_stiffness_n_per_m,
+            unbalance_kg_m: r.unbalance_kg_m,
+            unbalance_phase_rad: r.unbalance_phase_rad,
         }
     }
 }
@@ -97,6 +99,8 @@ impl From<RotorJson> for pb::Rotor {
             load_n: r.load_n,
             damping_n_s_per_m: r.damping_n_s_per_m,
             extra_horizontal_stiffness_n_per_m: r.extra_horizontal_stiffness_n_per_m,
+            unbalance_kg_m: r.unbalance_kg_m,
+            unbalance_phase_rad: r.unbalance_phase_rad,
         }
     }
 }
@@ -108,6 +112,8 @@ impl From<pb::Defect> for DefectJson {
             center_rad: d.center_rad,
             span_rad: d.span_rad,
             depth_m: d.depth_m,
+            ball: d.ball,
+            spin_phase_rad: d.spin_phase_rad,
         }
     }
 }
@@ -119,6 +125,8 @@ impl From<DefectJson> for pb::Defect {
             center_rad: d.center_rad,
             span_rad: d.span_rad,
             depth_m: d.depth_m,
+            ball: d.ball,
+            spin_phase_rad: d.spin_phase_rad,
         }
     }
 }
@@ -129,6 +137,9 @@ impl From<pb::Model> for ModelJson {
             bearing: m.bearing.map(Into::into),
             rotor: m.rotor.map(Into::into),
             defect: m.defect.map(Into::into),
+            // proto3 cannot tell an empty repeated field from an absent one: empty is absent.
+            defects: (!m.defects.is_empty())
+                .then(|| m.defects.into_iter().map(Into::into).collect()),
         }
     }
 }
@@ -139,6 +150,12 @@ impl From<ModelJson> for pb::Model {
             bearing: m.bearing.map(Into::into),
             rotor: m.rotor.map(Into::into),
             defect: m.defect.map(Into::into),
+            defects: m
+                .defects
+                .unwrap_or_default()
+                .into_iter()
+                .map(Into::into)
+                .collect(),
         }
     }
 }
@@ -295,6 +312,29 @@ impl From<SolveResponse> for pb::SolveResponse {
             warm_start: r.warm_start,
             truncation_estimate: r.truncation_estimate,
             period: to_u32(r.period),
+            bases: r
+                .bases
+                .into_iter()
+                .map(|b| pb::Base {
+                    name: b.name,
+                    hz: b.hz,
+                })
+                .collect(),
+            mean_x: r.mean.x,
+            mean_y: r.mean.y,
+            lines: r
+                .lines
+                .into_iter()
+                .map(|l| pb::Line {
+                    k: l.k,
+                    frequency_hz: l.frequency_hz,
+                    label: l.label,
+                    x_cos: l.x.cos,
+                    x_sin: l.x.sin,
+                    y_cos: l.y.cos,
+                    y_sin: l.y.sin,
+                })
+                .collect(),
         }
     }
 }
@@ -319,6 +359,39 @@ impl From<pb::SolveResponse> for SolveResponse {
             warm_start: r.warm_start,
             truncation_estimate: r.truncation_estimate,
             period: to_usize(r.period),
+            bases: r
+                .bases
+                .into_iter()
+                .map(|b| crate::api::BaseJson {
+                    name: b.name,
+                    hz: b.hz,
+                })
+                .collect(),
+            mean: crate::api::MeanJson {
+                x: r.mean_x,
+                y: r.mean_y,
+            },
+            lines: r
+                .lines
+                .into_iter()
+                .map(|l| crate::api::LineJson {
+                    k: l.k,
+                    frequency_hz: l.frequency_hz,
+                    label: l.label,
+                    amplitude: crate::api::MeanJson {
+                        x: l.x_cos.hypot(l.x_sin),
+                        y: l.y_cos.hypot(l.y_sin),
+                    },
+                    x: crate::api::CosSin {
+                        cos: l.x_cos,
+                        sin: l.x_sin,
+                    },
+                    y: crate::api::CosSin {
+                        cos: l.y_cos,
+                        sin: l.y_sin,
+                    },
+                })
+                .collect(),
         }
     }
 }
