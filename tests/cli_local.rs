@@ -407,3 +407,88 @@ fn attractor_and_bifurcation_commands() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.starts_with("error: step_rpm:"), "{err}");
 }
+
+/// The excitation flags (issue 11): `--defect inner|ball` (repeatable, per-defect values),
+/// `--unbalance`; the model JSON they build is what the API takes, and a multi-base model is
+/// answered by the RK line fit with labelled lines (table and JSON).
+#[test]
+fn excitation_flags_build_the_model() {
+    let o = bearing(&[
+        "solve",
+        "--local",
+        "--rpm",
+        "4055",
+        "--defect",
+        "inner",
+        "--unbalance",
+        "2.6e-4",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["method"], "rk_fit");
+    let bases: Vec<&str> = v["bases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(bases, ["VC", "1X"]);
+    let labels: Vec<&str> = v["lines"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l["label"].as_str().unwrap())
+        .collect();
+    for want in ["1X", "BPFI", "BPFI−1X", "BPFI+1X", "VC/BPFO"] {
+        assert!(labels.contains(&want), "{want} missing from {labels:?}");
+    }
+    // Per-defect values: given once for all, or once per --defect; anything else is refused.
+    let o = bearing(&[
+        "solve",
+        "--local",
+        "--rpm",
+        "4055",
+        "--defect",
+        "ball",
+        "--defect",
+        "outer",
+        "--defect-span",
+        "0.2",
+        "--defect-span",
+        "0.1",
+        "--defect-span",
+        "0.3",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("--defect-span") && e.contains("3 times"), "{e}");
+    let o = bearing(&[
+        "solve",
+        "--local",
+        "--rpm",
+        "4055",
+        "--defect-depth",
+        "1e-5",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    // A ball index out of range is the API's 400, naming the field.
+    let o = bearing(&[
+        "solve",
+        "--local",
+        "--rpm",
+        "4055",
+        "--defect",
+        "ball",
+        "--defect-ball",
+        "9",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("model.defect.ball"), "{e}");
+    // A bare --defect is still the study's outer defect: the one-base HB answer.
+    let o = bearing(&["solve", "--local", "--rpm", "4055", "--defect", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["method"], "hb");
+    assert_eq!(v["lines"][1]["label"], "2VC/2BPFO");
+}

@@ -3,7 +3,7 @@
 //! `--help` text.
 
 use crate::api::{DefectJson, ModelJson};
-use anyhow::Context;
+use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand};
 
 #[derive(Parser)]
@@ -34,9 +34,46 @@ pub(crate) struct ModelArgs {
     /// The API's model JSON (API.md "The model"); omitted: the study's 6312 case.
     #[arg(long, value_name = "FILE.json")]
     model: Option<std::path::PathBuf>,
-    /// Add the study's outer-race defect (bottom, span π/64, 100 µm deep).
-    #[arg(long)]
-    defect: bool,
+    /// Add a defect: `outer` (the default when no value is given: the study's defect, bottom,
+    /// span π/64, 100 µm deep), `inner` (E25, turns with the shaft) or `ball` (E26); repeatable.
+    #[arg(long, value_name = "RACE", num_args = 0..=1, default_missing_value = "outer",
+          value_parser = ["outer", "inner", "ball"])]
+    defect: Vec<String>,
+    /// Depth of the --defect(s) [m] (default 1e-4): once for all, or once per --defect in order.
+    #[arg(long, value_name = "M")]
+    defect_depth: Vec<f64>,
+    /// Span of the --defect(s) [rad] (default π/64), on the race or seen from the ball's centre:
+    /// once for all, or once per --defect.
+    #[arg(long, value_name = "RAD")]
+    defect_span: Vec<f64>,
+    /// Centre of the --defect(s) [rad] from +x towards +y (default 3π/2, the bottom; for an
+    /// inner-race defect its angle at t = 0): once for all, or once per --defect.
+    #[arg(long, value_name = "RAD")]
+    defect_center: Vec<f64>,
+    /// The ball carrying a `ball` --defect (0..balls, default 0): once for all, or once per --defect.
+    #[arg(long, value_name = "INDEX")]
+    defect_ball: Vec<u32>,
+    /// Spin phase ψ0 of a `ball` --defect [rad] (default 0, facing the outer race).
+    #[arg(long, value_name = "RAD")]
+    defect_spin_phase: Vec<f64>,
+    /// The whole rotor's static unbalance m_u·e [kg·m] (E24).
+    #[arg(long, value_name = "KG_M")]
+    unbalance: Option<f64>,
+    /// The unbalance's phase at t = 0 [rad] (default 0).
+    #[arg(long, value_name = "RAD")]
+    unbalance_phase: Option<f64>,
+}
+
+/// The i-th of `n` values of a per-defect flag: given once, it applies to every defect.
+fn per_defect<T: Copy>(flag: &str, v: &[T], n: usize, i: usize) -> anyhow::Result<Option<T>> {
+    match v.len() {
+        0 => Ok(None),
+        1 => Ok(Some(v[0])),
+        l if l == n => Ok(Some(v[i])),
+        l => anyhow::bail!(
+            "--{flag}: given {l} times for {n} --defect(s); give it once or once per --defect"
+        ),
+    }
 }
 
 impl ModelArgs {
@@ -50,8 +87,51 @@ impl ModelArgs {
             }
             None => ModelJson::default(),
         };
-        if self.defect && m.defect.is_none() {
-            m.defect = Some(DefectJson::default());
+        let n = self.defect.len();
+        let tuned = [
+            self.defect_depth.len(),
+            self.defect_span.len(),
+            self.defect_center.len(),
+            self.defect_ball.len(),
+            self.defect_spin_phase.len(),
+        ];
+        if n == 0 && tuned.iter().any(|&l| l > 0) {
+            bail!("--defect-*: give the defect with --defect outer|inner|ball");
+        }
+        let mut added = Vec::with_capacity(n);
+        for (i, race) in self.defect.iter().enumerate() {
+            added.push(DefectJson {
+                race: Some(race.clone()),
+                depth_m: per_defect("defect-depth", &self.defect_depth, n, i)?,
+                span_rad: per_defect("defect-span", &self.defect_span, n, i)?,
+                center_rad: per_defect("defect-center", &self.defect_center, n, i)?,
+                ball: per_defect("defect-ball", &self.defect_ball, n, i)?,
+                spin_phase_rad: per_defect("defect-spin-phase", &self.defect_spin_phase, n, i)?,
+            });
+        }
+        let bare_study_defect =
+            n == 1 && self.defect[0] == "outer" && tuned.iter().all(|&l| l == 0);
+        let has_defect = m.defect.is_some() || m.defects.as_ref().is_some_and(|d| !d.is_empty());
+        if bare_study_defect && has_defect {
+            // A bare --defect on a model that already has one keeps the model's (as before).
+        } else if added.len() == 1 && !has_defect {
+            m.defect = added.pop();
+        } else if !added.is_empty() {
+            let mut list = m.defects.take().unwrap_or_default();
+            if let Some(d) = m.defect.take() {
+                list.insert(0, d);
+            }
+            list.extend(added);
+            m.defects = Some(list);
+        }
+        if self.unbalance.is_some() || self.unbalance_phase.is_some() {
+            let rotor = m.rotor.get_or_insert_with(Default::default);
+            if let Some(u) = self.unbalance {
+                rotor.unbalance_kg_m = Some(u);
+            }
+            if let Some(p) = self.unbalance_phase {
+                rotor.unbalance_phase_rad = Some(p);
+            }
         }
         Ok(m)
     }

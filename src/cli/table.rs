@@ -95,6 +95,32 @@ pub(crate) fn print_solution(r: &SolveResponse, unit: &str) {
     } else {
         "VC".to_string()
     };
+    if r.bases.len() > 1 {
+        print_lines(r, unit);
+    } else {
+        print_harmonics(r, unit, &vc);
+    }
+    if let Some(te) = r.truncation_estimate {
+        let hint = if te > 1e-2 {
+            " — too few harmonics here: raise --harmonics"
+        } else {
+            ""
+        };
+        println!("\ntruncation estimate {te:.1e} (what harmonics above K would add){hint}");
+    }
+    if let Some(st) = &r.stability {
+        println!(
+            "\nstability: {} (max |Floquet multiplier| = {:.5})",
+            if st.stable { "stable" } else { "UNSTABLE" },
+            st.max_floquet_multiplier
+        );
+    }
+    println!();
+    print_frequency_table(&r.frequencies);
+}
+
+/// The one-base answer: the Fourier expressions and the table of harmonics of the fundamental.
+fn print_harmonics(r: &SolveResponse, unit: &str, vc: &str) {
     println!(
         "speed {} rpm, fundamental Ω/2π = {vc} = {:.3} Hz; displacements in units of {} = {:.3e} m\n",
         r.speed_rpm, r.fundamental_hz, unit, r.length_scale_m
@@ -116,23 +142,56 @@ pub(crate) fn print_solution(r: &SolveResponse, unit: &str) {
             ay
         );
     }
-    if let Some(te) = r.truncation_estimate {
-        let hint = if te > 1e-2 {
-            " — too few harmonics here: raise --harmonics"
-        } else {
-            ""
-        };
-        println!("\ntruncation estimate {te:.1e} (what harmonics above K would add){hint}");
-    }
-    if let Some(st) = &r.stability {
+}
+
+/// Lines of a quasi-periodic answer listed (the largest, in frequency order).
+const MAX_LISTED_LINES: usize = 24;
+
+/// A multi-base answer (MODEL.md E27): its bases, mean, and its largest lines with their
+/// combination labels.
+fn print_lines(r: &SolveResponse, unit: &str) {
+    let bases: Vec<String> = r
+        .bases
+        .iter()
+        .map(|b| format!("{} = {:.3} Hz", b.name, b.hz))
+        .collect();
+    println!(
+        "speed {} rpm, bases {}; displacements in units of {} = {:.3e} m\n",
+        r.speed_rpm,
+        bases.join(", "),
+        unit,
+        r.length_scale_m
+    );
+    println!("mean X = {:.4}, mean Y = {:.4}\n", r.mean.x, r.mean.y);
+    let mut lines: Vec<_> = r.lines.iter().collect();
+    lines.sort_by(|a, b| {
+        let m = |l: &crate::api::LineJson| l.amplitude.x.max(l.amplitude.y);
+        m(b).total_cmp(&m(a))
+    });
+    let shown = lines.len().min(MAX_LISTED_LINES);
+    let mut top: Vec<_> = lines[..shown].to_vec();
+    top.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+    println!(
+        "{:>14} {:>10} {:>10} {:>10}  line",
+        "k", "f [Hz]", "|X|", "|Y|"
+    );
+    for l in top {
+        let k: Vec<String> = l.k.iter().map(|v| v.to_string()).collect();
         println!(
-            "\nstability: {} (max |Floquet multiplier| = {:.5})",
-            if st.stable { "stable" } else { "UNSTABLE" },
-            st.max_floquet_multiplier
+            "{:>14} {:>10.3} {:>10.4} {:>10.4}  {}",
+            format!("[{}]", k.join(",")),
+            l.frequency_hz,
+            l.amplitude.x,
+            l.amplitude.y,
+            l.label
         );
     }
-    println!();
-    print_frequency_table(&r.frequencies);
+    if lines.len() > shown {
+        println!(
+            "({} smaller lines not listed; --json has them all)",
+            lines.len() - shown
+        );
+    }
 }
 
 /// The cage ratio and the characteristic frequencies.
