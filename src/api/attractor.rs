@@ -67,7 +67,7 @@ pub struct AttractorRequest {
     pub speed_rpm: Option<f64>,
     /// Start state `[x, x', y, y']` (nondimensional: δ0 and δ0 per unit of `Ωt`) at `Ωt = 0`;
     /// default the static equilibrium at rest.
-    #[schema(min_items = 4, max_items = 4)]
+    #[schema(schema_with = start_schema)]
     pub start: Option<Vec<f64>>,
     /// Characterisation options.
     pub options: Option<AttractorOptionsJson>,
@@ -185,7 +185,7 @@ pub struct BifurcationRequest {
     #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub max_points_per_speed: Option<usize>,
     /// The first speed's start `[x, x', y, y']` (default the static state).
-    #[schema(min_items = 4, max_items = 4)]
+    #[schema(schema_with = start_schema)]
     pub start: Option<Vec<f64>>,
     /// Deadline [ms] of the whole stream (server only).
     #[schema(minimum = 1, maximum = 3600000)]
@@ -240,4 +240,28 @@ pub struct BifurcationSummaryJson {
 pub struct BifurcationSummaryLine {
     /// The summary.
     pub summary: BifurcationSummaryJson,
+}
+
+/// `start`: null, or four numbers within ±[`MAX_START_ABS`](crate::engine::attractor::MAX_START_ABS).
+fn start_schema() -> utoipa::openapi::schema::Schema {
+    use crate::engine::attractor::MAX_START_ABS;
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, OneOfBuilder, Type};
+    use utoipa::openapi::{KnownFormat, SchemaFormat};
+    let component = ObjectBuilder::new()
+        .schema_type(Type::Number)
+        .format(Some(SchemaFormat::KnownFormat(KnownFormat::Double)))
+        .minimum(Some(-MAX_START_ABS))
+        .maximum(Some(MAX_START_ABS));
+    OneOfBuilder::new()
+        .item(ObjectBuilder::new().schema_type(Type::Null))
+        .item(
+            ArrayBuilder::new()
+                .items(component)
+                .min_items(Some(4))
+                .max_items(Some(4)),
+        )
+        .description(Some(
+            "State [x, x', y, y'] (nondimensional: δ0 and δ0 per unit of Ωt) at Ωt = 0, each within ±1000.",
+        ))
+        .into()
 }

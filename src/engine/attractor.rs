@@ -530,9 +530,13 @@ pub fn static_start(nd: &Nondim) -> [f64; 4] {
     [x, 0.0, y, 0.0]
 }
 
+/// Largest |component| of a start state (δ0, δ0 per unit of Ωt): far beyond any orbit inside
+/// a bearing, and keeps the first steps finite.
+pub const MAX_START_ABS: f64 = 1e3;
+
 fn validate_start(field: &str, s: &[f64; 4]) -> Result<()> {
     for (i, v) in s.iter().enumerate() {
-        if !v.is_finite() || v.abs() > 1e3 {
+        if !v.is_finite() || v.abs() > MAX_START_ABS {
             return Err(bad(
                 &format!("{field}[{i}]"),
                 format!("must be finite with |value| ≤ 1000 (δ0), got {v}"),

@@ -8,6 +8,9 @@
 use super::error::{EngineError, Result};
 use std::f64::consts::PI;
 
+/// Largest ball count `Nb` (and so the bound of a ball index).
+pub const MAX_BALLS: u32 = 64;
+
 /// Standard gravity used for the study's load `W = M·g/2` (MODEL.md §10).
 pub const GRAVITY: f64 = 9.80665;
 
@@ -433,6 +436,13 @@ impl Defect {
             return Err(EngineError::invalid(
                 f("spin_phase_rad"),
                 format!("must be in [-100, 100] rad, got {p}"),
+            ));
+        }
+        // Any race: the index is bounded like the ball count (3..=64) even where it is unused.
+        if self.ball >= MAX_BALLS {
+            return Err(EngineError::invalid(
+                f("ball"),
+                format!("must be in 0..{MAX_BALLS}, got {}", self.ball),
             ));
         }
         if self.race == Race::Ball && self.ball >= balls {

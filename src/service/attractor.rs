@@ -97,7 +97,7 @@ fn attractor_inputs(req: &AttractorRequest) -> Result<AttractorInputs> {
     let start = start_of("start", &req.start)?;
     if let Some(s) = &start {
         for (i, v) in s.iter().enumerate() {
-            if !v.is_finite() || v.abs() > 1e3 {
+            if !v.is_finite() || v.abs() > crate::engine::attractor::MAX_START_ABS {
                 return Err(EngineError::invalid(
                     format!("start[{i}]"),
                     format!("must be finite with |value| ≤ 1000 (δ0), got {v}"),

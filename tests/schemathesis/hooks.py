@@ -140,13 +140,28 @@ def _fix_defects(model):
     if model.get("defect") is not None and model.get("defects") is not None:
         del model["defect"]
     b = model.get("bearing")
-    balls = b.get("balls") if isinstance(b, dict) else None
-    if not isinstance(balls, int) or balls < 3:
+    balls = _integral(b.get("balls")) if isinstance(b, dict) else None
+    if balls is None or balls < 3:
         balls = 8
     listed = model.get("defects") if isinstance(model.get("defects"), list) else []
     for d in listed + [model.get("defect")]:
-        if isinstance(d, dict) and isinstance(d.get("ball"), int):
-            d["ball"] = d["ball"] % balls
+        if isinstance(d, dict):
+            ball = _integral(d.get("ball"))
+            if ball is not None and ball >= 0:
+                # The server reads integral floats (64.0) as integers, so both forms are mapped.
+                d["ball"] = ball % balls
+
+
+def _integral(v):
+    """An integer field's value as an int: ints, and floats with an integral value (the
+    server accepts `3.0` for 3); None for anything else."""
+    if isinstance(v, bool):
+        return None
+    if isinstance(v, int):
+        return v
+    if isinstance(v, float) and v.is_integer():
+        return int(v)
+    return None
 
 
 def _fix_samples(body):
