@@ -534,7 +534,8 @@ pub fn static_start(nd: &Nondim) -> [f64; 4] {
 /// a bearing, and keeps the first steps finite.
 pub const MAX_START_ABS: f64 = 1e3;
 
-fn validate_start(field: &str, s: &[f64; 4]) -> Result<()> {
+/// Checks a start state `field` component by component (each finite, within ±[`MAX_START_ABS`]).
+pub fn validate_start(field: &str, s: &[f64; 4]) -> Result<()> {
     for (i, v) in s.iter().enumerate() {
         if !v.is_finite() || v.abs() > MAX_START_ABS {
             return Err(bad(

@@ -14,11 +14,13 @@
 //!   (which may stop the diagram), then a [`BifurcationSummary`] with the speeds where a run-up
 //!   and a run-down reached different attractors (hysteresis).
 
-use super::attractor::{characterise, static_start, Attractor, AttractorClass, AttractorOptions};
+use super::attractor::{
+    characterise, static_start, validate_start, Attractor, AttractorClass, AttractorOptions,
+};
 use super::cancel;
 use super::error::{EngineError, Result};
 use super::model::{validate_speed, Model, Nondim};
-use super::sweep::{Direction, Pass};
+use super::sweep::{speed_grid, validate_grid, Direction, Pass};
 use rand::{RngExt, SeedableRng};
 
 /// Options of the multistart search.
@@ -248,32 +250,14 @@ impl BifurcationSpec {
     /// options, the model and the start.
     pub fn validate(&self) -> Result<()> {
         self.model.validate()?;
-        validate_speed("from_rpm", self.from_rpm)?;
-        validate_speed("to_rpm", self.to_rpm)?;
-        let st = self.step_rpm;
-        if !st.is_finite() || st <= 0.0 {
-            return Err(EngineError::invalid(
-                "step_rpm",
-                format!("must be > 0, got {st}"),
-            ));
-        }
-        if self.from_rpm >= self.to_rpm {
-            return Err(EngineError::invalid(
-                "to_rpm",
-                format!(
-                    "must exceed from_rpm ({}), got {}",
-                    self.from_rpm, self.to_rpm
-                ),
-            ));
-        }
-        let n = ((self.to_rpm - self.from_rpm) / st).floor() + 1.0;
-        let max = super::attractor::MAX_BIFURCATION_SPEEDS;
-        if n > max as f64 {
-            return Err(EngineError::invalid(
-                "step_rpm",
-                format!("gives {n} speeds; at most {max} per diagram"),
-            ));
-        }
+        validate_grid(
+            self.from_rpm,
+            self.to_rpm,
+            self.step_rpm,
+            super::attractor::MAX_BIFURCATION_SPEEDS,
+            "speeds",
+            "diagram",
+        )?;
         if !(1..=256).contains(&self.max_points_per_speed) {
             return Err(EngineError::invalid(
                 "max_points_per_speed",
@@ -281,28 +265,14 @@ impl BifurcationSpec {
             ));
         }
         if let Some(s) = &self.start {
-            for (i, v) in s.iter().enumerate() {
-                if !v.is_finite() || v.abs() > 1e3 {
-                    return Err(EngineError::invalid(
-                        format!("start[{i}]"),
-                        format!("must be finite with |value| ≤ 1000 (δ0), got {v}"),
-                    ));
-                }
-            }
+            validate_start("start", s)?;
         }
         self.options.validate()
     }
 
     /// The speeds, ascending: `from, from + step, …` up to `to` (included).
     pub fn grid(&self) -> Vec<f64> {
-        let n = ((self.to_rpm - self.from_rpm) / self.step_rpm + 1e-9).floor() as usize;
-        let mut g: Vec<f64> = (0..=n)
-            .map(|i| self.from_rpm + i as f64 * self.step_rpm)
-            .collect();
-        if (g[g.len() - 1] - self.to_rpm).abs() > 1e-9 * self.to_rpm {
-            g.push(self.to_rpm);
-        }
-        g
+        speed_grid(self.from_rpm, self.to_rpm, self.step_rpm)
     }
 }
 

@@ -337,50 +337,71 @@ pub struct SweepSummary {
     pub period_switches: Vec<PeriodSwitch>,
 }
 
+/// Checks a speed grid `from..=to` by `step` (a sweep's, or a bifurcation diagram's, E33): both
+/// speeds in range, a positive step, `from < to`, and at most `max` speeds, the count's error
+/// reading "gives n {unit}; at most max per {of}".
+pub fn validate_grid(
+    from: f64,
+    to: f64,
+    step: f64,
+    max: usize,
+    unit: &str,
+    of: &str,
+) -> Result<()> {
+    validate_speed("from_rpm", from)?;
+    validate_speed("to_rpm", to)?;
+    if !step.is_finite() || step <= 0.0 {
+        return Err(EngineError::invalid(
+            "step_rpm",
+            format!("must be > 0, got {step}"),
+        ));
+    }
+    if from >= to {
+        return Err(EngineError::invalid(
+            "to_rpm",
+            format!("must exceed from_rpm ({from}), got {to}"),
+        ));
+    }
+    let n = ((to - from) / step).floor() + 1.0;
+    if n > max as f64 {
+        return Err(EngineError::invalid(
+            "step_rpm",
+            format!("gives {n} {unit}; at most {max} per {of}"),
+        ));
+    }
+    Ok(())
+}
+
+/// The speeds of a valid grid, ascending: `from, from + step, …` up to `to` (included).
+pub fn speed_grid(from: f64, to: f64, step: f64) -> Vec<f64> {
+    let n = ((to - from) / step + 1e-9).floor() as usize;
+    let mut g: Vec<f64> = (0..=n).map(|i| from + i as f64 * step).collect();
+    if (g[g.len() - 1] - to).abs() > 1e-9 * to {
+        g.push(to);
+    }
+    g
+}
+
 impl SweepSpec {
     /// Validates the sweep: speeds, step, point count (≤ 20 001), model, options.
     pub fn validate(&self) -> Result<()> {
         self.model.validate()?;
         super::excitation::require_study_form(&self.model, "a sweep")?;
         self.options.validate()?;
-        validate_speed("from_rpm", self.from_rpm)?;
-        validate_speed("to_rpm", self.to_rpm)?;
-        let st = self.step_rpm;
-        if !st.is_finite() || st <= 0.0 {
-            return Err(EngineError::invalid(
-                "step_rpm",
-                format!("must be > 0, got {st}"),
-            ));
-        }
-        if self.from_rpm >= self.to_rpm {
-            return Err(EngineError::invalid(
-                "to_rpm",
-                format!(
-                    "must exceed from_rpm ({}), got {}",
-                    self.from_rpm, self.to_rpm
-                ),
-            ));
-        }
-        let n = ((self.to_rpm - self.from_rpm) / st).floor() + 1.0;
-        if n > 20_001.0 {
-            return Err(EngineError::invalid(
-                "step_rpm",
-                format!("gives {n} points; at most 20001 per sweep"),
-            ));
-        }
+        validate_grid(
+            self.from_rpm,
+            self.to_rpm,
+            self.step_rpm,
+            20_001,
+            "points",
+            "sweep",
+        )?;
         Ok(())
     }
 
     /// The requested speeds, ascending: `from, from + step, …` up to `to` (included).
     pub fn grid(&self) -> Vec<f64> {
-        let n = ((self.to_rpm - self.from_rpm) / self.step_rpm + 1e-9).floor() as usize;
-        let mut g: Vec<f64> = (0..=n)
-            .map(|i| self.from_rpm + i as f64 * self.step_rpm)
-            .collect();
-        if (g[g.len() - 1] - self.to_rpm).abs() > 1e-9 * self.to_rpm {
-            g.push(self.to_rpm);
-        }
-        g
+        speed_grid(self.from_rpm, self.to_rpm, self.step_rpm)
     }
 }
 

@@ -96,14 +96,7 @@ fn attractor_inputs(req: &AttractorRequest) -> Result<AttractorInputs> {
     validate_speed("speed_rpm", rpm)?;
     let start = start_of("start", &req.start)?;
     if let Some(s) = &start {
-        for (i, v) in s.iter().enumerate() {
-            if !v.is_finite() || v.abs() > crate::engine::attractor::MAX_START_ABS {
-                return Err(EngineError::invalid(
-                    format!("start[{i}]"),
-                    format!("must be finite with |value| ≤ 1000 (δ0), got {v}"),
-                ));
-            }
-        }
+        attractor::validate_start("start", s)?;
     }
     let opts = options_of(&req.options, AttractorOptions::default())?;
     let ms = match &req.multistart {
