@@ -166,7 +166,7 @@ fn line(f: &LineFit, k: &[i64]) -> usize {
 fn unbalance_alone_against_the_linear_estimate_and_an_independent_run() {
     let m = model(vec![], 2.6e-4);
     let spec = SolveSpec::new(m.clone(), 4055.0);
-    let (sol, b, fit) = linefit::solve_general(&spec).unwrap();
+    let (sol, b, fit) = linefit::solve_general(&spec, None).unwrap();
     assert_eq!(b.iter().map(|x| x.name).collect::<Vec<_>>(), ["VC", "1X"]);
     assert!(sol.converged, "{}", sol.residual_norm);
     let nd = Nondim::new(&m, 4055.0);
@@ -252,7 +252,7 @@ fn the_spectra_show_the_labelled_lines() {
         ),
     ];
     for (m, want, floor) in cases {
-        let (sol, b, fit) = linefit::solve_general(&SolveSpec::new(m, 4055.0)).unwrap();
+        let (sol, b, fit) = linefit::solve_general(&SolveSpec::new(m, 4055.0), None).unwrap();
         assert!(sol.converged);
         for w in want {
             let i = fit

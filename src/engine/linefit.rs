@@ -348,8 +348,13 @@ pub const SOLVE_FIT_MAX_PERIODS: usize = 4000;
 /// `Solve` for a model beyond the study's form: [`rk_fit`] from the static equilibrium with the
 /// default line set; `coefficients` hold the mean and the lines that are pure VC harmonics
 /// (`k = h·VC`, `h = 1..K`), `residual_norm` the fit's RMS residual, `iterations` the VC
-/// periods integrated, `converged` the stationarity test.
-pub fn solve_general(spec: &SolveSpec) -> Result<(Solution, Vec<Base>, LineFit)> {
+/// periods integrated, `converged` the stationarity test. With `prev` (the answer at a nearby
+/// speed of the same model, e.g. a sweep's previous point) the integration starts from the state
+/// its lines give at `t = 0` instead of the static equilibrium.
+pub fn solve_general(
+    spec: &SolveSpec,
+    prev: Option<&Solution>,
+) -> Result<(Solution, Vec<Base>, LineFit)> {
     let nd = Nondim::new(&spec.model, spec.speed_rpm);
     let kin = super::kinematics::Frequencies::new(&spec.model.bearing, spec.speed_rpm);
     let bases = super::excitation::bases(&spec.model, &kin);
@@ -365,7 +370,14 @@ pub fn solve_general(spec: &SolveSpec) -> Result<(Solution, Vec<Base>, LineFit)>
         max_periods: SOLVE_FIT_MAX_PERIODS,
         rk: RkOptions::default(),
     };
-    let r = rk_fit(&nd, &bases, [st.z[0], st.z[1], 0.0, 0.0], 0, &opts).ok_or_else(|| {
+    let start = match prev.and_then(|p| p.fit.as_deref()) {
+        Some((_, lf)) => {
+            let (x, v) = (lf.eval(0.0), lf.eval_rate(0.0));
+            [x[0], x[1], v[0], v[1]]
+        }
+        None => [st.z[0], st.z[1], 0.0, 0.0],
+    };
+    let r = rk_fit(&nd, &bases, start, 0, &opts).ok_or_else(|| {
         super::cancel::check().err().unwrap_or_else(|| {
             EngineError::Numerical(
                 "time integration or line fit failed (state not finite or lines unresolved)".into(),

@@ -389,6 +389,24 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
     }
 }
 
+/// Solves the steady state of `spec` starting from `prev`, a solution of the same model at a
+/// nearby speed (a sweep's previous point): its coefficients are Newton's guess for the
+/// study's form, its lines the start of a model with several base frequencies.
+pub fn solve_from(spec: &SolveSpec, prev: Option<&Solution>) -> Result<Solution> {
+    if spec.model.is_study_form() {
+        let guess = prev.map(|p| Guess {
+            coefficients: &p.coefficients,
+            harmonics: p.harmonics,
+        });
+        return solve(spec, guess);
+    }
+    spec.validate()?;
+    if spec.options.period != 1 {
+        return solve(spec, None);
+    }
+    super::linefit::solve_general(spec, prev).map(|r| r.0)
+}
+
 /// Solves the periodic steady state of `spec`, from `guess` if given (falling back to a cold
 /// start when Newton fails from it).
 pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
@@ -403,7 +421,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 ),
             ));
         }
-        return super::linefit::solve_general(spec).map(|r| r.0);
+        return super::linefit::solve_general(spec, None).map(|r| r.0);
     }
     // A period-ν orbit (E30) is solved in its own time s = Ωt/ν; ν = 1 is E12 unchanged.
     let nd = Nondim::new(&spec.model, spec.speed_rpm).with_period(spec.options.period);
@@ -430,7 +448,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
             }
         }
         // Only models beyond the study's form take this route, and they returned above.
-        Method::RkFit => return super::linefit::solve_general(spec).map(|r| r.0),
+        Method::RkFit => return super::linefit::solve_general(spec, None).map(|r| r.0),
         Method::Rk | Method::Shooting => {
             let st = static_equilibrium(&nd, n);
             let start = match guess {
