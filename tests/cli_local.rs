@@ -426,7 +426,7 @@ fn excitation_flags_build_the_model() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
-    assert_eq!(v["method"], "rk_fit");
+    assert_eq!(v["method"], "hb");
     let bases: Vec<&str> = v["bases"]
         .as_array()
         .unwrap()

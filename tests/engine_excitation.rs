@@ -161,12 +161,13 @@ fn line(f: &LineFit, k: &[i64]) -> usize {
 /// Unbalance alone on the healthy bearing at 4055 rpm: the fitted 1X line against the
 /// linearised 2-DOF system (E19's stiffness at the static state, averaged over a VC period),
 /// whose 1X response is `u/|k − r² + iζr|` per direction; and the fitted spectrum,
-/// re-synthesised, against an independent RK run (other tolerances, longer).
+/// re-synthesised, against an independent RK run (other tolerances, longer). The RK fit
+/// (`rk_fit_general`) is the torus HB's fallback; engine_torus.rs checks the HB itself.
 #[test]
 fn unbalance_alone_against_the_linear_estimate_and_an_independent_run() {
     let m = model(vec![], 2.6e-4);
     let spec = SolveSpec::new(m.clone(), 4055.0);
-    let (sol, b, fit) = linefit::solve_general(&spec, None).unwrap();
+    let (sol, b, fit) = linefit::rk_fit_general(&spec, None).unwrap();
     assert_eq!(b.iter().map(|x| x.name).collect::<Vec<_>>(), ["VC", "1X"]);
     assert!(sol.converged, "{}", sol.residual_norm);
     let nd = Nondim::new(&m, 4055.0);
@@ -269,7 +270,7 @@ fn the_spectra_show_the_labelled_lines() {
 
 /// The wire form (API.md): every solve answer carries its line spectrum; with one base,
 /// `lines[k−1]` is harmonic k of `coefficients`; a model with several bases answers with
-/// `method: "rk_fit"`, its bases and labelled lines.
+/// `method: "hb"` (the torus HB, E28), its bases and labelled lines.
 #[test]
 fn every_solve_answer_carries_its_line_spectrum() {
     use bearing::api::SolveRequest;
@@ -296,7 +297,8 @@ fn every_solve_answer_carries_its_line_spectrum() {
     )
     .unwrap();
     let r = bearing::service::solve(&req).unwrap();
-    assert_eq!(r.method, "rk_fit");
+    assert_eq!(r.method, "hb");
+    assert!(r.fallback_reason.is_none(), "{:?}", r.fallback_reason);
     assert!(r.converged);
     let names: Vec<&str> = r.bases.iter().map(|b| b.name.as_str()).collect();
     assert_eq!(names, ["VC", "1X"]);

@@ -489,6 +489,12 @@ pub struct SolverJson {
     pub max_iterations: Option<usize>,
     /// Period ν of the orbit in VC periods (default 1, 1..=16; MODEL.md E30).
     pub period: Option<usize>,
+    /// Torus line set: per-base orders (several-base models only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub line_orders: Option<Vec<i64>>,
+    /// Torus line set: cut-off [VC] (several-base models only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub line_cutoff_vc: Option<f64>,
 }
 
 impl SolverJson {
@@ -501,6 +507,8 @@ impl SolverJson {
             tolerance: self.tolerance.unwrap_or(d.tolerance),
             max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
             period: self.period.unwrap_or(d.period),
+            line_orders: self.line_orders.clone(),
+            line_cutoff_vc: self.line_cutoff_vc,
         };
         o.validate()?;
         Ok(o)
@@ -548,6 +556,17 @@ pub struct SolveRequest {
     #[schema(minimum = 1, maximum = 3600000)]
     #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub timeout_ms: Option<u64>,
+    /// A model with several base frequencies (MODEL.md E27–E28): the torus line set's
+    /// per-base orders `K_i`, one per base in the order of `bases` (each 0..=512), replacing
+    /// the defaults (README, "Multi-base models"). A set beyond the limits (6000 lines, 2^20
+    /// grid points) is a 422 naming the figure.
+    #[schema(min_items = 1, max_items = 3)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub line_orders: Option<Vec<i64>>,
+    /// A model with several base frequencies: the line set's frequency cut-off in units of VC.
+    #[schema(exclusive_minimum = 0.0, maximum = 256.0)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub line_cutoff_vc: Option<f64>,
 }
 
 impl SolveRequest {
@@ -559,6 +578,8 @@ impl SolveRequest {
             tolerance: self.tolerance,
             max_iterations: self.max_iterations,
             period: self.period,
+            line_orders: self.line_orders.clone(),
+            line_cutoff_vc: self.line_cutoff_vc,
         }
     }
 }
@@ -774,6 +795,10 @@ pub struct SolveResponse {
     /// harmonic k of `coefficients`.
     #[serde(default)]
     pub lines: Vec<LineJson>,
+    /// A model with several base frequencies answered by the RK fit (`method: "rk_fit"`): why
+    /// the torus HB did not answer (Newton's failure, or its default set beyond the limits).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fallback_reason: Option<String>,
 }
 
 /// One base frequency.

@@ -1,5 +1,5 @@
-//! The steady state of a model with several base frequencies (MODEL.md E27) from the time
-//! integrator, until the multi-frequency HB (E28) exists: the RK transient from the static
+//! The steady state of a model with several base frequencies (MODEL.md E27): the torus HB
+//! (torus.rs, E28) first, and as its fallback and reference the time integrator: the RK transient from the static
 //! equilibrium, then a least-squares fit of the response's line spectrum on the frequency set
 //! `𝒦` of the model's bases (API.md's general line-spectrum form).
 //!
@@ -345,13 +345,104 @@ pub const SOLVE_FIT_TOL: f64 = 1e-5;
 /// Period cap of the solve's RK fit (bounds a request's cost).
 pub const SOLVE_FIT_MAX_PERIODS: usize = 4000;
 
-/// `Solve` for a model beyond the study's form: [`rk_fit`] from the static equilibrium with the
-/// default line set; `coefficients` hold the mean and the lines that are pure VC harmonics
+/// `Solve` for a model beyond the study's form: the torus HB (torus.rs, E28) first, answered
+/// as `Method::Hb` with its lines, truncation estimate, residual norm and Newton iterations;
+/// when its Newton does not converge (or its default set exceeds the limits) the RK fit below,
+/// with `fallback_reason` saying why. A set the caller asked for (`line_orders`,
+/// `line_cutoff_vc`) beyond the limits is a 422 naming the figure, not a fallback.
+pub fn solve_general(
+    spec: &SolveSpec,
+    prev: Option<&Solution>,
+) -> Result<(Solution, Vec<Base>, LineFit)> {
+    let o = &spec.options;
+    let topts = super::torus::TorusOptions {
+        harmonics: o.harmonics,
+        orders: o.line_orders.clone(),
+        cutoff_vc: o.line_cutoff_vc,
+        band: false,
+    };
+    let prev_lines = prev.and_then(|p| p.fit.as_deref()).map(|f| &f.1);
+    let reason = match super::torus::solve(&spec.model, spec.speed_rpm, &topts, prev_lines) {
+        Ok(ts) if ts.converged => return Ok(torus_answer(spec, ts)),
+        Ok(ts) => ts
+            .reason
+            .unwrap_or_else(|| "torus Newton did not converge".into()),
+        Err(EngineError::Numerical(m)) if o.line_orders.is_none() && o.line_cutoff_vc.is_none() => {
+            m
+        }
+        Err(e) => return Err(e),
+    };
+    let (mut sol, b, lf) = rk_fit_general(spec, prev)?;
+    sol.fallback_reason = Some(reason);
+    Ok((sol, b, lf))
+}
+
+/// The mean and the pure VC harmonics (`h·VC`, `h = 1..K`) of `lines` in the HB layout.
+fn vc_coefficients(bases: &[Base], balls: u32, k: usize, lines: &LineFit) -> Vec<f64> {
+    // The VC direction: e_VC, or Nb·e_FTF with a ball defect.
+    let vc_k: Vec<i64> = bases
+        .iter()
+        .map(|b| match b.name {
+            "VC" => 1,
+            "FTF" => i64::from(balls),
+            _ => 0,
+        })
+        .collect();
+    let per = 2 * k + 1;
+    let mut z = vec![0.0; 2 * per];
+    z[0] = lines.mean[0];
+    z[per] = lines.mean[1];
+    for h in 1..=k {
+        let target: Vec<i64> = vc_k.iter().map(|&a| a * h as i64).collect();
+        if let Some(i) = lines.k.iter().position(|kk| *kk == target) {
+            let c = lines.coef[i];
+            z[2 * h - 1] = c[0];
+            z[2 * h] = c[1];
+            z[per + 2 * h - 1] = c[2];
+            z[per + 2 * h] = c[3];
+        }
+    }
+    z
+}
+
+fn torus_answer(
+    spec: &SolveSpec,
+    ts: super::torus::TorusSolution,
+) -> (Solution, Vec<Base>, LineFit) {
+    let nd = Nondim::new(&spec.model, spec.speed_rpm);
+    let k = spec.options.harmonics;
+    let z = vc_coefficients(&ts.bases, spec.model.bearing.balls, k, &ts.lines);
+    let sol = Solution {
+        speed_rpm: spec.speed_rpm,
+        nondim: nd,
+        harmonics: k,
+        coefficients: z,
+        converged: true,
+        termination: Termination::Converged,
+        iterations: ts.iterations,
+        total_iterations: ts.total_iterations,
+        residual_norm: ts.residual_norm,
+        route: if ts.continued {
+            Route::DepthContinuation
+        } else {
+            Route::Static
+        },
+        method: Method::Hb,
+        stability: None,
+        truncation_estimate: Some(ts.truncation_estimate),
+        fit: Some(Box::new((ts.bases.clone(), ts.lines.clone()))),
+        fallback_reason: None,
+    };
+    (sol, ts.bases, ts.lines)
+}
+
+/// The RK route of a model beyond the study's form: [`rk_fit`] from the static equilibrium with
+/// the default line set; `coefficients` hold the mean and the lines that are pure VC harmonics
 /// (`k = h·VC`, `h = 1..K`), `residual_norm` the fit's RMS residual, `iterations` the VC
 /// periods integrated, `converged` the stationarity test. With `prev` (the answer at a nearby
 /// speed of the same model, e.g. a sweep's previous point) the integration starts from the state
 /// its lines give at `t = 0` instead of the static equilibrium.
-pub fn solve_general(
+pub fn rk_fit_general(
     spec: &SolveSpec,
     prev: Option<&Solution>,
 ) -> Result<(Solution, Vec<Base>, LineFit)> {
@@ -384,29 +475,7 @@ pub fn solve_general(
             )
         })
     })?;
-    // The VC direction: e_VC, or Nb·e_FTF with a ball defect.
-    let vc_k: Vec<i64> = bases
-        .iter()
-        .map(|b| match b.name {
-            "VC" => 1,
-            "FTF" => i64::from(spec.model.bearing.balls),
-            _ => 0,
-        })
-        .collect();
-    let per = 2 * k + 1;
-    let mut z = vec![0.0; 2 * per];
-    z[0] = r.fit.mean[0];
-    z[per] = r.fit.mean[1];
-    for h in 1..=k {
-        let target: Vec<i64> = vc_k.iter().map(|&a| a * h as i64).collect();
-        if let Some(i) = r.fit.k.iter().position(|kk| *kk == target) {
-            let c = r.fit.coef[i];
-            z[2 * h - 1] = c[0];
-            z[2 * h] = c[1];
-            z[per + 2 * h - 1] = c[2];
-            z[per + 2 * h] = c[3];
-        }
-    }
+    let z = vc_coefficients(&bases, spec.model.bearing.balls, k, &r.fit);
     let sol = Solution {
         speed_rpm: spec.speed_rpm,
         nondim: nd,
@@ -426,6 +495,7 @@ pub fn solve_general(
         stability: None,
         truncation_estimate: None,
         fit: Some(Box::new((bases.clone(), r.fit.clone()))),
+        fallback_reason: None,
     };
     Ok((sol, bases, r.fit))
 }

@@ -10,6 +10,7 @@
 //! - [`hb`]: HB-AFT residual, exact Jacobian and Newton, E12–E16
 //! - [`rk`]: Dormand–Prince reference, shooting, monodromy (§6)
 //! - [`linefit`]: the RK steady state of a several-base model and its fitted line spectrum
+//! - [`torus`]: multi-frequency HB-AFT on a d-torus for those models, E28
 //! - [`solve`]: the cold/warm solve strategy, static equilibrium, stability
 //! - [`period`]: period-ν orbits and the switch at a period doubling, E30
 //! - [`spectrum`]: line and FFT spectra, peak labels, healthy-vs-defective comparison (§7)
@@ -36,6 +37,7 @@ pub mod rk;
 pub mod solve;
 pub mod spectrum;
 pub mod sweep;
+pub mod torus;
 
 pub use error::{EngineError, Result};
 pub use model::{Bearing, Defect, Model, Race, Rotor, SolverOptions};

@@ -204,7 +204,19 @@ pub struct SolverOptions {
     /// the fundamental `Ω/ν` and `harmonics` counts harmonics of `Ω/ν`. 1 is the VC-periodic
     /// response of E12–E16.
     pub period: usize,
+    /// A model with several base frequencies: the torus line set's per-base orders `K_i`
+    /// (each 0..=[`MAX_LINE_ORDER`], one per base of E27), replacing the defaults of
+    /// torus/set.rs.
+    pub line_orders: Option<Vec<i64>>,
+    /// A model with several base frequencies: the line set's frequency cut-off in units of VC
+    /// (in (0, [`MAX_LINE_CUTOFF_VC`]]), replacing the default.
+    pub line_cutoff_vc: Option<f64>,
 }
+
+/// Upper bound on a per-base order of the torus line set.
+pub const MAX_LINE_ORDER: i64 = 512;
+/// Upper bound on the torus line set's cut-off [VC].
+pub const MAX_LINE_CUTOFF_VC: f64 = 256.0;
 
 impl Default for SolverOptions {
     fn default() -> Self {
@@ -214,6 +226,8 @@ impl Default for SolverOptions {
             tolerance: 1e-12,
             max_iterations: 50,
             period: 1,
+            line_orders: None,
+            line_cutoff_vc: None,
         }
     }
 }
@@ -524,6 +538,26 @@ impl SolverOptions {
                 "period",
                 format!("must be in 1..={MAX_PERIOD}, got {}", self.period),
             ));
+        }
+        if let Some(o) = &self.line_orders {
+            if o.is_empty() || o.len() > 3 {
+                return Err(EngineError::invalid(
+                    "line_orders",
+                    format!("must hold 1 to 3 orders (one per base), got {}", o.len()),
+                ));
+            }
+            for (i, &k) in o.iter().enumerate() {
+                if !(0..=MAX_LINE_ORDER).contains(&k) {
+                    return Err(EngineError::invalid(
+                        format!("line_orders[{i}]"),
+                        format!("must be in 0..={MAX_LINE_ORDER}, got {k}"),
+                    ));
+                }
+            }
+        }
+        if let Some(c) = self.line_cutoff_vc {
+            let c = positive("line_cutoff_vc", c)?;
+            at_most("line_cutoff_vc", c, MAX_LINE_CUTOFF_VC, "VC")?;
         }
         Ok(())
     }

@@ -102,10 +102,15 @@ pub struct Solution {
     /// Floquet stability, when requested.
     pub stability: Option<Stability>,
     /// HB only: the a posteriori truncation estimate ([`Hb::truncation_estimate`]), the
-    /// amplitude the dropped harmonics `K+1..2K` would have (units of `L`).
+    /// amplitude the dropped harmonics `K+1..2K` would have (units of `L`); for a torus
+    /// solution (E28) the summed amplitude of the lines just outside its set (torus.rs).
     pub truncation_estimate: Option<f64>,
-    /// `rk_fit` only: the model's bases and the fitted line spectrum.
+    /// A model with several base frequencies: its bases and line spectrum (the torus HB's
+    /// lines, or `rk_fit`'s fitted lines).
     pub fit: Option<Box<(Vec<super::excitation::Base>, super::linefit::LineFit)>>,
+    /// A model with several base frequencies answered by the RK fit: why the torus HB (E28)
+    /// did not answer (Newton's failure, or a default set beyond the limits).
+    pub fallback_reason: Option<String>,
 }
 
 impl Solution {
@@ -445,6 +450,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 stability: None,
                 truncation_estimate: run.out.truncation_estimate,
                 fit: None,
+                fallback_reason: None,
             }
         }
         // Only models beyond the study's form take this route, and they returned above.
@@ -520,6 +526,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 stability: None,
                 truncation_estimate: None,
                 fit: None,
+                fallback_reason: None,
             }
         }
     };

@@ -270,6 +270,8 @@ impl From<pb::SolveRequest> for SolveRequest {
             initial_guess: r.initial_guess.map(Into::into),
             timeout_ms: r.timeout_ms,
             period: r.period.map(to_usize),
+            line_orders: (!r.line_orders.is_empty()).then_some(r.line_orders),
+            line_cutoff_vc: r.line_cutoff_vc,
         }
     }
 }
@@ -288,6 +290,8 @@ impl From<SolveRequest> for pb::SolveRequest {
             initial_guess: r.initial_guess.map(Into::into),
             timeout_ms: r.timeout_ms,
             period: r.period.map(to_u32),
+            line_orders: r.line_orders.unwrap_or_default(),
+            line_cutoff_vc: r.line_cutoff_vc,
         }
     }
 }
@@ -335,6 +339,7 @@ impl From<SolveResponse> for pb::SolveResponse {
                     y_sin: l.y.sin,
                 })
                 .collect(),
+            fallback_reason: r.fallback_reason,
         }
     }
 }
@@ -392,6 +397,7 @@ impl From<pb::SolveResponse> for SolveResponse {
                     },
                 })
                 .collect(),
+            fallback_reason: r.fallback_reason,
         }
     }
 }

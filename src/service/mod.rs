@@ -60,6 +60,7 @@ pub fn solve_response(spec: &SolveSpec, s: &Solution, warm_start: &str) -> Solve
         bases: Vec::new(),
         mean: MeanJson::default(),
         lines: Vec::new(),
+        fallback_reason: s.fallback_reason.clone(),
     };
     let (bases, lines) = line_spectrum(spec, s);
     r.bases = bases;

@@ -55,6 +55,7 @@ pub fn sweep_spec(req: &SweepRequest) -> Result<SweepSpec> {
             tolerance: req.tolerance,
             max_iterations: req.max_iterations,
             period: req.period,
+            ..Default::default()
         }
         .to_engine()?,
         from_rpm: required("from_rpm", req.from_rpm, "first speed in rpm")?,

@@ -630,6 +630,8 @@ impl EngineInput {
             initial_guess,
             timeout_ms: None,
             period: None,
+            line_orders: None,
+            line_cutoff_vc: None,
         }
     }
 }

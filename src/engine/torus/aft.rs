@@ -1,0 +1,338 @@
+//! The AFT on the d-torus (MODEL.md E28): synthesis of `(X, Y)` on the `N_1 × … × N_d` grid by a
+//! d-dimensional inverse FFT, the contact force and stiffness at every grid point (E8–E10, E19
+//! with the reductions of E11, E25, E26), the unbalance (E24), and the projection back on the
+//! line set by a forward FFT.
+//!
+//! Coverage: a grid point stands for the cell `[τ_a − h_a/2, τ_a + h_a/2)` along the axis `a`
+//! in which a defect passes (the cage axis for outer- and inner-race pits, the spin axis for a
+//! ball pit); the point's force is split by the exact fraction of that cell the ball spends in
+//! the pit, as contact.rs `Coverage` does for d = 1 (§3). Two pits covering one ball in one
+//! cell add their corrections independently (exact unless both cover part of the same cell).
+
+use super::super::contact::ball;
+use super::super::excitation::{wrapped, Excitation};
+use super::super::model::{Nondim, Race};
+use rustfft::num_complex::Complex;
+use rustfft::{Fft, FftPlanner};
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+type C64 = Complex<f64>;
+type Plans = (Arc<dyn Fft<f64>>, Arc<dyn Fft<f64>>);
+const TAU: f64 = 2.0 * PI;
+
+/// What a torus axis is (its angle's meaning).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Role {
+    /// The cage: `θ_c = scale·τ` (`scale = 1/Nb` for the VC axis, 1 for the FTF axis).
+    Cage(f64),
+    /// The shaft angle `θ_s = τ`.
+    Shaft,
+    /// A ball's spin `ψ − ψ0 = τ`.
+    Spin,
+}
+
+/// One defect's coverage of one ball at one grid point.
+#[derive(Debug, Clone, Copy)]
+struct Cover {
+    point: u32,
+    ball: u16,
+    frac: f64,
+    depth: f64,
+}
+
+/// The fraction of `[lo, hi]` whose wrapped distance from `c` is below `half`.
+pub fn window_fraction(lo: f64, hi: f64, c: f64, half: f64) -> f64 {
+    let (a, b) = (lo - c, hi - c);
+    let m0 = ((a - half) / TAU).floor() as i64;
+    let m1 = ((b + half) / TAU).ceil() as i64;
+    let mut sum = 0.0;
+    for m in m0..=m1 {
+        let (p, q) = (TAU * m as f64 - half, TAU * m as f64 + half);
+        sum += (q.min(b) - p.max(a)).max(0.0);
+    }
+    (sum / (hi - lo)).min(1.0)
+}
+
+/// The AFT evaluator of one torus grid.
+pub struct Aft {
+    /// Grid sizes per axis.
+    pub dims: Vec<usize>,
+    strides: Vec<usize>,
+    /// Grid points.
+    pub total: usize,
+    roles: Vec<Role>,
+    cage_axis: usize,
+    shaft_axis: Option<usize>,
+    nb: usize,
+    /// `cos θ_j`, `sin θ_j` per (cage index, ball).
+    trig: Vec<(f64, f64)>,
+    cover: Vec<Cover>,
+    /// Unbalance force per shaft index.
+    unb: Vec<(f64, f64)>,
+    kappa: f64,
+    gap: f64,
+    kbar: f64,
+    load: f64,
+    plans: Vec<Plans>,
+    scratch: Vec<C64>,
+    line: Vec<C64>,
+    /// Stiffness samples of the last evaluation with stiffness (`k̄` in `kxx`).
+    pub kxx: Vec<f64>,
+    /// `∂f_x/∂Y`.
+    pub kxy: Vec<f64>,
+    /// `∂f_y/∂Y`.
+    pub kyy: Vec<f64>,
+}
+
+impl Aft {
+    /// The grid `dims` for the axes `roles` of `nd`'s excitation.
+    pub fn new(nd: &Nondim, ex: &Excitation, roles: &[Role], dims: &[usize]) -> Aft {
+        let d = dims.len();
+        let mut strides = vec![1usize; d];
+        for i in (0..d.saturating_sub(1)).rev() {
+            strides[i] = strides[i + 1] * dims[i + 1];
+        }
+        let total: usize = dims.iter().product();
+        let cage_axis = roles
+            .iter()
+            .position(|r| matches!(r, Role::Cage(_)))
+            .unwrap_or(0);
+        let scale = match roles[cage_axis] {
+            Role::Cage(s) => s,
+            _ => 1.0,
+        };
+        let shaft_axis = roles.iter().position(|r| *r == Role::Shaft);
+        let spin_axis = roles.iter().position(|r| *r == Role::Spin);
+        let nb = ex.balls;
+        let nbf = nb as f64;
+        let n1 = dims[cage_axis];
+        let h1 = TAU / n1 as f64;
+        let mut trig = Vec::with_capacity(n1 * nb);
+        for i in 0..n1 {
+            for j in 0..nb {
+                let th = TAU * j as f64 / nbf + scale * h1 * i as f64;
+                let (s, c) = th.sin_cos();
+                trig.push((c, s));
+            }
+        }
+        let angle = |axis: Option<usize>, p: usize| -> f64 {
+            axis.map_or(0.0, |a| {
+                TAU * ((p / strides[a]) % dims[a]) as f64 / dims[a] as f64
+            })
+        };
+        let mut cover = Vec::new();
+        for def in ex.sources() {
+            let half = 0.5 * def.span;
+            match def.race {
+                Race::Outer | Race::Inner => {
+                    // Along the cage axis: the ball's angle sweeps scale·h1 over a cell.
+                    let w = 0.5 * scale * h1;
+                    for p in 0..total {
+                        let i1 = (p / strides[cage_axis]) % n1;
+                        let centre = if def.race == Race::Outer {
+                            def.center
+                        } else {
+                            def.center + angle(shaft_axis, p)
+                        };
+                        for j in 0..nb {
+                            let th = TAU * j as f64 / nbf + scale * h1 * i1 as f64;
+                            if wrapped(th, centre).abs() > half + w + 1e-12 {
+                                continue;
+                            }
+                            let f = window_fraction(th - w, th + w, centre, half);
+                            if f > 0.0 {
+                                cover.push(Cover {
+                                    point: p as u32,
+                                    ball: j as u16,
+                                    frac: f,
+                                    depth: def.depth,
+                                });
+                            }
+                        }
+                    }
+                }
+                Race::Ball => {
+                    let a = spin_axis.unwrap_or(0);
+                    let w = 0.5 * TAU / dims[a] as f64;
+                    for p in 0..total {
+                        let psi = def.spin_phase + angle(Some(a), p);
+                        let f = window_fraction(psi - w, psi + w, 0.0, half)
+                            + window_fraction(psi - w, psi + w, PI, half);
+                        if f > 0.0 {
+                            cover.push(Cover {
+                                point: p as u32,
+                                ball: def.ball as u16,
+                                frac: f.min(1.0),
+                                depth: def.depth,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        let unb = match shaft_axis {
+            Some(a) => (0..dims[a])
+                .map(|i| {
+                    let t = TAU * i as f64 / dims[a] as f64 + ex.unbalance_phase;
+                    let (s, c) = t.sin_cos();
+                    (ex.unbalance * c, ex.unbalance * s)
+                })
+                .collect(),
+            None => vec![(0.0, 0.0)],
+        };
+        let mut planner = FftPlanner::new();
+        let plans: Vec<_> = dims
+            .iter()
+            .map(|&n| (planner.plan_fft_forward(n), planner.plan_fft_inverse(n)))
+            .collect();
+        let scratch_len = plans
+            .iter()
+            .map(|(f, i)| f.get_inplace_scratch_len().max(i.get_inplace_scratch_len()))
+            .max()
+            .unwrap_or(0);
+        let maxn = dims.iter().copied().max().unwrap_or(1);
+        Aft {
+            dims: dims.to_vec(),
+            strides,
+            total,
+            roles: roles.to_vec(),
+            cage_axis,
+            shaft_axis,
+            nb,
+            trig,
+            cover,
+            unb,
+            kappa: nd.kappa,
+            gap: nd.gap,
+            kbar: nd.kbar,
+            load: nd.load,
+            plans,
+            scratch: vec![C64::default(); scratch_len],
+            line: vec![C64::default(); maxn * 64],
+            kxx: vec![0.0; total],
+            kxy: vec![0.0; total],
+            kyy: vec![0.0; total],
+        }
+    }
+
+    /// The axes' roles.
+    pub fn roles(&self) -> &[Role] {
+        &self.roles
+    }
+
+    /// The flat grid index of the wave vector `k` (negative entries wrap); `None` when some
+    /// `|k_i| ≥ N_i/2` (the grid cannot resolve it).
+    pub fn index(&self, k: &[i64]) -> Option<usize> {
+        let mut p = 0;
+        for (i, &ki) in k.iter().enumerate() {
+            let n = self.dims[i] as i64;
+            if 2 * ki.abs() >= n {
+                return None;
+            }
+            p += (ki.rem_euclid(n) as usize) * self.strides[i];
+        }
+        Some(p)
+    }
+
+    /// In-place d-dimensional FFT (unnormalised), forward or inverse.
+    pub fn fft(&mut self, data: &mut [C64], inverse: bool) {
+        let d = self.dims.len();
+        for a in 0..d {
+            let n = self.dims[a];
+            let plan = if inverse {
+                self.plans[a].1.clone()
+            } else {
+                self.plans[a].0.clone()
+            };
+            let stride = self.strides[a];
+            if stride == 1 {
+                plan.process_with_scratch(data, &mut self.scratch);
+                continue;
+            }
+            // Batches of up to 64 lines along axis a, gathered contiguously.
+            let outer = self.total / (n * stride);
+            let batch = 64usize;
+            for o in 0..outer {
+                let base = o * n * stride;
+                let mut r = 0;
+                while r < stride {
+                    let cnt = batch.min(stride - r);
+                    let buf = &mut self.line[..cnt * n];
+                    for b in 0..cnt {
+                        for i in 0..n {
+                            buf[b * n + i] = data[base + i * stride + r + b];
+                        }
+                    }
+                    plan.process_with_scratch(buf, &mut self.scratch);
+                    for b in 0..cnt {
+                        for i in 0..n {
+                            data[base + i * stride + r + b] = buf[b * n + i];
+                        }
+                    }
+                    r += cnt;
+                }
+            }
+        }
+    }
+
+    /// The total force `f + k̄X e_x − u(τ) + w e_y` (the left side of E12 minus its right side,
+    /// without inertia and damping; pits excluded, see [`Aft::cover_with`]) at every grid point
+    /// of `(x, y)` packed as `x + iy`, written back as `fx + i fy`; with `stiffness`, also `kxx`
+    /// (with `k̄`), `kxy`, `kyy`.
+    pub fn force(&mut self, xy: &mut [C64], stiffness: bool) {
+        let nb = self.nb;
+        let (gap, kap) = (self.gap, self.kappa);
+        let (sc, nc) = (self.strides[self.cage_axis], self.dims[self.cage_axis]);
+        let shaft = self.shaft_axis.map(|a| (self.strides[a], self.dims[a]));
+        for (p, v) in xy.iter_mut().enumerate().take(self.total) {
+            let (x, y) = (v.re, v.im);
+            let i1 = (p / sc) % nc;
+            let tr = &self.trig[i1 * nb..(i1 + 1) * nb];
+            let (mut fx, mut fy, mut kxx, mut kxy, mut kyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for &(c, s) in tr {
+                let (q, k) = ball(x * c + y * s - gap);
+                if q > 0.0 || k > 0.0 {
+                    fx += q * c;
+                    fy += q * s;
+                    kxx += k * c * c;
+                    kxy += k * c * s;
+                    kyy += k * s * s;
+                }
+            }
+            let (ux, uy) = match shaft {
+                Some((st, n)) => self.unb[(p / st) % n],
+                None => (0.0, 0.0),
+            };
+            *v = C64::new(kap * fx + self.kbar * x - ux, kap * fy + self.load - uy);
+            if stiffness {
+                self.kxx[p] = kap * kxx + self.kbar;
+                self.kxy[p] = kap * kxy;
+                self.kyy[p] = kap * kyy;
+            }
+        }
+    }
+
+    /// The pit corrections `frac·(Q(d − depth) − Q(d))` at the covered points of the positions
+    /// `pos` (`x + iy`), added to `out` (and to the stiffness with `stiffness`).
+    pub fn cover_with(&mut self, pos: &[C64], out: &mut [C64], stiffness: bool) {
+        let nb = self.nb;
+        let (sc, nc) = (self.strides[self.cage_axis], self.dims[self.cage_axis]);
+        for cv in &self.cover {
+            let p = cv.point as usize;
+            let i1 = (p / sc) % nc;
+            let (c, s) = self.trig[i1 * nb + cv.ball as usize];
+            let d = pos[p].re * c + pos[p].im * s - self.gap;
+            let (q1, k1) = ball(d);
+            let (q2, k2) = ball(d - cv.depth);
+            let dq = self.kappa * cv.frac * (q2 - q1);
+            out[p] += C64::new(dq * c, dq * s);
+            if stiffness {
+                let dk = self.kappa * cv.frac * (k2 - k1);
+                self.kxx[p] += dk * c * c;
+                self.kxy[p] += dk * c * s;
+                self.kyy[p] += dk * s * s;
+            }
+        }
+    }
+}

@@ -1,0 +1,889 @@
+//! Multi-frequency harmonic balance on a d-torus, d = 1, 2, 3 (MODEL.md E28), for every model
+//! beyond the study's form (unbalance E24, inner-race E25 and ball E26 defects, several
+//! defects). The study's form keeps hb.rs (d = 1) untouched.
+//!
+//! - Torus angles (E27): bases VC, 1X: `τ_1 = s` (all balls alike, so the force is 2π-periodic
+//!   in `s`), `τ_2` the shaft angle; with a ball defect: `τ_1` the cage angle (FTF), `τ_2` the
+//!   shaft (with unbalance or inner-race pits), `τ_d = ψ − ψ0` the spin (BSF). At absolute time
+//!   `s = Ωt` the torus point is `τ_i = r_i·s` (`r_i` the base frequency over VC), so a line
+//!   `k` has the frequency `k·r` and the answer evaluates at absolute times as linefit.rs
+//!   `LineFit::eval` does.
+//! - Ansatz `X = x_0 + Σ_{k∈𝒦} x_c cos(k·τ) + x_s sin(k·τ)`, same for Y; the set and the grid:
+//!   set.rs. Unknowns `2 + 4·|𝒦|`.
+//! - Residual (E15 per line, frequency `ω = k·r`): `−ω² x_c + ζω x_s + F_c` and
+//!   `−ω² x_s − ζω x_c + F_s`, with `F` the AFT projection (aft.rs) of the contact force plus
+//!   `k̄X`, minus the unbalance, plus the load.
+//! - Jacobian: exact and matrix-free: `J·v` pushes `v` through the AFT with the grid's local
+//!   stiffness (E19, the derivative of the cell-averaged force), `∂R/∂z` to round-off (tested
+//!   against finite differences).
+//! - Linear algebra: GMRES(m) on `J·δ = −R`, right-preconditioned by the linear part plus the
+//!   mean stiffness (a 4×4 block per line, 2×2 for the means). A dense LU of the 1.5k–10k
+//!   unknowns of the default sets would cost 0.5–300 s per factorisation; a GMRES iteration
+//!   costs two d-dimensional FFTs of the grid.
+//! - Newton: inexact (GMRES to a relative 1e-4), backtracking line search on `‖R‖₂`, stop at
+//!   `‖R‖₂ ≤ TOL·max(1, w)`.
+//! - Start: the study-form HB solution (hb.rs) of the model with its non-VC sources removed
+//!   (its VC lines; zeros elsewhere), or `prev`'s lines matched by `k`; if Newton fails there,
+//!   continuation in the strength of the new sources (pit depths and unbalance scaled 0 → 1).
+//! - Truncation estimate: the amplitude the lines just outside 𝒦 (orders up to 2·K_i, cut-off
+//!   doubled) would carry under the force the AFT sees there, each through its linear response
+//!   `1/|k̄_d − ω² + iζω|` with the mean stiffness; the sum over those lines (a bound on their
+//!   signal's max norm).
+
+mod aft;
+pub mod set;
+
+pub use aft::{window_fraction, Aft, Role};
+
+use super::error::{EngineError, Result};
+use super::excitation::{bases, Base, Excitation};
+use super::kinematics::Frequencies;
+use super::linefit::{LineFit, LineOrders};
+use super::model::{Model, Nondim, Race};
+use nalgebra::{Matrix2, Matrix4, Vector4};
+use rustfft::num_complex::Complex;
+
+type C64 = Complex<f64>;
+
+/// Newton's stopping tolerance: `‖R‖₂ ≤ TOL · max(1, w)`.
+pub const TOL: f64 = 1e-10;
+/// Newton iterations per run.
+pub const MAX_NEWTON: usize = 30;
+/// GMRES restart length.
+const RESTART: usize = 60;
+/// GMRES iterations per linear solve.
+const MAX_GMRES: usize = 600;
+/// Relative tolerance of each linear solve (inexact Newton).
+const ETA: f64 = 1e-4;
+/// GMRES iterations over a whole solve (start, continuation and final runs): bounds a
+/// request's cost; beyond it the solve falls back to the RK fit.
+pub const MAX_ROUTE_GMRES: usize = 6000;
+
+/// The torus problem of one model at one speed.
+pub struct Torus {
+    aft: Aft,
+    /// The lines.
+    pub k: Vec<Vec<i64>>,
+    /// Their frequencies (VC units).
+    pub freq: Vec<f64>,
+    idx: Vec<usize>,
+    nidx: Vec<usize>,
+    zeta: f64,
+    scale: f64,
+    pos: Vec<C64>,
+    buf: Vec<C64>,
+    work: Vec<C64>,
+    kmean: [f64; 3],
+    pre: Vec<Matrix4<f64>>,
+    pre0: Matrix2<f64>,
+    /// GMRES iterations left ([`MAX_ROUTE_GMRES`] at the start).
+    pub budget: usize,
+}
+
+/// The roles and rates (VC units) of `bases`.
+pub fn axes(bases: &[Base], vc_hz: f64, balls: usize) -> (Vec<Role>, Vec<f64>) {
+    bases
+        .iter()
+        .map(|b| match b.name {
+            "VC" => (Role::Cage(1.0 / balls as f64), 1.0),
+            "FTF" => (Role::Cage(1.0), b.hz / vc_hz),
+            "1X" => (Role::Shaft, b.hz / vc_hz),
+            _ => (Role::Spin, b.hz / vc_hz),
+        })
+        .unzip()
+}
+
+impl Torus {
+    /// The problem for `nd` (its excitation), the axes `roles`, lines `k` with frequencies
+    /// `freq`, on the grid `dims`. Every line must be resolvable on the grid.
+    pub fn new(
+        nd: &Nondim,
+        ex: &Excitation,
+        roles: &[Role],
+        k: Vec<Vec<i64>>,
+        freq: Vec<f64>,
+        dims: &[usize],
+    ) -> Torus {
+        let aft = Aft::new(nd, ex, roles, dims);
+        let idx: Vec<usize> = k.iter().map(|k| aft.index(k).unwrap_or(0)).collect();
+        let nidx: Vec<usize> = k
+            .iter()
+            .map(|k| {
+                let m: Vec<i64> = k.iter().map(|v| -v).collect();
+                aft.index(&m).unwrap_or(0)
+            })
+            .collect();
+        let total = aft.total;
+        let l = k.len();
+        Torus {
+            aft,
+            k,
+            freq,
+            idx,
+            nidx,
+            zeta: nd.zeta,
+            scale: nd.residual_scale(),
+            pos: vec![C64::default(); total],
+            buf: vec![C64::default(); total],
+            work: vec![C64::default(); total],
+            kmean: [0.0; 3],
+            pre: vec![Matrix4::identity(); l],
+            pre0: Matrix2::identity(),
+            budget: MAX_ROUTE_GMRES,
+        }
+    }
+
+    /// Unknowns: `2 + 4·lines`.
+    pub fn dim(&self) -> usize {
+        2 + 4 * self.k.len()
+    }
+
+    /// Grid sizes.
+    pub fn grid(&self) -> &[usize] {
+        &self.aft.dims
+    }
+
+    /// Writes `(X + iY)` of the coefficients `z` at every grid point into `out`.
+    fn synth(&mut self, z: &[f64], which: bool) {
+        let out = if which { &mut self.pos } else { &mut self.work };
+        out.fill(C64::default());
+        out[0] = C64::new(z[0], z[1]);
+        for (l, (&i, &ni)) in self.idx.iter().zip(&self.nidx).enumerate() {
+            let c = &z[2 + 4 * l..6 + 4 * l];
+            let a = C64::new(0.5 * c[0], -0.5 * c[1]);
+            let b = C64::new(0.5 * c[2], -0.5 * c[3]);
+            let ib = C64::new(-b.im, b.re);
+            let ibc = C64::new(b.im, b.re);
+            out[i] += a + ib;
+            out[ni] += a.conj() + ibc;
+        }
+        let mut data = std::mem::take(out);
+        self.aft.fft(&mut data, true);
+        if which {
+            self.pos = data;
+        } else {
+            self.work = data;
+        }
+    }
+
+    /// `[F_xc, F_xs, F_yc, F_ys]` of line `l` from a forward FFT `g` of `fx + i fy`.
+    #[inline]
+    fn project(g: &[C64], i: usize, ni: usize, total: f64) -> [f64; 4] {
+        let c = g[i] / total;
+        let cm = g[ni].conj() / total;
+        let cx = 0.5 * (c + cm);
+        let cy = (c - cm) * C64::new(0.0, -0.5);
+        [2.0 * cx.re, -2.0 * cx.im, 2.0 * cy.re, -2.0 * cy.im]
+    }
+
+    /// Adds the linear part of line `l` (frequency `w`) applied to `c` into `r`.
+    #[inline]
+    fn linear(w: f64, zeta: f64, c: &[f64], r: &mut [f64]) {
+        let (w2, zw) = (w * w, zeta * w);
+        r[0] += -w2 * c[0] + zw * c[1];
+        r[1] += -w2 * c[1] - zw * c[0];
+        r[2] += -w2 * c[2] + zw * c[3];
+        r[3] += -w2 * c[3] - zw * c[2];
+    }
+
+    /// The residual `R(z)` into `r`; with `stiffness`, the grid's stiffness is kept for
+    /// [`Torus::jv`] and the preconditioner is rebuilt.
+    pub fn residual(&mut self, z: &[f64], r: &mut [f64], stiffness: bool) {
+        self.synth(z, true);
+        self.buf.copy_from_slice(&self.pos);
+        self.aft.force(&mut self.buf, stiffness);
+        self.aft.cover_with(&self.pos, &mut self.buf, stiffness);
+        let mut b = std::mem::take(&mut self.buf);
+        self.aft.fft(&mut b, false);
+        self.buf = b;
+        let total = self.aft.total as f64;
+        r[0] = self.buf[0].re / total;
+        r[1] = self.buf[0].im / total;
+        for l in 0..self.k.len() {
+            let f = Self::project(&self.buf, self.idx[l], self.nidx[l], total);
+            let rr = &mut r[2 + 4 * l..6 + 4 * l];
+            rr.copy_from_slice(&f);
+            Self::linear(self.freq[l], self.zeta, &z[2 + 4 * l..6 + 4 * l], rr);
+        }
+        if stiffness {
+            let n = total;
+            self.kmean = [
+                self.aft.kxx.iter().sum::<f64>() / n,
+                self.aft.kxy.iter().sum::<f64>() / n,
+                self.aft.kyy.iter().sum::<f64>() / n,
+            ];
+            self.build_preconditioner();
+        }
+    }
+
+    fn build_preconditioner(&mut self) {
+        let [a, b, c] = self.kmean;
+        self.pre0 = Matrix2::new(a, b, b, c)
+            .try_inverse()
+            .unwrap_or_else(Matrix2::identity);
+        for (l, &w) in self.freq.iter().enumerate() {
+            let (w2, zw) = (w * w, self.zeta * w);
+            let m = Matrix4::new(
+                a - w2,
+                zw,
+                b,
+                0.0,
+                -zw,
+                a - w2,
+                0.0,
+                b,
+                b,
+                0.0,
+                c - w2,
+                zw,
+                0.0,
+                b,
+                -zw,
+                c - w2,
+            );
+            self.pre[l] = m.try_inverse().unwrap_or_else(Matrix4::identity);
+        }
+    }
+
+    /// `J·v` at the point of the last `residual(.., true)`.
+    pub fn jv(&mut self, v: &[f64], out: &mut [f64]) {
+        self.synth(v, false);
+        for p in 0..self.aft.total {
+            let (dx, dy) = (self.work[p].re, self.work[p].im);
+            self.work[p] = C64::new(
+                self.aft.kxx[p] * dx + self.aft.kxy[p] * dy,
+                self.aft.kxy[p] * dx + self.aft.kyy[p] * dy,
+            );
+        }
+        let mut w = std::mem::take(&mut self.work);
+        self.aft.fft(&mut w, false);
+        self.work = w;
+        let total = self.aft.total as f64;
+        out[0] = self.work[0].re / total;
+        out[1] = self.work[0].im / total;
+        for l in 0..self.k.len() {
+            let f = Self::project(&self.work, self.idx[l], self.nidx[l], total);
+            let rr = &mut out[2 + 4 * l..6 + 4 * l];
+            rr.copy_from_slice(&f);
+            Self::linear(self.freq[l], self.zeta, &v[2 + 4 * l..6 + 4 * l], rr);
+        }
+    }
+
+    fn precondition(&self, v: &[f64], out: &mut [f64]) {
+        let m = self.pre0 * nalgebra::Vector2::new(v[0], v[1]);
+        out[0] = m[0];
+        out[1] = m[1];
+        for (l, p) in self.pre.iter().enumerate() {
+            let s = &v[2 + 4 * l..6 + 4 * l];
+            let r = p * Vector4::new(s[0], s[1], s[2], s[3]);
+            out[2 + 4 * l..6 + 4 * l].copy_from_slice(r.as_slice());
+        }
+    }
+
+    /// Solves `J·x = b` by right-preconditioned GMRES(m) to `‖b − Jx‖ ≤ eta·‖b‖`; returns the
+    /// GMRES iterations and whether it met the tolerance.
+    fn gmres(&mut self, b: &[f64], x: &mut [f64], eta: f64) -> (usize, bool) {
+        let n = b.len();
+        let bn = norm(b);
+        x.fill(0.0);
+        if bn == 0.0 {
+            return (0, true);
+        }
+        let target = eta * bn;
+        let mut its = 0;
+        let mut r = b.to_vec();
+        let mut tmp = vec![0.0; n];
+        let mut tmp2 = vec![0.0; n];
+        loop {
+            let beta = norm(&r);
+            if beta <= target {
+                return (its, true);
+            }
+            if its >= MAX_GMRES.min(self.budget) {
+                return (its, false);
+            }
+            let m = RESTART;
+            let mut v: Vec<Vec<f64>> = Vec::with_capacity(m + 1);
+            v.push(r.iter().map(|a| a / beta).collect());
+            let mut h = vec![vec![0.0; m]; m + 1];
+            let (mut cs, mut sn) = (vec![0.0; m], vec![0.0; m]);
+            let mut g = vec![0.0; m + 1];
+            g[0] = beta;
+            let mut used = 0;
+            for j in 0..m {
+                self.precondition(&v[j], &mut tmp);
+                self.jv(&tmp, &mut tmp2);
+                its += 1;
+                let mut w = tmp2.clone();
+                for (i, vi) in v.iter().enumerate() {
+                    let hij = dot(&w, vi);
+                    h[i][j] = hij;
+                    for (a, b) in w.iter_mut().zip(vi) {
+                        *a -= hij * b;
+                    }
+                }
+                let wn = norm(&w);
+                h[j + 1][j] = wn;
+                for i in 0..j {
+                    let t = cs[i] * h[i][j] + sn[i] * h[i + 1][j];
+                    h[i + 1][j] = -sn[i] * h[i][j] + cs[i] * h[i + 1][j];
+                    h[i][j] = t;
+                }
+                let d = h[j][j].hypot(h[j + 1][j]);
+                if d == 0.0 {
+                    used = j;
+                    break;
+                }
+                cs[j] = h[j][j] / d;
+                sn[j] = h[j + 1][j] / d;
+                h[j][j] = d;
+                h[j + 1][j] = 0.0;
+                g[j + 1] = -sn[j] * g[j];
+                g[j] *= cs[j];
+                used = j + 1;
+                if g[j + 1].abs() <= target || its >= MAX_GMRES.min(self.budget) || wn == 0.0 {
+                    break;
+                }
+                v.push(w.iter().map(|a| a / wn).collect());
+            }
+            // y = H⁻¹ g (upper triangular), x += M⁻¹ V y.
+            let mut y = vec![0.0; used];
+            for i in (0..used).rev() {
+                let mut s = g[i];
+                for (jj, yj) in y.iter().enumerate().skip(i + 1) {
+                    s -= h[i][jj] * yj;
+                }
+                y[i] = s / h[i][i];
+            }
+            tmp.fill(0.0);
+            for (vi, yi) in v.iter().zip(&y) {
+                for (a, b) in tmp.iter_mut().zip(vi) {
+                    *a += yi * b;
+                }
+            }
+            self.precondition(&tmp, &mut tmp2);
+            for (a, b) in x.iter_mut().zip(&tmp2) {
+                *a += b;
+            }
+            // True residual for the restart.
+            let mut rn = vec![0.0; n];
+            // jv needs the stiffness of the Newton point, which residual() did not change.
+            self.jv(x, &mut rn);
+            for (ri, (bi, ji)) in r.iter_mut().zip(b.iter().zip(&rn)) {
+                *ri = bi - ji;
+            }
+            if used == 0 {
+                return (its, norm(&r) <= target);
+            }
+        }
+    }
+
+    /// Safeguarded inexact Newton from `z0`.
+    pub fn newton(&mut self, z0: &[f64], max_iterations: usize) -> Outcome {
+        let dim = self.dim();
+        let tol = TOL * self.scale;
+        let mut z = z0.to_vec();
+        let mut r = vec![0.0; dim];
+        let mut rt = vec![0.0; dim];
+        let mut dz = vec![0.0; dim];
+        let mut zt = vec![0.0; dim];
+        let mut gm = 0;
+        self.residual(&z, &mut r, true);
+        let mut rn = norm(&r);
+        let mut it = 0;
+        let bound = 1e6;
+        loop {
+            if !rn.is_finite() {
+                return Outcome::fail(z, it, gm, rn, "the residual is not finite".into());
+            }
+            if rn <= tol {
+                return Outcome {
+                    z,
+                    converged: true,
+                    iterations: it,
+                    gmres: gm,
+                    residual_norm: rn,
+                    reason: None,
+                };
+            }
+            if it >= max_iterations {
+                return Outcome::fail(
+                    z,
+                    it,
+                    gm,
+                    rn,
+                    format!(
+                        "torus Newton reached {max_iterations} iterations at ‖R‖ = {rn:.3e} (tolerance {tol:.1e})"
+                    ),
+                );
+            }
+            if super::cancel::requested() {
+                return Outcome::fail(z, it, gm, rn, "cancelled".into());
+            }
+            if self.budget == 0 {
+                return Outcome::fail(
+                    z,
+                    it,
+                    gm,
+                    rn,
+                    format!(
+                        "torus Newton used its {MAX_ROUTE_GMRES} GMRES iterations at ‖R‖ = {rn:.3e} (tolerance {tol:.1e})"
+                    ),
+                );
+            }
+            it += 1;
+            let neg: Vec<f64> = r.iter().map(|v| -v).collect();
+            let (g, _) = self.gmres(&neg, &mut dz, ETA);
+            gm += g;
+            self.budget = self.budget.saturating_sub(g);
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            for _ in 0..20 {
+                for ((a, b), c) in zt.iter_mut().zip(&z).zip(&dz) {
+                    *a = b + alpha * c;
+                }
+                if zt.iter().any(|v| !v.is_finite() || v.abs() > bound) {
+                    alpha *= 0.5;
+                    continue;
+                }
+                self.residual(&zt, &mut rt, false);
+                let rtn = norm(&rt);
+                if rtn.is_finite() && rtn <= (1.0 - 1e-4 * alpha) * rn {
+                    accepted = true;
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            if !accepted {
+                // Restore the stiffness of z for the caller's truncation estimate.
+                self.residual(&z, &mut r, true);
+                return Outcome::fail(
+                    z,
+                    it,
+                    gm,
+                    rn,
+                    format!(
+                        "torus Newton's line search stalled at ‖R‖ = {rn:.3e} (tolerance {tol:.1e})"
+                    ),
+                );
+            }
+            std::mem::swap(&mut z, &mut zt);
+            self.residual(&z, &mut r, true);
+            rn = norm(&r);
+        }
+    }
+
+    /// The truncation estimate of the module doc at the point of the last
+    /// `residual(.., true)` (its force FFT is still in the buffer).
+    pub fn truncation_estimate(&self, rates: &[f64], orders: &LineOrders) -> f64 {
+        let big = LineOrders {
+            orders: orders.orders.iter().map(|o| 2 * o.max(&1)).collect(),
+            cutoff_vc: 2.0 * orders.cutoff_vc,
+        };
+        let inset: std::collections::HashSet<&Vec<i64>> = self.k.iter().collect();
+        let total = self.aft.total as f64;
+        let [kx, _, ky] = self.kmean;
+        let mut sum = 0.0;
+        for k in super::linefit::line_set(rates, &big) {
+            if inset.contains(&k) {
+                continue;
+            }
+            let m: Vec<i64> = k.iter().map(|v| -v).collect();
+            let (Some(i), Some(ni)) = (self.aft.index(&k), self.aft.index(&m)) else {
+                continue;
+            };
+            let w: f64 = k.iter().zip(rates).map(|(&a, &r)| a as f64 * r).sum();
+            let f = Self::project(&self.buf, i, ni, total);
+            for (amp, kd) in [(f[0].hypot(f[1]), kx), (f[2].hypot(f[3]), ky)] {
+                let den = (kd - w * w).hypot(self.zeta * w);
+                sum += amp / den.max(1e-12);
+            }
+        }
+        sum
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|a| a * a).sum::<f64>().sqrt()
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// A Newton run's result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// Final iterate.
+    pub z: Vec<f64>,
+    /// Whether `‖R‖₂ ≤ TOL·max(1, w)`.
+    pub converged: bool,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// GMRES iterations over the run.
+    pub gmres: usize,
+    /// `‖R‖₂` at the end.
+    pub residual_norm: f64,
+    /// Why it failed.
+    pub reason: Option<String>,
+}
+
+impl Outcome {
+    fn fail(z: Vec<f64>, it: usize, gm: usize, rn: f64, reason: String) -> Outcome {
+        Outcome {
+            z,
+            converged: false,
+            iterations: it,
+            gmres: gm,
+            residual_norm: rn,
+            reason: Some(reason),
+        }
+    }
+}
+
+/// Options of [`solve`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TorusOptions {
+    /// The request's harmonics `K` (the defaults scale with it).
+    pub harmonics: usize,
+    /// Per-base orders (replacing the defaults).
+    pub orders: Option<Vec<i64>>,
+    /// Cut-off in VC units (replacing the default).
+    pub cutoff_vc: Option<f64>,
+    /// Add the resonance band (set.rs).
+    pub band: bool,
+}
+
+/// A torus answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorusSolution {
+    /// The bases.
+    pub bases: Vec<Base>,
+    /// The lines (`residual_rms` 0: an HB solution has no fit residual).
+    pub lines: LineFit,
+    /// Newton met the tolerance.
+    pub converged: bool,
+    /// Newton iterations of the final run.
+    pub iterations: usize,
+    /// Over the route.
+    pub total_iterations: usize,
+    /// GMRES iterations over the route.
+    pub gmres_iterations: usize,
+    /// `‖R‖₂`.
+    pub residual_norm: f64,
+    /// The truncation estimate (units of `L`).
+    pub truncation_estimate: f64,
+    /// Whether continuation in the sources' strength was needed.
+    pub continued: bool,
+    /// Why Newton failed.
+    pub reason: Option<String>,
+    /// Grid sizes.
+    pub grid: Vec<usize>,
+}
+
+/// The set of `model` at `kin` under `o`: (orders, lines, freq, rates, roles, grid, bases).
+#[allow(clippy::type_complexity)]
+fn layout(
+    model: &Model,
+    kin: &Frequencies,
+    nd: &Nondim,
+    o: &TorusOptions,
+) -> Result<(
+    LineOrders,
+    Vec<Vec<i64>>,
+    Vec<f64>,
+    Vec<f64>,
+    Vec<Role>,
+    Vec<usize>,
+    Vec<Base>,
+)> {
+    let b = bases(model, kin);
+    let names: Vec<&str> = b.iter().map(|b| b.name).collect();
+    let inner = model.all_defects().any(|d| d.race == Race::Inner);
+    let outer = model.all_defects().any(|d| d.race == Race::Outer);
+    let mut orders = set::default_orders(
+        &names,
+        model.bearing.balls,
+        o.harmonics,
+        inner,
+        outer,
+        kin.bpfi_hz / kin.vc_hz,
+    );
+    if let Some(ord) = &o.orders {
+        if ord.len() != b.len() {
+            return Err(EngineError::invalid(
+                "line_orders",
+                format!(
+                    "must hold one order per base ({}): {}, got {}",
+                    names.join(", "),
+                    b.len(),
+                    ord.len()
+                ),
+            ));
+        }
+        orders.orders = ord.clone();
+    }
+    if let Some(c) = o.cutoff_vc {
+        orders.cutoff_vc = c;
+    }
+    let (roles, rates) = axes(&b, kin.vc_hz, nd.balls);
+    let naturals = if o.band {
+        natural_frequencies(nd)
+    } else {
+        Vec::new()
+    };
+    let spec = set::SetSpec {
+        orders: orders.clone(),
+        naturals,
+    };
+    let (k, freq) = set::lines(&rates, &spec);
+    if k.len() > set::MAX_TORUS_LINES {
+        return Err(EngineError::Numerical(format!(
+            "options: the torus line set has {} lines, more than the limit {} (reduce \
+             line_orders or line_cutoff_vc)",
+            k.len(),
+            set::MAX_TORUS_LINES
+        )));
+    }
+    let dims = set::grid(b.len(), &k);
+    let pts: usize = dims.iter().product();
+    if pts > set::MAX_TORUS_GRID {
+        return Err(EngineError::Numerical(format!(
+            "options: the torus grid {dims:?} has {pts} points, more than the limit {} (reduce \
+             line_orders)",
+            set::MAX_TORUS_GRID
+        )));
+    }
+    Ok((orders, k, freq, rates, roles, dims, b))
+}
+
+/// The natural frequencies (VC units) of the linearisation at the static equilibrium: the
+/// square roots of the mean horizontal (with `k̄`) and vertical contact stiffness (E17–E18).
+pub fn natural_frequencies(nd: &Nondim) -> Vec<f64> {
+    let st = super::solve::static_equilibrium(nd, 256);
+    let n = 256;
+    let grid = super::contact::Grid::new(nd, n);
+    let x = vec![st.z[0]; n];
+    let y = vec![st.z[1]; n];
+    let mut out = super::contact::Samples::new(n);
+    grid.eval(&x, &y, &mut out, true);
+    let kx = out.kxx.iter().sum::<f64>() / n as f64 + nd.kbar;
+    let ky = out.kyy.iter().sum::<f64>() / n as f64;
+    [kx, ky]
+        .into_iter()
+        .filter(|k| *k > 0.0)
+        .map(f64::sqrt)
+        .collect()
+}
+
+/// The model with its non-VC sources (unbalance, inner-race and ball pits) scaled by `t`.
+fn scaled(model: &Model, t: f64) -> Model {
+    let mut m = model.clone();
+    m.rotor.unbalance_kg_m *= t;
+    let scale = |d: &mut super::model::Defect| {
+        if d.race != Race::Outer {
+            d.depth_m *= t;
+        }
+    };
+    if let Some(d) = m.defect.as_mut() {
+        scale(d);
+    }
+    for d in m.defects.iter_mut() {
+        scale(d);
+    }
+    m
+}
+
+/// The start from the study-form HB solution of the model without its non-VC sources: its
+/// mean and VC harmonics placed on the lines `h·e_VC` (`h·Nb·e_FTF` with a ball defect).
+fn start_from_d1(model: &Model, rpm: f64, o: &TorusOptions, t: &Torus, b: &[Base]) -> Vec<f64> {
+    let mut reduced = model.clone();
+    reduced.rotor.unbalance_kg_m = 0.0;
+    let outer: Vec<_> = model
+        .all_defects()
+        .filter(|d| d.race == Race::Outer)
+        .cloned()
+        .collect();
+    reduced.defects.clear();
+    reduced.defect = None;
+    let mut z = vec![0.0; t.dim()];
+    if outer.len() <= 1 {
+        reduced.defect = outer.into_iter().next();
+        let mut spec = super::solve::SolveSpec::new(reduced, rpm);
+        spec.options.harmonics = o.harmonics.max(1);
+        spec.options.samples = spec.options.samples.max(4 * o.harmonics + 2);
+        if let Ok(sol) = super::solve::solve(&spec, None) {
+            if sol.converged {
+                let vc_k: Vec<i64> = b
+                    .iter()
+                    .map(|b| match b.name {
+                        "VC" => 1,
+                        "FTF" => i64::from(model.bearing.balls),
+                        _ => 0,
+                    })
+                    .collect();
+                let (x0, xc, xs) = sol.direction(0);
+                let (y0, yc, ys) = sol.direction(1);
+                z[0] = x0;
+                z[1] = y0;
+                for h in 0..sol.harmonics {
+                    let target: Vec<i64> = vc_k.iter().map(|a| a * (h as i64 + 1)).collect();
+                    if let Some(l) = t.k.iter().position(|k| *k == target) {
+                        z[2 + 4 * l..6 + 4 * l].copy_from_slice(&[xc[h], xs[h], yc[h], ys[h]]);
+                    }
+                }
+                return z;
+            }
+        }
+    }
+    let nd = Nondim::new(model, rpm);
+    let st = super::solve::static_equilibrium(&nd, 256);
+    z[0] = st.z[0];
+    z[1] = st.z[1];
+    z
+}
+
+/// The coefficients of `prev` matched to the lines of `t` by `k`.
+fn start_from_prev(prev: &LineFit, t: &Torus) -> Vec<f64> {
+    let mut z = vec![0.0; t.dim()];
+    z[0] = prev.mean[0];
+    z[1] = prev.mean[1];
+    let map: std::collections::HashMap<&Vec<i64>, usize> =
+        prev.k.iter().enumerate().map(|(i, k)| (k, i)).collect();
+    for (l, k) in t.k.iter().enumerate() {
+        if let Some(&i) = map.get(k) {
+            z[2 + 4 * l..6 + 4 * l].copy_from_slice(&prev.coef[i]);
+        }
+    }
+    z
+}
+
+/// The torus HB of `model` (valid, not in the study's form) at `rpm`. `Err` only when the set
+/// exceeds the limits (422 naming the figure) or the run is cancelled; a Newton failure is an
+/// answer with `converged: false` and its `reason`.
+pub fn solve(
+    model: &Model,
+    rpm: f64,
+    o: &TorusOptions,
+    prev: Option<&LineFit>,
+) -> Result<TorusSolution> {
+    let kin = Frequencies::new(&model.bearing, rpm);
+    let nd = Nondim::new(model, rpm);
+    let (orders, k, freq, rates, roles, dims, b) = layout(model, &kin, &nd, o)?;
+    let mut t = Torus::new(&nd, &nd.excitation, &roles, k, freq, &dims);
+    let mut total = 0;
+    let mut gmres = 0;
+    let mut continued = false;
+    let mut out = None;
+    if let Some(p) = prev {
+        let z0 = start_from_prev(p, &t);
+        let r = t.newton(&z0, MAX_NEWTON);
+        total += r.iterations;
+        gmres += r.gmres;
+        if r.converged {
+            out = Some(r);
+        }
+    }
+    let z_start = start_from_d1(model, rpm, o, &t, &b);
+    if out.is_none() {
+        let r = t.newton(&z_start, MAX_NEWTON);
+        total += r.iterations;
+        gmres += r.gmres;
+        out = Some(r);
+    }
+    let mut r =
+        out.unwrap_or_else(|| Outcome::fail(z_start.clone(), 0, 0, f64::NAN, String::new()));
+    if !r.converged {
+        super::cancel::check()?;
+        // Continuation in the strength of the non-VC sources.
+        let first_reason = r.reason.clone();
+        let (mut s, mut ds) = (0.0f64, 0.25f64);
+        let mut z = z_start;
+        let mut steps = 0;
+        let mut ok = true;
+        while s < 1.0 {
+            steps += 1;
+            if steps > 40 || ds < 1e-3 || super::cancel::requested() {
+                ok = false;
+                break;
+            }
+            let s_new = (s + ds).min(1.0);
+            let m = scaled(model, s_new);
+            let ndm = Nondim::new(&m, rpm);
+            let mut tm = Torus::new(
+                &ndm,
+                &ndm.excitation,
+                &roles,
+                t.k.clone(),
+                t.freq.clone(),
+                &dims,
+            );
+            tm.budget = MAX_ROUTE_GMRES.saturating_sub(gmres);
+            if tm.budget == 0 {
+                ok = false;
+                break;
+            }
+            let rr = tm.newton(&z, MAX_NEWTON);
+            total += rr.iterations;
+            gmres += rr.gmres;
+            if rr.converged {
+                z = rr.z;
+                s = s_new;
+                ds *= 1.5;
+            } else {
+                ds *= 0.5;
+            }
+        }
+        continued = true;
+        t.budget = MAX_ROUTE_GMRES.saturating_sub(gmres);
+        r = if ok {
+            let rr = t.newton(&z, MAX_NEWTON);
+            total += rr.iterations;
+            gmres += rr.gmres;
+            rr
+        } else {
+            Outcome::fail(
+                z,
+                r.iterations,
+                r.gmres,
+                r.residual_norm,
+                format!(
+                    "{}; continuation in the sources' strength stopped at {s:.3} of 1",
+                    first_reason.unwrap_or_default()
+                ),
+            )
+        };
+    }
+    super::cancel::check()?;
+    // The buffers hold the last accepted point's stiffness and force.
+    let te = t.truncation_estimate(&rates, &orders);
+    let coef: Vec<[f64; 4]> = (0..t.k.len())
+        .map(|l| {
+            [
+                r.z[2 + 4 * l],
+                r.z[3 + 4 * l],
+                r.z[4 + 4 * l],
+                r.z[5 + 4 * l],
+            ]
+        })
+        .collect();
+    Ok(TorusSolution {
+        bases: b,
+        lines: LineFit {
+            k: t.k.clone(),
+            freq: t.freq.clone(),
+            mean: [r.z[0], r.z[1]],
+            coef,
+            residual_rms: 0.0,
+        },
+        converged: r.converged,
+        iterations: r.iterations,
+        total_iterations: total,
+        gmres_iterations: gmres,
+        residual_norm: r.residual_norm,
+        truncation_estimate: te,
+        continued,
+        reason: r.reason,
+        grid: dims,
+    })
+}
