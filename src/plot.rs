@@ -6,6 +6,11 @@
 //! in the binary, `src/plot/fonts/`, so no system font is needed).
 
 pub mod attractor;
+mod compare;
+mod lines;
+
+pub use compare::compare_models;
+pub use lines::solve_lines;
 
 use crate::api::ops::{
     CompareResponse, SimulateResponse, SpectrumResponse, SweepPointJson, SweepSummaryJson,

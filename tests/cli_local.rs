@@ -492,3 +492,93 @@ fn excitation_flags_build_the_model() {
     assert_eq!(v["method"], "hb");
     assert_eq!(v["lines"][1]["label"], "2VC/2BPFO");
 }
+
+/// `bearing compare --model A --model B ...` (presets and files, named), its table and JSON; a
+/// several-base `solve --csv` writes one row per line and `--plot` the window it states.
+#[test]
+fn compare_models_and_line_csv() {
+    let file = tmp("unb.json");
+    std::fs::write(&file, r#"{"rotor": {"unbalance_kg_m": 2.6e-4}}"#).unwrap();
+    let spec = format!("rotor={}", file.display());
+    let o = bearing(&[
+        "compare", "--local", "--rpm", "4055", "--model", "healthy", "--model", &spec, "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let models = v["models"].as_array().unwrap();
+    assert_eq!(models[0]["name"], "healthy");
+    assert_eq!(models[1]["name"], "rotor");
+    // The unbalanced rotor is told from the healthy one by 1X (the healthy bearing at 4055 rpm
+    // has no 1X line at all: its response has the one base VC).
+    let told: Vec<&str> = models[1]["telling"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["label"].as_str().unwrap())
+        .collect();
+    assert!(told.contains(&"1X"), "{told:?}");
+    let o = bearing(&[
+        "compare", "--local", "--rpm", "4055", "--model", "outer", "--model", "inner",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = stdout(&o);
+    assert!(
+        out.contains("inner (bases VC, 1X") && out.contains("BPFI−1X"),
+        "{out}"
+    );
+    // Several models do not combine with the defect flags; an unknown preset names itself.
+    let o = bearing(&[
+        "compare", "--local", "--rpm", "4055", "--model", "outer", "--model", "inner", "--defect",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let o = bearing(&[
+        "compare", "--local", "--rpm", "4055", "--model", "x", "--model", "nope",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nor a preset"));
+
+    let csv = tmp("lines.csv");
+    let plot = tmp("lines.svg");
+    let o = bearing(&[
+        "solve",
+        "--local",
+        "--rpm",
+        "4055",
+        "--model",
+        "unbalanced",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+        "--window-periods",
+        "30",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut rows = text.lines();
+    assert_eq!(
+        rows.next(),
+        Some("k[VC 1X],label,frequency_hz,amp_x_delta0,amp_y_delta0,x_cos,x_sin,y_cos,y_sin")
+    );
+    assert!(rows.next().unwrap().starts_with(",mean,0,"));
+    let one_x = text
+        .lines()
+        .find(|l| l.starts_with("0 1,1X,"))
+        .expect("1X row");
+    let f: Vec<f64> = one_x
+        .split(',')
+        .skip(2)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    // Its frequency is the shaft's (4055/60 Hz) and its amplitude √(cos² + sin²).
+    assert!((f[0] - 4055.0 / 60.0).abs() < 1e-9);
+    assert!((f[1] - f[3].hypot(f[4])).abs() < 1e-12 * f[1]);
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(
+        svg.contains("30 periods of VC") && svg.contains("1X"),
+        "{}",
+        &svg[..200]
+    );
+    let o = bearing(&["solve", "--local", "--rpm", "4055", "--window-periods", "0"]);
+    assert_eq!(o.status.code(), Some(1));
+}

@@ -12,6 +12,7 @@ use crate::engine::{EngineError, Result};
 use serde::{Deserialize, Serialize};
 
 pub mod attractor;
+pub mod compare;
 pub mod csv;
 pub mod ops;
 

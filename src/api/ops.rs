@@ -1,6 +1,7 @@
 //! Wire types of the operations beyond `solve` (API.md `/v1/sweep`, `/v1/spectrum`,
 //! `/v1/stiffness/fit`, and the additions: compare, resonance, damping fit, simulate).
 
+pub use super::compare::{ModelComparisonJson, NamedModelJson, TellingLineJson};
 use super::{Coefficients, DirectionName, FrequenciesJson, ModelJson, StartName, WindowName};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -326,13 +327,28 @@ pub struct SpectrumResponse {
     pub frequencies: FrequenciesJson,
 }
 
-/// `POST /v1/compare`: healthy vs defective at one speed (MODEL.md §7).
+/// `POST /v1/compare`: healthy vs defective at one speed (MODEL.md §7), or any 2..=6 named
+/// `models` with the lines that tell each from the others.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CompareRequest {
     /// The model; its `defect` (default: the study's) is the defective case, the same model
-    /// without it the healthy one.
+    /// without it the healthy one. Not together with `models`.
     pub model: Option<ModelJson>,
+    /// The general form: 2..=6 named models (names unique) compared at `speed_rpm`.
+    #[schema(min_items = 2, max_items = 6)]
+    pub models: Option<Vec<NamedModelJson>>,
+    /// General form: lines reported per model, 1..=200 (default 12).
+    #[schema(minimum = 1, maximum = 200)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
+    pub max_lines: Option<usize>,
+    /// General form: a telling line's amplitude floor [δ0] (default 1e-3).
+    #[schema(minimum = 1e-12, maximum = 1.0)]
+    pub floor: Option<f64>,
+    /// General form: the ratio by which a telling line must exceed every other model's line at
+    /// its frequency (default 3).
+    #[schema(minimum = 1.0, maximum = 1e6)]
+    pub ratio: Option<f64>,
     /// Shaft speed [rpm], required.
     #[schema(required = true, value_type = f64, minimum = 1.0, maximum = 100000.0)]
     pub speed_rpm: Option<f64>,
@@ -393,6 +409,13 @@ pub struct CompareResponse {
     pub x: DirectionComparisonJson,
     /// Vertical.
     pub y: DirectionComparisonJson,
+    /// The general form's answer, one per requested model in order (empty for the
+    /// healthy-vs-defective form, whose answer is `x`, `y`).
+    pub models: Vec<ModelComparisonJson>,
+    /// The general form's amplitude floor of a telling line [δ0] (0 otherwise).
+    pub floor: f64,
+    /// The general form's ratio of a telling line (0 otherwise).
+    pub ratio: f64,
 }
 
 /// `POST /v1/resonance`: the linearised estimate, and the nonlinear peaks of a sweep.

@@ -31,9 +31,11 @@ pub(crate) struct TargetArgs {
 
 #[derive(Args, Clone)]
 pub(crate) struct ModelArgs {
-    /// The API's model JSON (API.md "The model"); omitted: the study's 6312 case.
-    #[arg(long, value_name = "FILE.json")]
-    model: Option<std::path::PathBuf>,
+    /// The API's model JSON (API.md "The model"), or a preset: `healthy`, `outer` (the
+    /// study's defect), `inner`, `ball` (span π/12), `unbalanced` (2.6e-4 kg·m); omitted: the
+    /// study's 6312 case. `bearing compare` takes it 2..=6 times, each `[NAME=]FILE|PRESET`.
+    #[arg(long, value_name = "FILE.json|PRESET")]
+    model: Vec<String>,
     /// Add a defect: `outer` (the default when no value is given: the study's defect, bottom,
     /// span π/64, 100 µm deep), `inner` (E25, turns with the shaft) or `ball` (E26); repeatable.
     #[arg(long, value_name = "RACE", num_args = 0..=1, default_missing_value = "outer",
@@ -64,6 +66,48 @@ pub(crate) struct ModelArgs {
     unbalance_phase: Option<f64>,
 }
 
+/// The presets `--model` names (MODEL.md §10–§11 at the study's values): the healthy 6312, the
+/// study's outer-race defect, an inner-race defect, a ball defect of span π/12 and the ISO G2.5
+/// unbalance 2.6e-4 kg·m.
+pub(crate) const PRESETS: [(&str, &str); 5] = [
+    ("healthy", "{}"),
+    ("outer", r#"{"defect": {}}"#),
+    ("inner", r#"{"defects": [{"race": "inner"}]}"#),
+    (
+        "ball",
+        r#"{"defects": [{"race": "ball", "span_rad": 0.2617993877991494}]}"#,
+    ),
+    ("unbalanced", r#"{"rotor": {"unbalance_kg_m": 2.6e-4}}"#),
+];
+
+/// A model file, or a preset when no file of that name exists.
+fn read_model(source: &str) -> anyhow::Result<ModelJson> {
+    let p = std::path::Path::new(source);
+    if !p.exists() {
+        if let Some((_, json)) = PRESETS.iter().find(|(n, _)| *n == source) {
+            return Ok(serde_json::from_str(json)?);
+        }
+    }
+    let text = std::fs::read_to_string(p).with_context(|| {
+        let names: Vec<&str> = PRESETS.iter().map(|(n, _)| *n).collect();
+        format!(
+            "reading {} (not a file, nor a preset: {})",
+            p.display(),
+            names.join(", ")
+        )
+    })?;
+    serde_json::from_str(&text).with_context(|| format!("parsing model JSON {}", p.display()))
+}
+
+/// A model's default name in a comparison: the file's stem, or the preset's name.
+fn model_name(source: &str) -> String {
+    std::path::Path::new(source)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| source.to_string())
+}
+
 /// The i-th of `n` values of a per-defect flag: given once, it applies to every defect.
 fn per_defect<T: Copy>(flag: &str, v: &[T], n: usize, i: usize) -> anyhow::Result<Option<T>> {
     match v.len() {
@@ -77,14 +121,40 @@ fn per_defect<T: Copy>(flag: &str, v: &[T], n: usize, i: usize) -> anyhow::Resul
 }
 
 impl ModelArgs {
+    /// The named models of `bearing compare --model A --model B ...` (2..=6), or `None` for
+    /// fewer than two `--model`s; the per-defect and unbalance flags do not combine with them.
+    pub(crate) fn named_models(&self) -> anyhow::Result<Option<Vec<(String, ModelJson)>>> {
+        if self.model.len() < 2 {
+            return Ok(None);
+        }
+        if !self.defect.is_empty() || self.unbalance.is_some() || self.unbalance_phase.is_some() {
+            bail!(
+                "--defect/--unbalance do not combine with several --model; put them in the \
+                 model files or use the presets (healthy, outer, inner, ball, unbalanced)"
+            );
+        }
+        self.model
+            .iter()
+            .map(|spec| {
+                let (name, source) = match spec.split_once('=') {
+                    Some((n, s)) if !n.is_empty() => (n.to_string(), s),
+                    _ => (model_name(spec), spec.as_str()),
+                };
+                Ok((name, read_model(source)?))
+            })
+            .collect::<anyhow::Result<Vec<_>>>()
+            .map(Some)
+    }
+
     pub(crate) fn load(&self) -> anyhow::Result<ModelJson> {
-        let mut m: ModelJson = match &self.model {
-            Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .with_context(|| format!("reading {}", p.display()))?;
-                serde_json::from_str(&text)
-                    .with_context(|| format!("parsing model JSON {}", p.display()))?
-            }
+        if self.model.len() > 1 {
+            bail!(
+                "--model: given {} times; only `bearing compare` takes several models",
+                self.model.len()
+            );
+        }
+        let mut m: ModelJson = match self.model.first() {
+            Some(p) => read_model(p)?,
             None => ModelJson::default(),
         };
         let n = self.defect.len();
@@ -263,9 +333,19 @@ pub(crate) struct SolveArgs {
     /// Print the /v1/solve JSON response.
     #[arg(long)]
     pub(crate) json: bool,
-    /// Draw the orbit and the time response (from the coefficients) to this SVG or PNG file.
+    /// Draw the orbit and the time response to this SVG or PNG file: from the coefficients
+    /// over 3 VC periods for one base; from the lines over --window-periods VC periods for a
+    /// several-base (quasi-periodic) answer, beside its line spectrum labelled by combination.
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub(crate) plot: Option<std::path::PathBuf>,
+    /// The time window of --plot for a several-base answer, in VC periods (1..=1000, default
+    /// 20): a quasi-periodic response never repeats, so the window is stated.
+    #[arg(long, value_name = "N", default_value_t = 20.0)]
+    pub(crate) window_periods: f64,
+    /// Write one row per line of the answer's line spectrum to this CSV file (k, label,
+    /// frequency, amplitudes and cos/sin coefficients per direction, in δ0).
+    #[arg(long, value_name = "FILE.csv")]
+    pub(crate) csv: Option<std::path::PathBuf>,
 }
 
 #[derive(Args)]
@@ -355,9 +435,12 @@ pub(crate) struct CompareArgs {
     #[arg(long)]
     pub(crate) json: bool,
     /// Draw the amplitudes as grouped bars (healthy beside defective) to this SVG or PNG
-    /// file.
+    /// file; with several --model, each model's line spectrum with its telling lines labelled.
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub(crate) plot: Option<std::path::PathBuf>,
+    /// With several --model: lines reported per model (1..=200, default 12).
+    #[arg(long, value_name = "N")]
+    pub(crate) max_lines: Option<usize>,
 }
 
 #[derive(Args)]

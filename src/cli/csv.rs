@@ -112,6 +112,57 @@ pub(crate) fn write_spectrum_csv(
     Ok(())
 }
 
+/// A solve answer's line spectrum as CSV (API.md's general form): one row per line, `k` as the
+/// integer coefficients on the bases joined by spaces (the header names the bases), the label,
+/// the frequency, the amplitudes and the cos/sin coefficients per direction in the answer's
+/// length unit (δ0), and the mean on a first row with `k` empty and frequency 0.
+pub(crate) fn write_lines_csv(
+    path: &std::path::Path,
+    r: &crate::api::SolveResponse,
+) -> anyhow::Result<()> {
+    let mut w =
+        ::csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))?;
+    let bases: Vec<&str> = r.bases.iter().map(|b| b.name.as_str()).collect();
+    w.write_record([
+        format!("k[{}]", bases.join(" ")),
+        "label".into(),
+        "frequency_hz".into(),
+        "amp_x_delta0".into(),
+        "amp_y_delta0".into(),
+        "x_cos".into(),
+        "x_sin".into(),
+        "y_cos".into(),
+        "y_sin".into(),
+    ])?;
+    w.write_record([
+        String::new(),
+        "mean".into(),
+        "0".into(),
+        String::new(),
+        String::new(),
+        r.mean.x.to_string(),
+        String::new(),
+        r.mean.y.to_string(),
+        String::new(),
+    ])?;
+    for l in &r.lines {
+        let k: Vec<String> = l.k.iter().map(i64::to_string).collect();
+        w.write_record([
+            k.join(" "),
+            l.label.clone(),
+            l.frequency_hz.to_string(),
+            l.amplitude.x.to_string(),
+            l.amplitude.y.to_string(),
+            l.x.cos.to_string(),
+            l.x.sin.to_string(),
+            l.y.cos.to_string(),
+            l.y.sin.to_string(),
+        ])?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
 /// A simulated time series as CSV (`time_s,x_m,y_m`) to `path`, or to stdout without one.
 pub(crate) fn write_simulate_csv(
     path: Option<&std::path::Path>,

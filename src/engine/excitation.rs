@@ -311,66 +311,7 @@ pub fn require_study_form(model: &Model, what: &str) -> Result<()> {
     )))
 }
 
-fn term(n: i64, name: &str, first: bool, out: &mut String) {
-    if n == 0 {
-        return;
-    }
-    if n < 0 {
-        out.push('−');
-    } else if !first {
-        out.push('+');
-    }
-    let a = n.unsigned_abs();
-    if a != 1 {
-        out.push_str(&a.to_string());
-    }
-    out.push_str(name);
-}
-
-/// The label of the line `Σ k_i·bases[i]` by its combination of characteristic frequencies:
-/// with bases VC (and 1X) a line `a·VC + b·1X` reads `aVC/aBPFO±b·1X` for `a > 0` and
-/// `nBPFI±c·1X` for `a = −n < 0` (BPFI = Nb·1X − VC, so `c = b − n·Nb`); multiples of 1X alone
-/// read `1X`, `2X`, …; with a ball defect the terms are `BSF`, `FTF` and `X` in that order
-/// (`2BSF`, `2BSF−FTF`, `2BSF+FTF−1X`). `balls` is Nb.
-pub fn label(bases: &[Base], k: &[i64], balls: u32) -> String {
-    let nb = i64::from(balls);
-    let get = |name: &str| {
-        bases
-            .iter()
-            .position(|b| b.name == name)
-            .map_or(0, |i| k.get(i).copied().unwrap_or(0))
-    };
-    let mut s = String::new();
-    if bases.iter().any(|b| b.name == "VC") {
-        let (a, b) = (get("VC"), get("1X"));
-        if a > 0 {
-            let m = if a == 1 { String::new() } else { a.to_string() };
-            s.push_str(&format!("{m}VC/{m}BPFO"));
-            term(b, "X", false, &mut s);
-        } else if a < 0 {
-            term(-a, "BPFI", true, &mut s);
-            term(b + a * nb, "X", false, &mut s);
-        } else {
-            term(b, "X", true, &mut s);
-        }
-    } else {
-        let (f, x, m) = (get("FTF"), get("1X"), get("BSF"));
-        term(m, "BSF", true, &mut s);
-        term(f, "FTF", s.is_empty(), &mut s);
-        term(x, "X", s.is_empty(), &mut s);
-    }
-    // A bare multiple of the shaft reads 1X, not X.
-    if s == "X" {
-        s = "1X".into();
-    } else if let Some(rest) = s.strip_suffix("+X") {
-        s = format!("{rest}+1X");
-    } else if let Some(rest) = s.strip_suffix("−X") {
-        s = format!("{rest}−1X");
-    } else if s.is_empty() {
-        s = "0".into();
-    }
-    s
-}
+pub use super::label::label;
 
 #[cfg(test)]
 mod tests {

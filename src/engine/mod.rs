@@ -7,6 +7,8 @@
 //! - [`contact`]: Hertzian forces and stiffness with the defect, E7–E11, E19
 //! - [`excitation`]: unbalance, inner-race and ball defects, several defects, base frequencies
 //!   and line labels, E24–E27
+//! - [`label`]: one canonical label per line (`BPFI−1X`, `2BSF−FTF`, `VC/BPFO`), §7, E27
+//! - [`compare`]: which lines tell each of several models from the others (§7)
 //! - [`hb`]: HB-AFT residual, exact Jacobian and Newton, E12–E16
 //! - [`rk`]: Dormand–Prince reference, shooting, monodromy (§6)
 //! - [`linefit`]: the RK steady state of a several-base model and its fitted line spectrum
@@ -23,12 +25,14 @@
 pub mod attractor;
 pub mod bifurcation;
 pub mod cancel;
+pub mod compare;
 pub mod contact;
 pub mod error;
 pub mod excitation;
 pub mod hb;
 pub mod identify;
 pub mod kinematics;
+pub mod label;
 pub mod linefit;
 pub mod model;
 pub mod period;

@@ -10,9 +10,9 @@
 use super::proto::v1 as pb;
 
 mod attractor;
+mod compare;
 use crate::api::ops::{
-    Amplitudes, CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse,
-    DirectionComparisonJson, FoldJson, HarmonicComparisonJson, JumpJson, LinearEstimateJson,
+    Amplitudes, DampingFitRequest, DampingFitResponse, FoldJson, JumpJson, LinearEstimateJson,
     LoadPointJson, PeakJson, PeriodSwitchJson, ResonanceJson, ResonanceRequest, ResonanceResponse,
     SignalJson, SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse,
     StiffnessFitRequest, StiffnessFitResponse, SweepAttractorJson, SweepPointJson, SweepRequest,
@@ -43,7 +43,7 @@ fn opt_interval(v: &[f64]) -> Option<[f64; 2]> {
     (!v.is_empty()).then(|| interval(v))
 }
 
-fn map<A, B: From<A>>(v: Vec<A>) -> Vec<B> {
+pub(crate) fn map<A, B: From<A>>(v: Vec<A>) -> Vec<B> {
     v.into_iter().map(Into::into).collect()
 }
 
@@ -831,104 +831,6 @@ impl From<pb::SpectrumResponse> for SpectrumResponse {
             resolution_hz: r.resolution_hz,
             units: r.units,
             frequencies: r.frequencies.map(Into::into).unwrap_or_default(),
-        }
-    }
-}
-
-// ------------------------------------------------------------------ Compare
-
-impl From<pb::CompareRequest> for CompareRequest {
-    fn from(r: pb::CompareRequest) -> Self {
-        CompareRequest {
-            model: r.model.map(Into::into),
-            speed_rpm: r.speed_rpm,
-            harmonics: r.harmonics.map(to_usize),
-            samples: r.samples.map(to_usize),
-            timeout_ms: r.timeout_ms,
-        }
-    }
-}
-
-impl From<CompareRequest> for pb::CompareRequest {
-    fn from(r: CompareRequest) -> Self {
-        pb::CompareRequest {
-            model: r.model.map(Into::into),
-            speed_rpm: r.speed_rpm,
-            harmonics: r.harmonics.map(to_u32),
-            samples: r.samples.map(to_u32),
-            timeout_ms: r.timeout_ms,
-        }
-    }
-}
-
-impl From<HarmonicComparisonJson> for pb::HarmonicComparison {
-    fn from(h: HarmonicComparisonJson) -> Self {
-        pb::HarmonicComparison {
-            harmonic: to_u32(h.harmonic),
-            frequency_hz: h.frequency_hz,
-            label: h.label,
-            healthy_m: h.healthy_m,
-            defective_m: h.defective_m,
-            ratio: h.ratio,
-        }
-    }
-}
-
-impl From<pb::HarmonicComparison> for HarmonicComparisonJson {
-    fn from(h: pb::HarmonicComparison) -> Self {
-        HarmonicComparisonJson {
-            harmonic: to_usize(h.harmonic),
-            frequency_hz: h.frequency_hz,
-            label: h.label,
-            healthy_m: h.healthy_m,
-            defective_m: h.defective_m,
-            ratio: h.ratio,
-        }
-    }
-}
-
-impl From<DirectionComparisonJson> for pb::DirectionComparison {
-    fn from(d: DirectionComparisonJson) -> Self {
-        pb::DirectionComparison {
-            basic: d.basic.map(Into::into),
-            second: d.second.map(Into::into),
-            harmonics: map(d.harmonics),
-        }
-    }
-}
-
-impl From<pb::DirectionComparison> for DirectionComparisonJson {
-    fn from(d: pb::DirectionComparison) -> Self {
-        DirectionComparisonJson {
-            basic: d.basic.map(Into::into),
-            second: d.second.map(Into::into),
-            harmonics: map(d.harmonics),
-        }
-    }
-}
-
-impl From<CompareResponse> for pb::CompareResponse {
-    fn from(r: CompareResponse) -> Self {
-        pb::CompareResponse {
-            speed_rpm: r.speed_rpm,
-            fundamental_hz: r.fundamental_hz,
-            harmonics: to_u32(r.harmonics),
-            converged: r.converged,
-            x: Some(r.x.into()),
-            y: Some(r.y.into()),
-        }
-    }
-}
-
-impl From<pb::CompareResponse> for CompareResponse {
-    fn from(r: pb::CompareResponse) -> Self {
-        CompareResponse {
-            speed_rpm: r.speed_rpm,
-            fundamental_hz: r.fundamental_hz,
-            harmonics: to_usize(r.harmonics),
-            converged: r.converged,
-            x: r.x.map(Into::into).unwrap_or_default(),
-            y: r.y.map(Into::into).unwrap_or_default(),
         }
     }
 }

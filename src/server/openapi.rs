@@ -226,6 +226,32 @@ mod tests {
             x["minItems"].as_u64(),
             Some(crate::engine::spectrum::MIN_SIGNAL_SAMPLES as u64)
         );
+        // The comparison of models: its bounds are the service's.
+        let m = prop(&doc, "CompareRequest", "models");
+        let items = if m["minItems"].is_null() {
+            &m["oneOf"][1]
+        } else {
+            &m
+        };
+        assert_eq!(
+            items["minItems"].as_u64(),
+            Some(crate::api::compare::MIN_MODELS as u64),
+            "{m}"
+        );
+        assert_eq!(
+            items["maxItems"].as_u64(),
+            Some(crate::api::compare::MAX_MODELS as u64)
+        );
+        let l = prop(&doc, "CompareRequest", "max_lines");
+        assert_eq!(
+            l["maximum"].as_u64(),
+            Some(crate::api::compare::MAX_MAX_LINES as u64)
+        );
+        let n = prop(&doc, "NamedModelJson", "name");
+        assert_eq!(
+            n["maxLength"].as_u64(),
+            Some(crate::api::compare::MAX_NAME_CHARS as u64)
+        );
         // Required where the service says "is required".
         let req = &doc["components"]["schemas"]["SweepRequest"]["required"];
         for f in ["from_rpm", "to_rpm", "step_rpm"] {

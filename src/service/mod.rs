@@ -12,6 +12,7 @@ use crate::engine::{EngineError, Result};
 
 pub mod attractor;
 pub mod cache;
+pub mod compare;
 pub mod ops;
 
 /// Builds the engine's spec from a solve request.
@@ -79,7 +80,7 @@ const SUBHARMONIC_BASE: [&str; crate::engine::model::MAX_PERIOD] = [
 
 /// The general line-spectrum form of a solution (API.md): the fitted lines of an `rk_fit`
 /// answer, or the K harmonics of VC of every other.
-fn line_spectrum(spec: &SolveSpec, s: &Solution) -> (Vec<BaseJson>, Vec<LineJson>) {
+pub(crate) fn line_spectrum(spec: &SolveSpec, s: &Solution) -> (Vec<BaseJson>, Vec<LineJson>) {
     use crate::engine::excitation::{label, Base};
     let f = Frequencies::new(&spec.model.bearing, spec.speed_rpm);
     let balls = spec.model.bearing.balls;

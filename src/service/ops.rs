@@ -329,8 +329,29 @@ fn compare_inputs(
     Ok((defective, rpm, options))
 }
 
+/// The general form's options are refused without `models`.
+fn legacy_form(req: &CompareRequest) -> Result<()> {
+    for (field, given) in [
+        ("max_lines", req.max_lines.is_some()),
+        ("floor", req.floor.is_some()),
+        ("ratio", req.ratio.is_some()),
+    ] {
+        if given {
+            return Err(EngineError::invalid(
+                field,
+                "applies only to the comparison of models (give models)",
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The checks of [`compare`] that need no solve.
 pub fn validate_compare(req: &CompareRequest) -> Result<()> {
+    if req.models.is_some() {
+        return super::compare::validate(req);
+    }
+    legacy_form(req)?;
     let (model, rpm, options) = compare_inputs(req)?;
     let mut spec = SolveSpec::new(model, rpm);
     spec.options = options;
@@ -339,6 +360,10 @@ pub fn validate_compare(req: &CompareRequest) -> Result<()> {
 
 /// `Compare`: healthy vs defective at one speed.
 pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
+    if req.models.is_some() {
+        return super::compare::compare_models(req);
+    }
+    legacy_form(req)?;
     let (defective, rpm, options) = compare_inputs(req)?;
     let mut healthy = defective.clone();
     healthy.clear_defects();
@@ -361,6 +386,7 @@ pub fn compare(req: &CompareRequest) -> Result<CompareResponse> {
         converged: h.converged && d.converged,
         x: dir(&c.x),
         y: dir(&c.y),
+        ..Default::default()
     })
 }
 

@@ -22,7 +22,7 @@ use arbitrary::{Arbitrary, Unstructured};
 use bearing::api::attractor::{AttractorRequest, BifurcationRequest};
 use bearing::api::csv::read_columns;
 use bearing::api::ops::{
-    CompareRequest, DampingFitRequest, LoadPointJson, ResonanceRequest, SignalJson,
+    CompareRequest, DampingFitRequest, LoadPointJson, NamedModelJson, ResonanceRequest, SignalJson,
     SimulateRequest, SpectrumRequest, StiffnessFitRequest, SweepRequest,
 };
 use bearing::api::{
@@ -139,6 +139,11 @@ pub const FIELDS: &[&str] = &[
     "lyapunov_warmup_periods",
     "rtol",
     "max_points_per_speed",
+    "models",
+    "name",
+    "max_lines",
+    "floor",
+    "ratio",
 ];
 
 /// A dotted error path (`model.bearing.balls`, `measurements[3].load_n`) whose every segment is
@@ -741,7 +746,7 @@ pub fn run_engine(input: &EngineInput) -> &'static str {
                 speed_rpm: req.speed_rpm,
                 harmonics: req.harmonics,
                 samples: req.samples,
-                timeout_ms: None,
+                ..Default::default()
             };
             match service_ops::compare(&creq) {
                 Ok(c) => {
@@ -755,6 +760,41 @@ pub fn run_engine(input: &EngineInput) -> &'static str {
                     }
                 }
                 Err(e) => engine_error(e, beyond_study(&req), &creq),
+            }
+            // The general form: the request's model against the healthy study case; every
+            // reported amplitude and ratio finite, every telling line at or above the floor.
+            let general = CompareRequest {
+                models: Some(vec![
+                    NamedModelJson {
+                        name: "fuzzed".into(),
+                        model: req.model.clone(),
+                    },
+                    NamedModelJson {
+                        name: "healthy".into(),
+                        model: None,
+                    },
+                ]),
+                speed_rpm: req.speed_rpm,
+                harmonics: req.harmonics,
+                samples: req.samples,
+                ..Default::default()
+            };
+            match service_ops::compare(&general) {
+                Ok(c) => {
+                    for m in &c.models {
+                        for l in &m.lines {
+                            finite("line amplitude", l.amplitude.x + l.amplitude.y, &general);
+                        }
+                        for t in &m.telling {
+                            finite("telling amplitude", t.amplitude, &general);
+                            assert!(t.amplitude >= c.floor, "{t:?} {general:?}");
+                            if let Some(q) = t.ratio {
+                                assert!(q >= c.ratio, "{t:?} {general:?}");
+                            }
+                        }
+                    }
+                }
+                Err(e) => engine_error(e, beyond_study(&req), &general),
             }
             "compare"
         }

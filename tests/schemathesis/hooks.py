@@ -152,6 +152,30 @@ def _fix_defects(model):
                 d["ball"] = ball % balls
 
 
+def _fix_compare(body: dict):
+    """`/v1/compare`'s general form: `models` (2..=6, the schema's bounds) excludes `model`,
+    names are unique and not blank, each model's defects as for a single model; without
+    `models` the general form's options are refused, so they are dropped. Cost: one solve per
+    model (an RK line fit for a several-base model, about a second), at most six."""
+    models = body.get("models")
+    if not isinstance(models, list):
+        for k in ("max_lines", "floor", "ratio"):
+            body.pop(k, None)
+        return
+    body.pop("model", None)
+    seen = set()
+    for i, m in enumerate(models):
+        if not isinstance(m, dict):
+            continue
+        name = m.get("name")
+        if not isinstance(name, str) or not name.strip() or name in seen:
+            name = f"m{i}"
+        m["name"] = name
+        seen.add(name)
+        _fix_bearing(m.get("model"))
+        _fix_defects(m.get("model"))
+
+
 def _integral(v):
     """An integer field's value as an int: ints, and floats with an integral value (the
     server accepts `3.0` for 3); None for anything else."""
@@ -240,6 +264,8 @@ def _map_positive(path: str, body: dict):
     _fix_defects(body.get("model"))
     if path in ("/v1/solve", "/v1/sweep", "/v1/spectrum", "/v1/compare"):
         _fix_samples(body)
+    if path == "/v1/compare":
+        _fix_compare(body)
     if path == "/v1/solve":
         _fix_coefficients(body.get("initial_guess"))
     elif path == "/v1/sweep":

@@ -1,5 +1,6 @@
 //! `bearing solve`: the periodic steady state at one speed (HB-AFT E6–E12, or the RK and
-//! shooting references), with `--repeat` timing, `--json` and `--plot`.
+//! shooting references), with `--repeat` timing, `--json`, `--csv` (one row per line) and
+//! `--plot` (a several-base answer from its lines over `--window-periods` VC periods).
 
 use super::{check_plot_path, plot_delta0};
 use crate::api::{SolveRequest, SolveResponse};
@@ -22,9 +23,14 @@ pub(crate) fn run(args: SolveArgs) -> anyhow::Result<()> {
         repeat,
         json,
         plot,
+        window_periods,
+        csv,
     } = args;
     let target = target.resolve()?;
     check_plot_path(plot.as_deref())?;
+    if !(window_periods.is_finite() && (1.0..=1000.0).contains(&window_periods)) {
+        bail!("--window-periods: must be in 1..=1000 VC periods, got {window_periods}");
+    }
     let model = model.load()?;
     let delta0 = plot_delta0(plot.as_deref(), &model);
     // The length unit: δ0, or at zero clearance (W/K_c)^(2/3) (engine model.rs).
@@ -72,8 +78,16 @@ pub(crate) fn run(args: SolveArgs) -> anyhow::Result<()> {
             println!("\ntiming: median {med:.1} µs, min {min:.1} µs over {runs} cold solves");
         }
     }
+    if let Some(path) = &csv {
+        crate::cli::csv::write_lines_csv(path, &resp)?;
+        eprintln!("wrote {}", path.display());
+    }
     if let Some(path) = &plot {
-        crate::plot::solve(path, &resp, delta0)?;
+        if resp.bases.len() > 1 {
+            crate::plot::solve_lines(path, &resp, delta0, window_periods)?;
+        } else {
+            crate::plot::solve(path, &resp, delta0)?;
+        }
         eprintln!("wrote {}", path.display());
     }
     if !resp.converged {

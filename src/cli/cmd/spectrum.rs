@@ -78,9 +78,16 @@ pub(crate) fn compare(args: CompareArgs) -> anyhow::Result<()> {
         model,
         json,
         plot,
+        max_lines,
     } = args;
     let target = target.resolve()?;
     check_plot_path(plot.as_deref())?;
+    if let Some(models) = model.named_models()? {
+        return compare_models(&target, models, rpm, max_lines, json, plot.as_deref());
+    }
+    if max_lines.is_some() {
+        anyhow::bail!("--max-lines: applies to a comparison of several --model");
+    }
     let req = CompareRequest {
         model: Some(model.load()?),
         speed_rpm: Some(rpm),
@@ -112,6 +119,78 @@ pub(crate) fn compare(args: CompareArgs) -> anyhow::Result<()> {
     }
     if let Some(path) = &plot {
         crate::plot::compare(path, &r)?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// `bearing compare --model A --model B ...`: the general form, per model its telling lines.
+fn compare_models(
+    target: &crate::cli::target::Target,
+    models: Vec<(String, crate::api::ModelJson)>,
+    rpm: f64,
+    max_lines: Option<usize>,
+    json: bool,
+    plot: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
+    let req = CompareRequest {
+        models: Some(
+            models
+                .into_iter()
+                .map(|(name, m)| crate::api::ops::NamedModelJson {
+                    name,
+                    model: Some(m),
+                })
+                .collect(),
+        ),
+        speed_rpm: Some(rpm),
+        max_lines,
+        ..Default::default()
+    };
+    let r: CompareResponse = target.call("/v1/compare", &req, ops::compare)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "{} models at {rpm} rpm; a line tells a model when ≥ {:e} δ0 and ≥ {}× every other \
+             model's at its frequency (absent: ∞)",
+            r.models.len(),
+            r.floor,
+            r.ratio
+        );
+        for m in &r.models {
+            let bases: Vec<&str> = m.bases.iter().map(|b| b.name.as_str()).collect();
+            println!(
+                "\n{} (bases {}, {}{}): {} telling line(s)",
+                m.name,
+                bases.join(", "),
+                m.route,
+                if m.converged { "" } else { ", NOT CONVERGED" },
+                m.telling_total
+            );
+            if !m.telling.is_empty() {
+                println!(
+                    "  {:<20} {:>10} {:>3} {:>11} {:>11} {:>9}  closest",
+                    "line", "Hz", "dir", "amp [δ0]", "others", "ratio"
+                );
+            }
+            for t in &m.telling {
+                let ratio = t.ratio.map_or("∞".to_string(), |q| format!("{q:.1}"));
+                println!(
+                    "  {:<20} {:>10.3} {:>3} {:>11.3e} {:>11.3e} {:>9}  {}",
+                    t.label,
+                    t.frequency_hz,
+                    t.direction,
+                    t.amplitude,
+                    t.others_amplitude,
+                    ratio,
+                    t.closest_model.as_deref().unwrap_or("-")
+                );
+            }
+        }
+    }
+    if let Some(path) = plot {
+        crate::plot::compare_models(path, &r)?;
         eprintln!("wrote {}", path.display());
     }
     Ok(())
