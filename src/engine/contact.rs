@@ -240,13 +240,11 @@ impl Grid {
         let n = t.n;
         let (x, y) = (&x[..n], &y[..n]);
         let gap = self.gap;
-        out.fx[..n].fill(0.0);
-        out.fy[..n].fill(0.0);
-        if STIFF {
-            out.kxx[..n].fill(0.0);
-            out.kxy[..n].fill(0.0);
-            out.kyy[..n].fill(0.0);
-        }
+        // κ is folded into the per-ball force and stiffness (no scaling pass), and the first
+        // ball in contact writes the outputs instead of adding to zeroed buffers (no fill pass).
+        let kappa = self.kappa;
+        let k15 = 1.5 * kappa;
+        let mut first = true;
         for j in 0..t.nb {
             let cs = &t.cos[j * n..(j + 1) * n];
             let sn = &t.sin[j * n..(j + 1) * n];
@@ -259,28 +257,47 @@ impl Grid {
                 continue;
             }
             let (fx, fy) = (&mut out.fx[..n], &mut out.fy[..n]);
-            if STIFF {
-                let (kxx, kxy, kyy) = (&mut out.kxx[..n], &mut out.kxy[..n], &mut out.kyy[..n]);
-                for i in 0..n {
-                    let (c, s) = (cs[i], sn[i]);
-                    let d = (x[i] * c + y[i] * s - gap).max(0.0);
-                    let r = d.sqrt();
-                    let q = d * r;
-                    fx[i] += q * c;
-                    fy[i] += q * s;
-                    let k = 1.5 * r;
-                    kxx[i] += k * c * c;
-                    kxy[i] += k * c * s;
-                    kyy[i] += k * s * s;
-                }
+            let (kxx, kxy, kyy) = (&mut out.kxx[..n], &mut out.kxy[..n], &mut out.kyy[..n]);
+            // `acc` is a constant within each loop: the compiler emits one vector loop per
+            // case, with no branch per sample.
+            macro_rules! ball_pass {
+                ($acc:tt) => {
+                    for i in 0..n {
+                        let (c, s) = (cs[i], sn[i]);
+                        let d = (x[i] * c + y[i] * s - gap).max(0.0);
+                        let r = d.sqrt();
+                        let q = kappa * (d * r);
+                        ball_pass!(@w $acc, fx[i], q * c);
+                        ball_pass!(@w $acc, fy[i], q * s);
+                        if STIFF {
+                            let k = k15 * r;
+                            ball_pass!(@w $acc, kxx[i], k * c * c);
+                            ball_pass!(@w $acc, kxy[i], k * c * s);
+                            ball_pass!(@w $acc, kyy[i], k * s * s);
+                        }
+                    }
+                };
+                (@w set, $o:expr, $v:expr) => {
+                    $o = $v
+                };
+                (@w add, $o:expr, $v:expr) => {
+                    $o += $v
+                };
+            }
+            if first {
+                ball_pass!(set);
+                first = false;
             } else {
-                for i in 0..n {
-                    let (c, s) = (cs[i], sn[i]);
-                    let d = (x[i] * c + y[i] * s - gap).max(0.0);
-                    let q = d * d.sqrt();
-                    fx[i] += q * c;
-                    fy[i] += q * s;
-                }
+                ball_pass!(add);
+            }
+        }
+        if first {
+            out.fx[..n].fill(0.0);
+            out.fy[..n].fill(0.0);
+            if STIFF {
+                out.kxx[..n].fill(0.0);
+                out.kxy[..n].fill(0.0);
+                out.kyy[..n].fill(0.0);
             }
         }
         // The defect: replace the fraction f of the sample by the ball with its deflection
@@ -291,27 +308,14 @@ impl Grid {
             let d = x[s] * c + y[s] * si - gap;
             let (q1, k1) = ball(d);
             let (q2, k2) = ball(d - self.depth);
-            let dq = f * (q2 - q1);
+            let dq = kappa * (f * (q2 - q1));
             out.fx[s] += dq * c;
             out.fy[s] += dq * si;
             if STIFF {
-                let dk = f * (k2 - k1);
+                let dk = kappa * (f * (k2 - k1));
                 out.kxx[s] += dk * c * c;
                 out.kxy[s] += dk * c * si;
                 out.kyy[s] += dk * si * si;
-            }
-        }
-        let k = self.kappa;
-        for v in out.fx[..n].iter_mut().chain(out.fy[..n].iter_mut()) {
-            *v *= k;
-        }
-        if STIFF {
-            for v in out.kxx[..n]
-                .iter_mut()
-                .chain(out.kxy[..n].iter_mut())
-                .chain(out.kyy[..n].iter_mut())
-            {
-                *v *= k;
             }
         }
     }

@@ -237,35 +237,8 @@ impl Hb {
         let mut r = vec![0.0; self.dim()];
         self.residual(z, &mut r, true);
         let h = 2.0 * std::f64::consts::PI / self.n as f64;
-        let (zeta, kb) = (self.nd.zeta, self.nd.kbar);
-        // Φ ← exp(hA)Φ by Horner applied to Φ itself, Φ + B(Φ + B/2(Φ + B/3(Φ + B/4·Φ))),
-        // with B = hA's structure (rows 0–1 are h·rows 2–3 of the operand): 4 cheap products
-        // per sample instead of 4×4 matrix exponentials.
-        let mut phi = IDENTITY4;
-        for i in 0..self.n {
-            let (kxx, kxy, kyy) = (self.out.kxx[i] + kb, self.out.kxy[i], self.out.kyy[i]);
-            let bmul = |m: &[f64; 16], f: f64| -> [f64; 16] {
-                let hf = h * f;
-                let mut o = [0.0; 16];
-                for j in 0..4 {
-                    let (m0, m1, m2, m3) = (m[j], m[4 + j], m[8 + j], m[12 + j]);
-                    o[j] = hf * m2;
-                    o[4 + j] = hf * m3;
-                    o[8 + j] = -hf * (kxx * m0 + kxy * m1 + zeta * m2);
-                    o[12 + j] = -hf * (kxy * m0 + kyy * m1 + zeta * m3);
-                }
-                o
-            };
-            let mut acc = phi;
-            for q in [4.0, 3.0, 2.0, 1.0] {
-                let b = bmul(&acc, 1.0 / q);
-                for j in 0..16 {
-                    acc[j] = phi[j] + b[j];
-                }
-            }
-            phi = acc;
-        }
-        nalgebra::Matrix4::from_row_slice(&phi)
+        let phi = monodromy_product(&self.out, self.n, h, self.nd.zeta, self.nd.kbar);
+        nalgebra::Matrix4::from_fn(|i, j| phi[i][j])
     }
 
     /// X and Y at the `N` samples of the ansatz `z` (E13 by one inverse FFT).
@@ -374,7 +347,8 @@ impl Hb {
             cxy[m] = self.buf2[m].re / nf;
             sxy[m] = -self.buf2[m].im / nf;
         }
-        j.fill(0.0);
+        let dim = 2 * per;
+        let js = j.as_mut_slice();
         let blocks: [(usize, usize, &[f64], &[f64]); 4] = [
             (0, 0, &cxx, &sxx),
             (0, per, &cxy, &sxy),
@@ -382,21 +356,35 @@ impl Hb {
             (per, per, &cyy, &syy),
         ];
         for (ro, co, cc, ss) in blocks {
-            let c = |m: i64| cc[m.unsigned_abs() as usize];
-            let s = |m: i64| m.signum() as f64 * ss[m.unsigned_abs() as usize];
-            for p in 0..per {
-                let (pk, p_sin) = basis(p);
-                let w = if pk == 0 { 1.0 } else { 2.0 };
-                for q in 0..per {
-                    let (ql, q_sin) = basis(q);
-                    let (kk, ll) = (pk as i64, ql as i64);
-                    let v = match (p_sin, q_sin) {
-                        (false, false) => 0.5 * (c(kk - ll) + c(kk + ll)),
-                        (false, true) => 0.5 * (s(ll + kk) + s(ll - kk)),
-                        (true, false) => 0.5 * (s(kk + ll) + s(kk - ll)),
-                        (true, true) => 0.5 * (c(kk - ll) - c(kk + ll)),
+            // c(m) = C_|m|, s(m) = sign(m)·S_|m|; rows p = cos k / sin k (weight 2 for k > 0),
+            // columns q = cos l / sin l. Column-major: entry (row, col) at col·dim + row.
+            for l in 0..=k {
+                for kk in 0..=k {
+                    let w = if kk == 0 { 1.0 } else { 2.0 };
+                    let diff = kk.abs_diff(l);
+                    let (c_sum, c_diff) = (cc[kk + l], cc[diff]);
+                    let (s_sum, s_diff) = (ss[kk + l], ss[diff]);
+                    // sign(k − l)·S_|k−l| (0 at k = l)
+                    let s_kl = match kk.cmp(&l) {
+                        std::cmp::Ordering::Greater => s_diff,
+                        std::cmp::Ordering::Less => -s_diff,
+                        std::cmp::Ordering::Equal => 0.0,
                     };
-                    j[(ro + p, co + q)] = w * v;
+                    let row_c = ro + if kk == 0 { 0 } else { 2 * kk - 1 };
+                    let col_c = co + if l == 0 { 0 } else { 2 * l - 1 };
+                    js[col_c * dim + row_c] = w * 0.5 * (c_diff + c_sum);
+                    if l > 0 {
+                        // (cos k, sin l): s(l + k) + s(l − k)
+                        js[(col_c + 1) * dim + row_c] = w * 0.5 * (s_sum - s_kl);
+                    }
+                    if kk > 0 {
+                        // (sin k, cos l): s(k + l) + s(k − l)
+                        js[col_c * dim + row_c + 1] = w * 0.5 * (s_sum + s_kl);
+                        if l > 0 {
+                            // (sin k, sin l): c(k − l) − c(k + l)
+                            js[(col_c + 1) * dim + row_c + 1] = w * 0.5 * (c_diff - c_sum);
+                        }
+                    }
                 }
             }
         }
@@ -540,18 +528,59 @@ impl Hb {
     }
 }
 
-const IDENTITY4: [f64; 16] = [
-    1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
-];
-
-/// Basis index → `(harmonic, is_sine)`: 0 → cos 0, `2k−1` → cos k, `2k` → sin k.
-#[inline]
-fn basis(p: usize) -> (usize, bool) {
-    if p == 0 {
-        (0, false)
-    } else {
-        (p.div_ceil(2), p.is_multiple_of(2))
+/// The product of the per-sample Taylor exponentials of [`Hb::monodromy`], rows of 4.
+fn monodromy_product(out: &Samples, n: usize, h: f64, zeta: f64, kb: f64) -> [[f64; 4]; 4] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            return unsafe { monodromy_product_avx2(out, n, h, zeta, kb) };
+        }
     }
+    monodromy_product_generic(out, n, h, zeta, kb)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn monodromy_product_avx2(
+    out: &Samples,
+    n: usize,
+    h: f64,
+    zeta: f64,
+    kb: f64,
+) -> [[f64; 4]; 4] {
+    monodromy_product_generic(out, n, h, zeta, kb)
+}
+
+#[inline(always)]
+fn monodromy_product_generic(out: &Samples, n: usize, h: f64, zeta: f64, kb: f64) -> [[f64; 4]; 4] {
+    // Φ ← exp(hA)Φ by Horner applied to Φ itself, Φ + B(Φ + B/2(Φ + B/3(Φ + B/4·Φ))),
+    // with B = hA's structure (rows 0–1 are h·rows 2–3 of the operand): 4 cheap products
+    // per sample instead of 4×4 matrix exponentials. Each row is one 4-wide vector (the
+    // columns of Φ), so every line below is one vector operation.
+    let mut phi = [
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ];
+    let (kxx_s, kxy_s, kyy_s) = (&out.kxx[..n], &out.kxy[..n], &out.kyy[..n]);
+    for i in 0..n {
+        let (kxx, kxy, kyy) = (kxx_s[i] + kb, kxy_s[i], kyy_s[i]);
+        let mut acc = phi;
+        for q in [4.0, 3.0, 2.0, 1.0] {
+            let hf = h * (1.0 / q);
+            let [m0, m1, m2, m3] = acc;
+            for j in 0..4 {
+                acc[0][j] = phi[0][j] + hf * m2[j];
+                acc[1][j] = phi[1][j] + hf * m3[j];
+                acc[2][j] = phi[2][j] + -hf * (kxx * m0[j] + kxy * m1[j] + zeta * m2[j]);
+                acc[3][j] = phi[3][j] + -hf * (kxy * m0[j] + kyy * m1[j] + zeta * m3[j]);
+            }
+        }
+        phi = acc;
+    }
+    phi
 }
 
 /// Euclidean norm.
