@@ -248,12 +248,13 @@ impl Grid {
         for j in 0..t.nb {
             let cs = &t.cos[j * n..(j + 1) * n];
             let sn = &t.sin[j * n..(j + 1) * n];
-            // A ball that touches nowhere in the period costs one cheap pass, no roots.
-            let mut dmax = f64::NEG_INFINITY;
+            // A ball that touches nowhere in the period costs one cheap pass, no roots. (An OR
+            // of comparisons, which vectorises; a running f64::max does not, NaN rules.)
+            let mut touches = false;
             for i in 0..n {
-                dmax = dmax.max(x[i] * cs[i] + y[i] * sn[i]);
+                touches |= x[i] * cs[i] + y[i] * sn[i] > gap;
             }
-            if dmax <= gap {
+            if !touches {
                 continue;
             }
             let (fx, fy) = (&mut out.fx[..n], &mut out.fy[..n]);
@@ -477,6 +478,44 @@ mod tests {
             .map(|(w, &mk)| (w[1] - w[0]) * mk.count_ones() as f64)
             .sum();
         assert!((inside - PI / 8.0).abs() < 1e-12, "{inside}");
+    }
+
+    #[test]
+    fn the_kernel_overwrites_its_outputs() {
+        // The first ball in contact writes the outputs instead of adding to zeroed buffers:
+        // stale values must not survive, with no ball in contact (the centred rotor inside
+        // the clearance) or with some (the loaded orbit): a second evaluation into buffers
+        // holding garbage equals one into fresh buffers, exactly.
+        let nd = Nondim::new(&Model::study_defective(), 3000.0);
+        let n = 256;
+        let g = Grid::new(&nd, n);
+        let centred = (vec![0.0; n], vec![0.0; n]);
+        let loaded: (Vec<f64>, Vec<f64>) = (
+            (0..n).map(|i| 0.3 * (i as f64 * 0.1).sin()).collect(),
+            (0..n)
+                .map(|i| -7.0 + 0.5 * (i as f64 * 0.07).cos())
+                .collect(),
+        );
+        for (x, y) in [centred, loaded] {
+            let mut fresh = Samples::new(n);
+            g.eval(&x, &y, &mut fresh, true);
+            let mut stale = Samples::new(n);
+            for v in [
+                &mut stale.fx,
+                &mut stale.fy,
+                &mut stale.kxx,
+                &mut stale.kxy,
+                &mut stale.kyy,
+            ] {
+                v.iter_mut().for_each(|e| *e = 1e3);
+            }
+            g.eval(&x, &y, &mut stale, true);
+            assert_eq!(fresh.fx, stale.fx);
+            assert_eq!(fresh.fy, stale.fy);
+            assert_eq!(fresh.kxx, stale.kxx);
+            assert_eq!(fresh.kxy, stale.kxy);
+            assert_eq!(fresh.kyy, stale.kyy);
+        }
     }
 
     #[test]

@@ -413,6 +413,61 @@ impl Hb {
     /// Safeguarded Newton–Raphson from `z0` (E16): exact Jacobian, backtracking line search on
     /// `‖R‖₂` (Armijo, halving down to 2⁻²⁰), explicit termination reasons.
     pub fn newton(&mut self, z0: &[f64], opts: &NewtonOptions) -> NewtonOutcome {
+        self.newton_seeded(z0, opts, None)
+    }
+
+    /// The coarse grid of [`Hb::newton_two_grid`]: `N/4` samples when that still exceeds
+    /// `max(4K + 1, 63)` (the same harmonics, a quarter of the work per evaluation).
+    fn coarse_samples(&self) -> Option<usize> {
+        let nc = self.n / 4;
+        (self.n.is_multiple_of(4) && nc > (4 * self.k + 1).max(63)).then_some(nc)
+    }
+
+    /// [`Hb::newton`] in two grids, for a start far from the solution (a cold or a warm
+    /// start): Newton on `N/4` samples first (each evaluation a quarter of the cost), then
+    /// chord steps on the full grid with the coarse solution's factorised Jacobian, which
+    /// refresh to the full Jacobian as soon as one fails to halve the residual. The answer is
+    /// the full grid's, to the same tolerance: the coarse grid only supplies the start and an
+    /// approximate Jacobian (its stiffness harmonics up to 2K alias from harmonics near N/4,
+    /// a ~1e-3 relative error, so each chord step cuts the residual ~1000-fold). If the coarse
+    /// run fails, plain Newton from `z0`. `iterations` counts both grids' steps.
+    pub fn newton_two_grid(&mut self, z0: &[f64], opts: &NewtonOptions) -> NewtonOutcome {
+        let Some(nc) = self.coarse_samples() else {
+            return self.newton(z0, opts);
+        };
+        let mut coarse = Hb::new(&self.nd, self.k, nc);
+        let copts = NewtonOptions {
+            tolerance: opts.tolerance.max(1e-10),
+            max_iterations: opts.max_iterations,
+        };
+        let c = coarse.newton(z0, &copts);
+        if !c.converged() || c.iterations >= opts.max_iterations || !coarse.fresh {
+            return self.newton(z0, opts);
+        }
+        let dim = self.dim();
+        let mut jac = DMatrix::<f64>::zeros(dim, dim);
+        coarse.assemble_jacobian(&mut jac);
+        let lu = jac.lu();
+        if !lu.is_invertible() {
+            return self.newton(z0, opts);
+        }
+        let fine = NewtonOptions {
+            tolerance: opts.tolerance,
+            max_iterations: opts.max_iterations - c.iterations,
+        };
+        let mut o = self.newton_seeded(&c.z, &fine, Some(lu));
+        o.iterations += c.iterations;
+        o
+    }
+
+    /// [`Hb::newton`], optionally starting with `seed`, a factorised approximation of the
+    /// Jacobian near `z0` (chord steps while each cuts the residual tenfold).
+    fn newton_seeded(
+        &mut self,
+        z0: &[f64],
+        opts: &NewtonOptions,
+        seed: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    ) -> NewtonOutcome {
         let dim = self.dim();
         let scale = self.nd.residual_scale();
         let tol = opts.tolerance * scale;
@@ -433,15 +488,18 @@ impl Hb {
         }
         self.residual(&z, &mut r, true);
         let mut rn = norm(&r);
-        if rn > tol {
+        let seeded = seed.is_some();
+        if rn > tol && !seeded {
             self.assemble_jacobian(&mut jac);
         }
         let bound = 1e6 * (1.0 + self.nd.gap + self.nd.load / self.nd.kappa.max(1e-300));
         // Shamanskii-style reuse: after a step that cut the residual a thousandfold the
         // factorised Jacobian is kept for the next step (a back-substitution instead of an
         // assembly and an LU); a reused step that fails the line search refreshes it.
-        let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
-        let mut reused = false;
+        let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = seed;
+        let mut reused = seeded;
+        // A seed (a coarse grid's Jacobian) is kept while it cuts the residual tenfold.
+        let keep = if seeded { 0.1 } else { 1e-3 };
         let mut it = 0;
         loop {
             if !rn.is_finite() {
@@ -517,7 +575,7 @@ impl Hb {
                 return done(z, Termination::Diverged, it, rn);
             }
             if rn > tol && it < opts.max_iterations {
-                if rn <= 1e-3 * old {
+                if rn <= keep * old {
                     reused = true;
                 } else {
                     self.assemble_jacobian(&mut jac);
@@ -624,6 +682,52 @@ pub fn resize_coefficients(z: &[f64], k_from: usize, k_to: usize) -> Vec<f64> {
 mod tests {
     use super::*;
     use crate::engine::model::Model;
+
+    /// The two-grid Newton answers the full grid's problem: from the static equilibrium
+    /// (a cold start) and from the 10 rpm neighbour (a warm one), defective and healthy, it
+    /// converges to the same orbit as plain Newton. Both meet ‖R‖ ≤ 1e-12·scale on the full
+    /// grid; with ‖J⁻¹‖ up to ~1e3 near the resonances two such iterates differ by at most
+    /// ~2e-9 of the residual scale in coefficient units, so 1e-8 of the largest coefficient
+    /// (≥ 1) bounds it; a different orbit would differ by O(0.1).
+    #[test]
+    fn two_grid_newton_lands_on_the_full_grid_solution() {
+        use crate::engine::solve::static_equilibrium;
+        let opts = NewtonOptions {
+            tolerance: 1e-12,
+            max_iterations: 50,
+        };
+        for (model, rpm) in [
+            (Model::study_defective(), 4055.0),
+            (Model::study_defective(), 2345.0),
+            (Model::default(), 3000.0),
+        ] {
+            let nd = Nondim::new(&model, rpm);
+            let st = static_equilibrium(&nd, 1024);
+            let z0 = resize_coefficients(&st.z, 0, 8);
+            let mut hb = Hb::new(&nd, 8, 1024);
+            assert_eq!(hb.coarse_samples(), Some(256));
+            let plain = hb.newton(&z0, &opts);
+            let two = hb.newton_two_grid(&z0, &opts);
+            let neighbour = Nondim::new(&model, rpm - 10.0);
+            let prev = Hb::new(&neighbour, 8, 1024).newton(&z0, &opts);
+            let warm = hb.newton_two_grid(&prev.z, &opts);
+            if !plain.converged() {
+                continue;
+            }
+            let zmax = plain.z.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            for o in [&two, &warm] {
+                assert!(o.converged(), "{rpm}: {:?}", o.termination);
+                assert!(o.residual_norm <= 1e-12 * nd.residual_scale());
+                assert!(hb.residual_norm(&o.z) <= 1e-12 * nd.residual_scale());
+                let d =
+                    o.z.iter()
+                        .zip(&plain.z)
+                        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(d <= 1e-8 * zmax, "{rpm}: {d}");
+                assert!(o.truncation_estimate.is_some());
+            }
+        }
+    }
 
     #[test]
     fn synthesis_matches_the_series() {
