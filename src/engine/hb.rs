@@ -237,35 +237,8 @@ impl Hb {
         let mut r = vec![0.0; self.dim()];
         self.residual(z, &mut r, true);
         let h = 2.0 * std::f64::consts::PI / self.n as f64;
-        let (zeta, kb) = (self.nd.zeta, self.nd.kbar);
-        // Φ ← exp(hA)Φ by Horner applied to Φ itself, Φ + B(Φ + B/2(Φ + B/3(Φ + B/4·Φ))),
-        // with B = hA's structure (rows 0–1 are h·rows 2–3 of the operand): 4 cheap products
-        // per sample instead of 4×4 matrix exponentials.
-        let mut phi = IDENTITY4;
-        for i in 0..self.n {
-            let (kxx, kxy, kyy) = (self.out.kxx[i] + kb, self.out.kxy[i], self.out.kyy[i]);
-            let bmul = |m: &[f64; 16], f: f64| -> [f64; 16] {
-                let hf = h * f;
-                let mut o = [0.0; 16];
-                for j in 0..4 {
-                    let (m0, m1, m2, m3) = (m[j], m[4 + j], m[8 + j], m[12 + j]);
-                    o[j] = hf * m2;
-                    o[4 + j] = hf * m3;
-                    o[8 + j] = -hf * (kxx * m0 + kxy * m1 + zeta * m2);
-                    o[12 + j] = -hf * (kxy * m0 + kyy * m1 + zeta * m3);
-                }
-                o
-            };
-            let mut acc = phi;
-            for q in [4.0, 3.0, 2.0, 1.0] {
-                let b = bmul(&acc, 1.0 / q);
-                for j in 0..16 {
-                    acc[j] = phi[j] + b[j];
-                }
-            }
-            phi = acc;
-        }
-        nalgebra::Matrix4::from_row_slice(&phi)
+        let phi = monodromy_product(&self.out, self.n, h, self.nd.zeta, self.nd.kbar);
+        nalgebra::Matrix4::from_fn(|i, j| phi[i][j])
     }
 
     /// X and Y at the `N` samples of the ansatz `z` (E13 by one inverse FFT).
@@ -374,7 +347,8 @@ impl Hb {
             cxy[m] = self.buf2[m].re / nf;
             sxy[m] = -self.buf2[m].im / nf;
         }
-        j.fill(0.0);
+        let dim = 2 * per;
+        let js = j.as_mut_slice();
         let blocks: [(usize, usize, &[f64], &[f64]); 4] = [
             (0, 0, &cxx, &sxx),
             (0, per, &cxy, &sxy),
@@ -382,21 +356,35 @@ impl Hb {
             (per, per, &cyy, &syy),
         ];
         for (ro, co, cc, ss) in blocks {
-            let c = |m: i64| cc[m.unsigned_abs() as usize];
-            let s = |m: i64| m.signum() as f64 * ss[m.unsigned_abs() as usize];
-            for p in 0..per {
-                let (pk, p_sin) = basis(p);
-                let w = if pk == 0 { 1.0 } else { 2.0 };
-                for q in 0..per {
-                    let (ql, q_sin) = basis(q);
-                    let (kk, ll) = (pk as i64, ql as i64);
-                    let v = match (p_sin, q_sin) {
-                        (false, false) => 0.5 * (c(kk - ll) + c(kk + ll)),
-                        (false, true) => 0.5 * (s(ll + kk) + s(ll - kk)),
-                        (true, false) => 0.5 * (s(kk + ll) + s(kk - ll)),
-                        (true, true) => 0.5 * (c(kk - ll) - c(kk + ll)),
+            // c(m) = C_|m|, s(m) = sign(m)·S_|m|; rows p = cos k / sin k (weight 2 for k > 0),
+            // columns q = cos l / sin l. Column-major: entry (row, col) at col·dim + row.
+            for l in 0..=k {
+                for kk in 0..=k {
+                    let w = if kk == 0 { 1.0 } else { 2.0 };
+                    let diff = kk.abs_diff(l);
+                    let (c_sum, c_diff) = (cc[kk + l], cc[diff]);
+                    let (s_sum, s_diff) = (ss[kk + l], ss[diff]);
+                    // sign(k − l)·S_|k−l| (0 at k = l)
+                    let s_kl = match kk.cmp(&l) {
+                        std::cmp::Ordering::Greater => s_diff,
+                        std::cmp::Ordering::Less => -s_diff,
+                        std::cmp::Ordering::Equal => 0.0,
                     };
-                    j[(ro + p, co + q)] = w * v;
+                    let row_c = ro + if kk == 0 { 0 } else { 2 * kk - 1 };
+                    let col_c = co + if l == 0 { 0 } else { 2 * l - 1 };
+                    js[col_c * dim + row_c] = w * 0.5 * (c_diff + c_sum);
+                    if l > 0 {
+                        // (cos k, sin l): s(l + k) + s(l − k)
+                        js[(col_c + 1) * dim + row_c] = w * 0.5 * (s_sum - s_kl);
+                    }
+                    if kk > 0 {
+                        // (sin k, cos l): s(k + l) + s(k − l)
+                        js[col_c * dim + row_c + 1] = w * 0.5 * (s_sum + s_kl);
+                        if l > 0 {
+                            // (sin k, sin l): c(k − l) − c(k + l)
+                            js[(col_c + 1) * dim + row_c + 1] = w * 0.5 * (c_diff - c_sum);
+                        }
+                    }
                 }
             }
         }
@@ -425,6 +413,61 @@ impl Hb {
     /// Safeguarded Newton–Raphson from `z0` (E16): exact Jacobian, backtracking line search on
     /// `‖R‖₂` (Armijo, halving down to 2⁻²⁰), explicit termination reasons.
     pub fn newton(&mut self, z0: &[f64], opts: &NewtonOptions) -> NewtonOutcome {
+        self.newton_seeded(z0, opts, None)
+    }
+
+    /// The coarse grid of [`Hb::newton_two_grid`]: `N/4` samples when that still exceeds
+    /// `max(4K + 1, 63)` (the same harmonics, a quarter of the work per evaluation).
+    fn coarse_samples(&self) -> Option<usize> {
+        let nc = self.n / 4;
+        (self.n.is_multiple_of(4) && nc > (4 * self.k + 1).max(63)).then_some(nc)
+    }
+
+    /// [`Hb::newton`] in two grids, for a start far from the solution (a cold or a warm
+    /// start): Newton on `N/4` samples first (each evaluation a quarter of the cost), then
+    /// chord steps on the full grid with the coarse solution's factorised Jacobian, which
+    /// refresh to the full Jacobian as soon as one fails to halve the residual. The answer is
+    /// the full grid's, to the same tolerance: the coarse grid only supplies the start and an
+    /// approximate Jacobian (its stiffness harmonics up to 2K alias from harmonics near N/4,
+    /// a ~1e-3 relative error, so each chord step cuts the residual ~1000-fold). If the coarse
+    /// run fails, plain Newton from `z0`. `iterations` counts both grids' steps.
+    pub fn newton_two_grid(&mut self, z0: &[f64], opts: &NewtonOptions) -> NewtonOutcome {
+        let Some(nc) = self.coarse_samples() else {
+            return self.newton(z0, opts);
+        };
+        let mut coarse = Hb::new(&self.nd, self.k, nc);
+        let copts = NewtonOptions {
+            tolerance: opts.tolerance.max(1e-10),
+            max_iterations: opts.max_iterations,
+        };
+        let c = coarse.newton(z0, &copts);
+        if !c.converged() || c.iterations >= opts.max_iterations || !coarse.fresh {
+            return self.newton(z0, opts);
+        }
+        let dim = self.dim();
+        let mut jac = DMatrix::<f64>::zeros(dim, dim);
+        coarse.assemble_jacobian(&mut jac);
+        let lu = jac.lu();
+        if !lu.is_invertible() {
+            return self.newton(z0, opts);
+        }
+        let fine = NewtonOptions {
+            tolerance: opts.tolerance,
+            max_iterations: opts.max_iterations - c.iterations,
+        };
+        let mut o = self.newton_seeded(&c.z, &fine, Some(lu));
+        o.iterations += c.iterations;
+        o
+    }
+
+    /// [`Hb::newton`], optionally starting with `seed`, a factorised approximation of the
+    /// Jacobian near `z0` (chord steps while each cuts the residual tenfold).
+    fn newton_seeded(
+        &mut self,
+        z0: &[f64],
+        opts: &NewtonOptions,
+        seed: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    ) -> NewtonOutcome {
         let dim = self.dim();
         let scale = self.nd.residual_scale();
         let tol = opts.tolerance * scale;
@@ -445,15 +488,18 @@ impl Hb {
         }
         self.residual(&z, &mut r, true);
         let mut rn = norm(&r);
-        if rn > tol {
+        let seeded = seed.is_some();
+        if rn > tol && !seeded {
             self.assemble_jacobian(&mut jac);
         }
         let bound = 1e6 * (1.0 + self.nd.gap + self.nd.load / self.nd.kappa.max(1e-300));
         // Shamanskii-style reuse: after a step that cut the residual a thousandfold the
         // factorised Jacobian is kept for the next step (a back-substitution instead of an
         // assembly and an LU); a reused step that fails the line search refreshes it.
-        let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
-        let mut reused = false;
+        let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = seed;
+        let mut reused = seeded;
+        // A seed (a coarse grid's Jacobian) is kept while it cuts the residual tenfold.
+        let keep = if seeded { 0.1 } else { 1e-3 };
         let mut it = 0;
         loop {
             if !rn.is_finite() {
@@ -529,7 +575,7 @@ impl Hb {
                 return done(z, Termination::Diverged, it, rn);
             }
             if rn > tol && it < opts.max_iterations {
-                if rn <= 1e-3 * old {
+                if rn <= keep * old {
                     reused = true;
                 } else {
                     self.assemble_jacobian(&mut jac);
@@ -540,18 +586,59 @@ impl Hb {
     }
 }
 
-const IDENTITY4: [f64; 16] = [
-    1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
-];
-
-/// Basis index → `(harmonic, is_sine)`: 0 → cos 0, `2k−1` → cos k, `2k` → sin k.
-#[inline]
-fn basis(p: usize) -> (usize, bool) {
-    if p == 0 {
-        (0, false)
-    } else {
-        (p.div_ceil(2), p.is_multiple_of(2))
+/// The product of the per-sample Taylor exponentials of [`Hb::monodromy`], rows of 4.
+fn monodromy_product(out: &Samples, n: usize, h: f64, zeta: f64, kb: f64) -> [[f64; 4]; 4] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            return unsafe { monodromy_product_avx2(out, n, h, zeta, kb) };
+        }
     }
+    monodromy_product_generic(out, n, h, zeta, kb)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn monodromy_product_avx2(
+    out: &Samples,
+    n: usize,
+    h: f64,
+    zeta: f64,
+    kb: f64,
+) -> [[f64; 4]; 4] {
+    monodromy_product_generic(out, n, h, zeta, kb)
+}
+
+#[inline(always)]
+fn monodromy_product_generic(out: &Samples, n: usize, h: f64, zeta: f64, kb: f64) -> [[f64; 4]; 4] {
+    // Φ ← exp(hA)Φ by Horner applied to Φ itself, Φ + B(Φ + B/2(Φ + B/3(Φ + B/4·Φ))),
+    // with B = hA's structure (rows 0–1 are h·rows 2–3 of the operand): 4 cheap products
+    // per sample instead of 4×4 matrix exponentials. Each row is one 4-wide vector (the
+    // columns of Φ), so every line below is one vector operation.
+    let mut phi = [
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ];
+    let (kxx_s, kxy_s, kyy_s) = (&out.kxx[..n], &out.kxy[..n], &out.kyy[..n]);
+    for i in 0..n {
+        let (kxx, kxy, kyy) = (kxx_s[i] + kb, kxy_s[i], kyy_s[i]);
+        let mut acc = phi;
+        for q in [4.0, 3.0, 2.0, 1.0] {
+            let hf = h * (1.0 / q);
+            let [m0, m1, m2, m3] = acc;
+            for j in 0..4 {
+                acc[0][j] = phi[0][j] + hf * m2[j];
+                acc[1][j] = phi[1][j] + hf * m3[j];
+                acc[2][j] = phi[2][j] + -hf * (kxx * m0[j] + kxy * m1[j] + zeta * m2[j]);
+                acc[3][j] = phi[3][j] + -hf * (kxy * m0[j] + kyy * m1[j] + zeta * m3[j]);
+            }
+        }
+        phi = acc;
+    }
+    phi
 }
 
 /// Euclidean norm.
@@ -595,6 +682,52 @@ pub fn resize_coefficients(z: &[f64], k_from: usize, k_to: usize) -> Vec<f64> {
 mod tests {
     use super::*;
     use crate::engine::model::Model;
+
+    /// The two-grid Newton answers the full grid's problem: from the static equilibrium
+    /// (a cold start) and from the 10 rpm neighbour (a warm one), defective and healthy, it
+    /// converges to the same orbit as plain Newton. Both meet ‖R‖ ≤ 1e-12·scale on the full
+    /// grid; with ‖J⁻¹‖ up to ~1e3 near the resonances two such iterates differ by at most
+    /// ~2e-9 of the residual scale in coefficient units, so 1e-8 of the largest coefficient
+    /// (≥ 1) bounds it; a different orbit would differ by O(0.1).
+    #[test]
+    fn two_grid_newton_lands_on_the_full_grid_solution() {
+        use crate::engine::solve::static_equilibrium;
+        let opts = NewtonOptions {
+            tolerance: 1e-12,
+            max_iterations: 50,
+        };
+        for (model, rpm) in [
+            (Model::study_defective(), 4055.0),
+            (Model::study_defective(), 2345.0),
+            (Model::default(), 3000.0),
+        ] {
+            let nd = Nondim::new(&model, rpm);
+            let st = static_equilibrium(&nd, 1024);
+            let z0 = resize_coefficients(&st.z, 0, 8);
+            let mut hb = Hb::new(&nd, 8, 1024);
+            assert_eq!(hb.coarse_samples(), Some(256));
+            let plain = hb.newton(&z0, &opts);
+            let two = hb.newton_two_grid(&z0, &opts);
+            let neighbour = Nondim::new(&model, rpm - 10.0);
+            let prev = Hb::new(&neighbour, 8, 1024).newton(&z0, &opts);
+            let warm = hb.newton_two_grid(&prev.z, &opts);
+            if !plain.converged() {
+                continue;
+            }
+            let zmax = plain.z.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            for o in [&two, &warm] {
+                assert!(o.converged(), "{rpm}: {:?}", o.termination);
+                assert!(o.residual_norm <= 1e-12 * nd.residual_scale());
+                assert!(hb.residual_norm(&o.z) <= 1e-12 * nd.residual_scale());
+                let d =
+                    o.z.iter()
+                        .zip(&plain.z)
+                        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(d <= 1e-8 * zmax, "{rpm}: {d}");
+                assert!(o.truncation_estimate.is_some());
+            }
+        }
+    }
 
     #[test]
     fn synthesis_matches_the_series() {
