@@ -1742,3 +1742,85 @@ async fn bifurcation_stops_when_the_client_disconnects() {
     eprintln!("gRPC: pool idle {t:?} after the cancel");
     s.stop().await.unwrap();
 }
+
+/// `truncation_tolerance` on the wire (issue 14): the answer names the K it used, equal over
+/// REST and gRPC (field 50); the bound is a 422 naming the estimate, a bad value a 400 naming
+/// the field; a sweep's points carry their `harmonics`, each estimate within the tolerance.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn truncation_tolerance_over_rest_and_grpc() {
+    let s = TestServer::start(no_cache()).await;
+    let req = json!({"model": {"defect": {}}, "speed_rpm": 4055.0, "truncation_tolerance": 1e-3});
+    let (status, _, rest) = s.post("/v1/solve", &req).await;
+    assert_eq!(status, 200, "{rest}");
+    // K = 8 leaves ~4e-3 at 4055 rpm; the ladder's next rung, 12, meets 1e-3.
+    assert_eq!(rest["harmonics"], 12, "{rest}");
+    assert!(rest["truncation_estimate"].as_f64().unwrap() <= 1e-3);
+    assert_eq!(
+        rest["coefficients"]["x"]["cos"].as_array().unwrap().len(),
+        12
+    );
+    let wire: SolveRequest = serde_json::from_value(req).unwrap();
+    let mut g = s.grpc().await;
+    let resp = g
+        .solve(pb::SolveRequest::from(wire))
+        .await
+        .unwrap()
+        .into_inner();
+    assert_close(
+        &rest,
+        &serde_json::to_value(SolveResponse::from(resp)).unwrap(),
+        "response",
+    );
+
+    let (status, _, e) = s
+        .post(
+            "/v1/solve",
+            &json!({"model": {"defect": {}}, "speed_rpm": 1000.0, "truncation_tolerance": 1e-6}),
+        )
+        .await;
+    assert_eq!(status, 422, "{e}");
+    assert!(
+        e["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("MAX_HARMONICS = 128"),
+        "{e}"
+    );
+    for bad in [json!(0.5), json!(0.0), json!(1e-12)] {
+        let (status, _, e) = s
+            .post(
+                "/v1/solve",
+                &json!({"speed_rpm": 4055.0, "truncation_tolerance": bad}),
+            )
+            .await;
+        assert_eq!(status, 400, "{e}");
+        assert_eq!(
+            error_of(&e),
+            ("invalid_argument", Some("truncation_tolerance")),
+            "{e}"
+        );
+    }
+
+    let sweep = json!({"model": {"defect": {}}, "from_rpm": 1200.0, "to_rpm": 1250.0,
+                       "step_rpm": 10.0, "truncation_tolerance": 1e-3});
+    let r = s.post_lines("/v1/sweep", &sweep).await;
+    assert_eq!(r.status, 200);
+    let (_, points) = r.lines.split_last().expect("lines");
+    assert_eq!(points.len(), 6);
+    for (_, p) in points {
+        let k = p["harmonics"].as_u64().unwrap() as usize;
+        assert_eq!(p["amplitude"]["x"].as_array().unwrap().len(), k, "{p}");
+        if p["converged"] == true {
+            assert!(
+                k > 8 && p["truncation_estimate"].as_f64().unwrap() <= 1e-3,
+                "{p}"
+            );
+        }
+    }
+    let wire: SweepRequest = serde_json::from_value(sweep).unwrap();
+    let (lines, err) = grpc_sweep(&mut g, wire.into()).await;
+    assert!(err.is_none(), "{err:?}");
+    let rest = Value::Array(r.lines.into_iter().map(|(_, v)| v).collect());
+    assert_close(&rest, &serde_json::to_value(&lines).unwrap(), "sweep");
+    s.stop().await.unwrap();
+}

@@ -489,6 +489,8 @@ pub struct SolverJson {
     pub max_iterations: Option<usize>,
     /// Period ν of the orbit in VC periods (default 1, 1..=16; MODEL.md E30).
     pub period: Option<usize>,
+    /// Raise K (and N) until the truncation estimate is at most this (1e-10..=1e-1).
+    pub truncation_tolerance: Option<f64>,
 }
 
 impl SolverJson {
@@ -501,6 +503,7 @@ impl SolverJson {
             tolerance: self.tolerance.unwrap_or(d.tolerance),
             max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
             period: self.period.unwrap_or(d.period),
+            truncation_tolerance: self.truncation_tolerance,
         };
         o.validate()?;
         Ok(o)
@@ -537,6 +540,12 @@ pub struct SolveRequest {
     #[schema(minimum = 1, maximum = 16)]
     #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub period: Option<usize>,
+    /// Accuracy by default: raise `harmonics` (K, from the given or default 8 up to 128) and
+    /// `samples` with it until the HB truncation estimate is at most this (units of
+    /// `length_scale_m`; 1e-10..=1e-1). The answer's `harmonics` is the K used; 422 when K = 128
+    /// does not reach it. Absent: K as given (the study's K = 8).
+    #[schema(minimum = 1e-10, maximum = 0.1)]
+    pub truncation_tolerance: Option<f64>,
     /// Compute Floquet stability.
     pub stability: Option<bool>,
     /// `hb` (default), `rk` or `shooting`.
@@ -559,6 +568,7 @@ impl SolveRequest {
             tolerance: self.tolerance,
             max_iterations: self.max_iterations,
             period: self.period,
+            truncation_tolerance: self.truncation_tolerance,
         }
     }
 }

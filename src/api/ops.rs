@@ -47,6 +47,11 @@ pub struct SweepRequest {
     #[schema(minimum = 1, maximum = 16)]
     #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub period: Option<usize>,
+    /// Accuracy by default along the sweep: each point's K (and N) raised until its HB
+    /// truncation estimate is at most this (1e-10..=1e-1), lowered back where the estimate
+    /// allows; each point reports its `harmonics`. Absent: K as given (8) everywhere.
+    #[schema(minimum = 1e-10, maximum = 0.1)]
+    pub truncation_tolerance: Option<f64>,
 }
 
 /// `amplitude.x[k−1] = √(cos² + sin²)` of harmonic k.
@@ -88,6 +93,10 @@ pub struct SweepPointJson {
     pub residual_norm: Option<f64>,
     /// HB truncation estimate (amplitude of the dropped harmonics; > 1e-2: raise harmonics).
     pub truncation_estimate: Option<f64>,
+    /// Harmonics K of this point's coefficients and amplitudes (the request's, its period
+    /// level's, or the one `truncation_tolerance` chose).
+    #[serde(default)]
+    pub harmonics: usize,
     /// Why the point is not a converged orbit.
     pub reason: Option<String>,
     /// Period ν of the orbit in VC periods (1: VC-periodic; 2 after a period doubling, …):

@@ -251,6 +251,10 @@ pub(crate) struct SolveArgs {
     /// VC/period and --harmonics counts its harmonics.
     #[arg(long)]
     pub(crate) period: Option<usize>,
+    /// Raise K (from --harmonics, default 8) and N until the HB truncation estimate is at
+    /// most this (units of the length scale, 1e-10..=1e-1); the answer names the K used.
+    #[arg(long, value_name = "TOL")]
+    pub(crate) truncation_tolerance: Option<f64>,
     /// hb (default), rk (brute-force Dormand–Prince) or shooting.
     #[arg(long, value_parser = ["hb", "rk", "shooting"])]
     pub(crate) method: Option<String>,
@@ -293,6 +297,10 @@ pub(crate) struct SweepArgs {
     /// period 2, 4, … at period doublings by itself.
     #[arg(long)]
     pub(crate) period: Option<usize>,
+    /// Each point's K raised (and lowered back) until its HB truncation estimate is at most
+    /// this (1e-10..=1e-1); the continuation runs at --harmonics (default 8).
+    #[arg(long, value_name = "TOL")]
+    pub(crate) truncation_tolerance: Option<f64>,
     /// Print the API's NDJSON stream (one point per line, the summary last).
     #[arg(long)]
     pub(crate) json: bool,

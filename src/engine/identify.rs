@@ -1,7 +1,8 @@
 //! Identification from measurements, MODEL.md §9: the Hertzian contact stiffness `K_c` (and
 //! optionally the clearance) from a static load test (E21), the empirical radial stiffness
 //! E22 for comparison, and the damping `c` from a free decay (E23) — each with a 95 %
-//! confidence interval from a Student-t quantile computed here ([`student_t_quantile`]).
+//! confidence interval from a Student-t quantile (statrs, [`student_t_quantile`]): the
+//! distributions come from the crate, this module holds only the fitting.
 //!
 //! # E21 model
 //! Each of the two bearings carries `(F_r + W_r)/2`; the bottom ball and the two balls at
@@ -31,6 +32,7 @@
 //! positive peaks, `c = 2Mσ`, which is E23 evaluated with every pair of peaks at once.
 
 use super::error::{EngineError, Result};
+use statrs::distribution::{Continuous, ContinuousCDF, Normal, StudentsT};
 use std::f64::consts::PI;
 
 /// Largest load accepted \[N\] (the same bound as the model's `rotor.load_n`).
@@ -762,283 +764,52 @@ pub fn fit_decay(spec: &DecayFitSpec) -> Result<DecayFit> {
     })
 }
 
-/// `ln Γ(x)` for `x > 0` (Lanczos, g = 7, nine terms; ~1e-15 relative).
-fn ln_gamma(x: f64) -> f64 {
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        // Reflection: Γ(x)Γ(1 − x) = π / sin(πx).
-        return (PI / (PI * x).sin()).ln() - ln_gamma(1.0 - x);
-    }
-    let x = x - 1.0;
-    let mut a = C[0];
-    for (i, c) in C.iter().enumerate().skip(1) {
-        a += c / (x + i as f64);
-    }
-    let t = x + 7.5;
-    0.5 * (2.0 * PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
-}
-
-/// Continued fraction of the incomplete beta function (modified Lentz).
-fn beta_cf(a: f64, b: f64, x: f64) -> f64 {
-    const TINY: f64 = 1e-300;
-    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
-    let mut c = 1.0;
-    let mut d = 1.0 - qab * x / qap;
-    if d.abs() < TINY {
-        d = TINY;
-    }
-    d = 1.0 / d;
-    let mut h = d;
-    for m in 1..100_000 {
-        let m = f64::from(m);
-        let m2 = 2.0 * m;
-        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-        d = 1.0 + aa * d;
-        if d.abs() < TINY {
-            d = TINY;
-        }
-        c = 1.0 + aa / c;
-        if c.abs() < TINY {
-            c = TINY;
-        }
-        d = 1.0 / d;
-        h *= d * c;
-        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-        d = 1.0 + aa * d;
-        if d.abs() < TINY {
-            d = TINY;
-        }
-        c = 1.0 + aa / c;
-        if c.abs() < TINY {
-            c = TINY;
-        }
-        d = 1.0 / d;
-        let del = d * c;
-        h *= del;
-        if (del - 1.0).abs() < 1e-16 {
-            break;
-        }
-    }
-    h
-}
-
-/// Regularised incomplete beta `I_x(a, b)`.
-fn inc_beta(a: f64, b: f64, x: f64) -> f64 {
-    if x <= 0.0 {
-        return 0.0;
-    }
-    if x >= 1.0 {
-        return 1.0;
-    }
-    let ln_front = ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (-x).ln_1p();
-    if x < (a + 1.0) / (a + b + 2.0) {
-        ln_front.exp() * beta_cf(a, b, x) / a
-    } else {
-        1.0 - ln_front.exp() * beta_cf(b, a, 1.0 - x) / b
-    }
-}
-
-/// Upper tail `P(T > t)` of Student's t with `dof` degrees of freedom, for `t ≥ 0`.
-fn t_upper_tail(t: f64, dof: f64) -> f64 {
-    0.5 * inc_beta(0.5 * dof, 0.5, dof / (dof + t * t))
+/// The distribution of Student's t with `dof` degrees of freedom (statrs), `None` when `dof`
+/// is NaN or not positive. Infinite `dof` is the standard normal (statrs' limit).
+fn students_t(dof: f64) -> Option<StudentsT> {
+    StudentsT::new(0.0, 1.0, dof).ok()
 }
 
 /// Student's t cumulative distribution `P(T ≤ t)` with `dof > 0` degrees of freedom (NaN for
-/// invalid arguments). Via the regularised incomplete beta function.
+/// invalid arguments); statrs' `StudentsT` (the regularised incomplete beta function).
 pub fn student_t_cdf(t: f64, dof: f64) -> f64 {
-    if t.is_nan() || dof.is_nan() || dof <= 0.0 {
-        return f64::NAN;
-    }
-    if dof.is_infinite() {
-        return normal_cdf(t);
-    }
-    if t >= 0.0 {
-        1.0 - t_upper_tail(t, dof)
-    } else {
-        t_upper_tail(-t, dof)
-    }
-}
-
-/// Regularised lower incomplete gamma `P(a, x)` (series below `a + 1`, continued fraction above).
-fn inc_gamma_p(a: f64, x: f64) -> f64 {
-    if x <= 0.0 {
-        return 0.0;
-    }
-    let ln_front = a * x.ln() - x - ln_gamma(a);
-    if x < a + 1.0 {
-        let (mut term, mut sum) = (1.0 / a, 1.0 / a);
-        for i in 1..100_000 {
-            term *= x / (a + f64::from(i));
-            sum += term;
-            if term.abs() < sum.abs() * 1e-17 {
-                break;
-            }
-        }
-        sum * ln_front.exp()
-    } else {
-        const TINY: f64 = 1e-300;
-        let mut b = x + 1.0 - a;
-        let mut c = 1.0 / TINY;
-        let mut d = 1.0 / b;
-        let mut h = d;
-        for i in 1..100_000 {
-            let fi = f64::from(i);
-            let an = -fi * (fi - a);
-            b += 2.0;
-            d = an * d + b;
-            if d.abs() < TINY {
-                d = TINY;
-            }
-            c = b + an / c;
-            if c.abs() < TINY {
-                c = TINY;
-            }
-            d = 1.0 / d;
-            let del = d * c;
-            h *= del;
-            if (del - 1.0).abs() < 1e-16 {
-                break;
-            }
-        }
-        1.0 - ln_front.exp() * h
-    }
-}
-
-/// Standard normal CDF `Φ(z) = ½(1 + sign(z)·P(½, z²/2))`.
-fn normal_cdf(z: f64) -> f64 {
-    let p = 0.5 * inc_gamma_p(0.5, 0.5 * z * z);
-    if z >= 0.0 {
-        0.5 + p
-    } else {
-        0.5 - p
-    }
-}
-
-/// Standard normal quantile (Acklam's rational approximation, ~1.2e-9 relative).
-fn normal_quantile(p: f64) -> f64 {
-    const A: [f64; 6] = [
-        -3.969_683_028_665_376e1,
-        2.209_460_984_245_205e2,
-        -2.759_285_104_469_687e2,
-        1.383_577_518_672_69e2,
-        -3.066_479_806_614_716e1,
-        2.506_628_277_459_239,
-    ];
-    const B: [f64; 5] = [
-        -5.447_609_879_822_406e1,
-        1.615_858_368_580_409e2,
-        -1.556_989_798_598_866e2,
-        6.680_131_188_771_972e1,
-        -1.328_068_155_288_572e1,
-    ];
-    const C: [f64; 6] = [
-        -7.784_894_002_430_293e-3,
-        -3.223_964_580_411_365e-1,
-        -2.400_758_277_161_838,
-        -2.549_732_539_343_734,
-        4.374_664_141_464_968,
-        2.938_163_982_698_783,
-    ];
-    const D: [f64; 4] = [
-        7.784_695_709_041_462e-3,
-        3.224_671_290_700_398e-1,
-        2.445_134_137_142_996,
-        3.754_408_661_907_416,
-    ];
-    let tail = |q: f64| {
-        let r = (-2.0 * q.ln()).sqrt();
-        (((((C[0] * r + C[1]) * r + C[2]) * r + C[3]) * r + C[4]) * r + C[5])
-            / ((((D[0] * r + D[1]) * r + D[2]) * r + D[3]) * r + 1.0)
-    };
-    if p < 0.02425 {
-        tail(p)
-    } else if p > 1.0 - 0.02425 {
-        -tail(1.0 - p)
-    } else {
-        let q = p - 0.5;
-        let r = q * q;
-        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
-            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    match students_t(dof) {
+        Some(d) if !t.is_nan() => d.cdf(t),
+        _ => f64::NAN,
     }
 }
 
 /// Quantile `t_p` of Student's t distribution with `dof > 0` degrees of freedom:
 /// `P(T ≤ t_p) = p`. NaN when `p ∉ (0, 1)` or `dof` is not positive (like `f64::ln` of a
-/// negative number).
+/// negative number); infinite `dof` is statrs' normal quantile.
 ///
-/// Exact forms for 1 and 2 degrees of freedom; otherwise a Cornish–Fisher start from the normal
-/// quantile, polished by safeguarded Newton on the exact distribution (the incomplete beta
-/// function) to ~1e-13 relative; infinite `dof` is the normal quantile.
+/// statrs' `inverse_cdf`, then at most four Newton steps on statrs' own CDF and density:
+/// its inverse incomplete beta (AS 109) is good to ~3e-10 relative up to 10⁴ degrees of freedom
+/// but drifts beyond (1.2e-4 off at 10⁶, measured against `1.959966357`; its CDF at its own
+/// answer was 1.2e-7 off for ν = 0.5, p = 0.9999), while the CDF is exact to round-off, so the
+/// polish makes every case exact to ~1e-13 relative. Two steps suffice from 1e-4 (quadratic
+/// convergence); four leave a margin.
 pub fn student_t_quantile(p: f64, dof: f64) -> f64 {
-    if p.is_nan() || p <= 0.0 || p >= 1.0 || dof.is_nan() || dof <= 0.0 {
+    if p.is_nan() || p <= 0.0 || p >= 1.0 {
         return f64::NAN;
     }
-    if p < 0.5 {
-        return -student_t_quantile(1.0 - p, dof);
-    }
-    if p == 0.5 {
-        return 0.0;
-    }
-    if dof == 1.0 {
-        return (PI * (p - 0.5)).tan();
-    }
-    if dof == 2.0 {
-        return (2.0 * p - 1.0) / (2.0 * p * (1.0 - p)).sqrt();
-    }
-    let z = normal_quantile(p);
+    let Some(d) = students_t(dof) else {
+        return f64::NAN;
+    };
     if dof.is_infinite() {
-        return z;
+        // statrs' inverse incomplete beta does not return for an infinite shape parameter;
+        // the limit is the normal quantile (the inverse complementary error function).
+        return Normal::standard().inverse_cdf(p);
     }
-    let q = 1.0 - p;
-    // Cornish–Fisher expansion (Abramowitz & Stegun 26.7.5) as the start.
-    let (z2, v) = (z * z, dof);
-    let mut t = z
-        + z * (z2 + 1.0) / (4.0 * v)
-        + z * ((5.0 * z2 + 16.0) * z2 + 3.0) / (96.0 * v * v)
-        + z * (((3.0 * z2 + 19.0) * z2 + 17.0) * z2 - 15.0) / (384.0 * v * v * v);
-    if !(t.is_finite() && t > 0.0) {
-        t = z.max(1.0);
-    }
-    let ln_norm = ln_gamma(0.5 * (v + 1.0)) - ln_gamma(0.5 * v) - 0.5 * (v * PI).ln();
-    let pdf = |t: f64| (ln_norm - 0.5 * (v + 1.0) * (t * t / v).ln_1p()).exp();
-    // Bracket: Q(lo) ≥ q > Q(hi).
-    let (mut lo, mut hi) = (0.0f64, t.max(1.0));
-    let mut guard = 0;
-    while t_upper_tail(hi, v) >= q && guard < 2000 {
-        lo = hi;
-        hi *= 2.0;
-        guard += 1;
-    }
-    t = t.clamp(lo, hi);
-    for _ in 0..400 {
-        let f = t_upper_tail(t, v) - q; // decreasing in t
-        if f > 0.0 {
-            lo = lo.max(t);
-        } else {
-            hi = hi.min(t);
+    let mut t = d.inverse_cdf(p);
+    for _ in 0..4 {
+        let (f, dens) = (d.cdf(t) - p, d.pdf(t));
+        if !(t.is_finite() && dens > 0.0 && dens.is_finite()) || f == 0.0 {
+            break;
         }
-        let step = f / pdf(t);
-        let mut next = t + step;
-        if !(next.is_finite() && next > lo && next < hi) {
-            next = if lo > 0.0 && hi / lo > 4.0 {
-                (lo * hi).sqrt()
-            } else {
-                0.5 * (lo + hi)
-            };
-        }
-        let done = (next - t).abs() <= 1e-14 * t.abs();
-        t = next;
-        if done || hi - lo <= 1e-15 * hi {
+        let step = f / dens;
+        t -= step;
+        if step.abs() <= 1e-15 * t.abs().max(1e-300) {
             break;
         }
     }

@@ -11,6 +11,8 @@
 //! - [`rk`]: Dormand–Prince reference, shooting, monodromy (§6)
 //! - [`linefit`]: the RK steady state of a several-base model and its fitted line spectrum
 //! - [`solve`]: the cold/warm solve strategy, static equilibrium, stability
+//! - [`autok`]: accuracy by default: K (and N) raised until the truncation estimate meets
+//!   `truncation_tolerance`, for solves and along sweeps (E13–E16, E30)
 //! - [`period`]: period-ν orbits and the switch at a period doubling, E30
 //! - [`spectrum`]: line and FFT spectra, peak labels, healthy-vs-defective comparison (§7)
 //! - [`identify`]: contact stiffness, clearance and damping from measurements, E21–E23 (§9)
@@ -21,6 +23,7 @@
 //! - [`error`]: the one error type
 
 pub mod attractor;
+pub mod autok;
 pub mod bifurcation;
 pub mod cancel;
 pub mod contact;

@@ -204,6 +204,12 @@ pub struct SolverOptions {
     /// the fundamental `Ω/ν` and `harmonics` counts harmonics of `Ω/ν`. 1 is the VC-periodic
     /// response of E12–E16.
     pub period: usize,
+    /// Accuracy by default: raise `harmonics` (and `samples` with them) until the HB
+    /// truncation estimate is at or below this (units of `L`;
+    /// [`MIN_TRUNCATION_TOLERANCE`]..=[`MAX_TRUNCATION_TOLERANCE`]); `harmonics` is then the
+    /// lowest K tried. `None`: K as given (the study's K = 8 by default). See
+    /// [`super::autok`].
+    pub truncation_tolerance: Option<f64>,
 }
 
 impl Default for SolverOptions {
@@ -214,6 +220,7 @@ impl Default for SolverOptions {
             tolerance: 1e-12,
             max_iterations: 50,
             period: 1,
+            truncation_tolerance: None,
         }
     }
 }
@@ -243,6 +250,12 @@ pub const MAX_SAMPLES: usize = 65_536;
 /// cascade's 1, 2, 4, 8, 16 and the small subharmonics; beyond it the attractor
 /// characterisation (E31–E32) is the tool.
 pub const MAX_PERIOD: usize = 16;
+/// Smallest `truncation_tolerance` [units of `L`]: four orders above the Newton residual's
+/// effect on the coefficients, and reachable within [`MAX_HARMONICS`] for smooth orbits.
+pub const MIN_TRUNCATION_TOLERANCE: f64 = 1e-10;
+/// Largest `truncation_tolerance` [units of `L`]: above it the estimate (an amplitude of
+/// the dropped harmonics) no longer describes a small correction.
+pub const MAX_TRUNCATION_TOLERANCE: f64 = 1e-1;
 
 fn finite(field: &str, v: f64) -> Result<f64> {
     if v.is_finite() {
@@ -524,6 +537,16 @@ impl SolverOptions {
                 "period",
                 format!("must be in 1..={MAX_PERIOD}, got {}", self.period),
             ));
+        }
+        if let Some(t) = self.truncation_tolerance {
+            if !(MIN_TRUNCATION_TOLERANCE..=MAX_TRUNCATION_TOLERANCE).contains(&t) {
+                return Err(EngineError::invalid(
+                    "truncation_tolerance",
+                    format!(
+                        "must be in [{MIN_TRUNCATION_TOLERANCE:e}, {MAX_TRUNCATION_TOLERANCE:e}] (units of the length scale), got {t}"
+                    ),
+                ));
+            }
         }
         Ok(())
     }

@@ -411,6 +411,9 @@ pub fn solve_from(spec: &SolveSpec, prev: Option<&Solution>) -> Result<Solution>
 /// start when Newton fails from it).
 pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
     spec.validate()?;
+    if let Some(tol) = spec.options.truncation_tolerance {
+        return super::autok::solve_to_tolerance(spec, guess, tol);
+    }
     if !spec.model.is_study_form() {
         if spec.options.period != 1 {
             return Err(EngineError::invalid(

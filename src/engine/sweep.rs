@@ -668,7 +668,8 @@ impl<'a> Cont<'a> {
     }
 }
 
-fn classify(st: &Stability) -> Option<Instability> {
+/// Why an orbit with stability `st` is unstable (`None` when stable).
+pub(crate) fn classify(st: &Stability) -> Option<Instability> {
     if st.stable {
         return None;
     }
@@ -805,6 +806,9 @@ pub fn sweep(
     cancel: &AtomicBool,
 ) -> Result<SweepSummary> {
     spec.validate()?;
+    if let Some(tol) = spec.options.truncation_tolerance {
+        return super::autok::sweep_to_tolerance(spec, tol, observer, cancel);
+    }
     let grid = spec.grid();
     let o = &spec.options;
     let mut summary = SweepSummary {

@@ -270,6 +270,7 @@ impl From<pb::SolveRequest> for SolveRequest {
             initial_guess: r.initial_guess.map(Into::into),
             timeout_ms: r.timeout_ms,
             period: r.period.map(to_usize),
+            truncation_tolerance: r.truncation_tolerance,
         }
     }
 }
@@ -288,6 +289,7 @@ impl From<SolveRequest> for pb::SolveRequest {
             initial_guess: r.initial_guess.map(Into::into),
             timeout_ms: r.timeout_ms,
             period: r.period.map(to_u32),
+            truncation_tolerance: r.truncation_tolerance,
         }
     }
 }
@@ -447,6 +449,7 @@ impl From<pb::SweepRequest> for SweepRequest {
             max_iterations: r.max_iterations.map(to_usize),
             timeout_ms: r.timeout_ms,
             period: r.period.map(to_usize),
+            truncation_tolerance: r.truncation_tolerance,
         }
     }
 }
@@ -465,6 +468,7 @@ impl From<SweepRequest> for pb::SweepRequest {
             max_iterations: r.max_iterations.map(to_u32),
             timeout_ms: r.timeout_ms,
             period: r.period.map(to_u32),
+            truncation_tolerance: r.truncation_tolerance,
         }
     }
 }
@@ -499,6 +503,7 @@ impl From<SweepPointJson> for pb::SweepPoint {
             truncation_estimate: p.truncation_estimate,
             reason: p.reason,
             period: to_u32(p.period),
+            harmonics: to_u32(p.harmonics),
             attractor: p.attractor.map(|a| pb::SweepAttractor {
                 class: a.class,
                 period: a.period.map(to_u32),
@@ -529,6 +534,7 @@ impl From<pb::SweepPoint> for SweepPointJson {
             residual_norm: p.residual_norm,
             truncation_estimate: p.truncation_estimate,
             reason: p.reason,
+            harmonics: to_usize(p.harmonics),
             period: to_usize(p.period).max(1),
             attractor: p.attractor.map(|a| {
                 Box::new(SweepAttractorJson {

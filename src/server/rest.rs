@@ -147,10 +147,10 @@ pub fn router(state: AppState) -> Router {
     request_body = SolveRequest,
     responses(
         (status = 200, description = "The steady state (converged or not: see `converged`)", body = SolveResponse),
-        (status = 400, description = "Invalid input or malformed JSON; the body names the field and the limit. Beyond the per-field limits of the schema: `samples` ≥ 4·`harmonics` + 2 (`harmonics` defaults to 8); `model.bearing.pitch_diameter_m` > `ball_diameter_m`, `outer_race_diameter_m` > `inner_race_diameter_m` (each against the default when only one is given); `initial_guess`: `x` and `y` with `cos` and `sin` all of one length", body = ErrorBody),
+        (status = 400, description = "Invalid input or malformed JSON; the body names the field and the limit. Beyond the per-field limits of the schema: `samples` ≥ 4·`harmonics` + 2 (`harmonics` defaults to 8); `model.bearing.pitch_diameter_m` > `ball_diameter_m`, `outer_race_diameter_m` > `inner_race_diameter_m` (each against the default when only one is given); `initial_guess`: `x` and `y` with `cos` and `sin` all of one length; `truncation_tolerance` only with method `hb` of a one-base model", body = ErrorBody),
         (status = 413, description = "Body over the limit", body = ErrorBody),
         (status = 415, description = "Not `application/json`", body = ErrorBody),
-        (status = 422, description = "The integrator failed on this model (state not finite)", body = ErrorBody),
+        (status = 422, description = "The integrator failed on this model (state not finite), or `truncation_tolerance` was not reached within 128 harmonics (the body names the estimate)", body = ErrorBody),
         (status = 500, description = "A server bug (a solve worker panicked); never caused by the request", body = ErrorBody),
         (status = 503, description = "Solve queue full (retry after `Retry-After` seconds) or the server shutting down", body = ErrorBody),
         (status = 504, description = "Deadline (`timeout_ms`, default 60 s) exceeded", body = ErrorBody),

@@ -55,6 +55,7 @@ pub fn sweep_spec(req: &SweepRequest) -> Result<SweepSpec> {
             tolerance: req.tolerance,
             max_iterations: req.max_iterations,
             period: req.period,
+            truncation_tolerance: req.truncation_tolerance,
         }
         .to_engine()?,
         from_rpm: required("from_rpm", req.from_rpm, "first speed in rpm")?,
@@ -98,6 +99,7 @@ pub fn point_json(p: &SweepPoint) -> SweepPointJson {
         iterations: p.iterations,
         residual_norm: p.residual_norm.is_finite().then_some(p.residual_norm),
         truncation_estimate: p.truncation_estimate,
+        harmonics: p.harmonics,
         reason: p.reason.clone(),
         period: p.period,
         attractor: p.attractor.as_ref().map(|a| {

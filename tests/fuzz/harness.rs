@@ -630,6 +630,7 @@ impl EngineInput {
             initial_guess,
             timeout_ms: None,
             period: None,
+            truncation_tolerance: None,
         }
     }
 }
@@ -815,6 +816,7 @@ pub fn run_engine(input: &EngineInput) -> &'static str {
                 max_iterations: req.max_iterations,
                 timeout_ms: None,
                 period: req.period,
+                truncation_tolerance: req.truncation_tolerance,
             };
             let cancel = AtomicBool::new(false);
             let mut n = 0usize;

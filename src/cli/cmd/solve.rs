@@ -17,6 +17,7 @@ pub(crate) fn run(args: SolveArgs) -> anyhow::Result<()> {
         harmonics,
         samples,
         period,
+        truncation_tolerance,
         method,
         stability,
         repeat,
@@ -38,6 +39,7 @@ pub(crate) fn run(args: SolveArgs) -> anyhow::Result<()> {
         harmonics,
         samples,
         period,
+        truncation_tolerance,
         method,
         stability: Some(stability),
         ..Default::default()

@@ -25,6 +25,7 @@ pub(crate) fn run(args: SweepArgs) -> anyhow::Result<()> {
         model,
         harmonics,
         period,
+        truncation_tolerance,
         json,
         csv,
         progress,
@@ -41,6 +42,7 @@ pub(crate) fn run(args: SweepArgs) -> anyhow::Result<()> {
         direction: Some(direction),
         harmonics,
         period,
+        truncation_tolerance,
         ..Default::default()
     };
     if split > 1 {
@@ -276,6 +278,7 @@ fn split_sweep(
                         model: req.model.clone(),
                         speed_rpm: Some(b.speed_rpm),
                         harmonics: req.harmonics,
+                        truncation_tolerance: req.truncation_tolerance,
                         initial_guess: Some(a.coefficients.clone()),
                         ..Default::default()
                     },
