@@ -242,6 +242,9 @@ def _map_positive(path: str, body: dict):
         _fix_samples(body)
     if path == "/v1/solve":
         _fix_coefficients(body.get("initial_guess"))
+        # truncation_tolerance (issue 14) applies to HB of a one-base model only (a 400 otherwise).
+        if body.get("truncation_tolerance") is not None and body.get("method") not in (None, "hb"):
+            del body["truncation_tolerance"]
     elif path == "/v1/sweep":
         _fix_range(body)
     elif path == "/v1/attractor":
@@ -294,6 +297,9 @@ DATA_RULES = [
     ("/v1/stiffness/fit", "measurements", "every displacement is 0"),
     ("/v1/stiffness/fit", "measurements", "cannot separate"),
     ("/v1/damping/fit", "displacement_m", "complete positive peaks"),
+    # A model with unbalance, inner-race or ball defects has several base frequencies (rk_fit):
+    # no truncation estimate to meet.
+    ("/v1/solve", "truncation_tolerance", "one-base model only"),
 ]
 
 
