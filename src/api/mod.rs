@@ -496,6 +496,8 @@ pub struct SolverJson {
     /// Torus line set: cut-off [VC] (several-base models only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub line_cutoff_vc: Option<f64>,
+    /// Raise K (and N) until the truncation estimate is at most this (1e-10..=1e-1).
+    pub truncation_tolerance: Option<f64>,
 }
 
 impl SolverJson {
@@ -510,6 +512,7 @@ impl SolverJson {
             period: self.period.unwrap_or(d.period),
             line_orders: self.line_orders.clone(),
             line_cutoff_vc: self.line_cutoff_vc,
+            truncation_tolerance: self.truncation_tolerance,
         };
         o.validate()?;
         Ok(o)
@@ -546,6 +549,12 @@ pub struct SolveRequest {
     #[schema(minimum = 1, maximum = 16)]
     #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub period: Option<usize>,
+    /// Accuracy by default: raise `harmonics` (K, from the given or default 8 up to 128) and
+    /// `samples` with it until the HB truncation estimate is at most this (units of
+    /// `length_scale_m`; 1e-10..=1e-1). The answer's `harmonics` is the K used; 422 when K = 128
+    /// does not reach it. Absent: K as given (the study's K = 8).
+    #[schema(minimum = 1e-10, maximum = 0.1)]
+    pub truncation_tolerance: Option<f64>,
     /// Compute Floquet stability.
     pub stability: Option<bool>,
     /// `hb` (default), `rk` or `shooting`.
@@ -581,6 +590,7 @@ impl SolveRequest {
             period: self.period,
             line_orders: self.line_orders.clone(),
             line_cutoff_vc: self.line_cutoff_vc,
+            truncation_tolerance: self.truncation_tolerance,
         }
     }
 }

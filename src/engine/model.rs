@@ -211,6 +211,12 @@ pub struct SolverOptions {
     /// A model with several base frequencies: the line set's frequency cut-off in units of VC
     /// (in (0, [`MAX_LINE_CUTOFF_VC`]]), replacing the default.
     pub line_cutoff_vc: Option<f64>,
+    /// Accuracy by default: raise `harmonics` (and `samples` with them) until the HB
+    /// truncation estimate is at or below this (units of `L`;
+    /// [`MIN_TRUNCATION_TOLERANCE`]..=[`MAX_TRUNCATION_TOLERANCE`]); `harmonics` is then the
+    /// lowest K tried. `None`: K as given (the study's K = 8 by default). See
+    /// [`super::autok`].
+    pub truncation_tolerance: Option<f64>,
 }
 
 /// Upper bound on a per-base order of the torus line set.
@@ -228,6 +234,7 @@ impl Default for SolverOptions {
             period: 1,
             line_orders: None,
             line_cutoff_vc: None,
+            truncation_tolerance: None,
         }
     }
 }
@@ -257,6 +264,12 @@ pub const MAX_SAMPLES: usize = 65_536;
 /// cascade's 1, 2, 4, 8, 16 and the small subharmonics; beyond it the attractor
 /// characterisation (E31–E32) is the tool.
 pub const MAX_PERIOD: usize = 16;
+/// Smallest `truncation_tolerance` [units of `L`]: four orders above the Newton residual's
+/// effect on the coefficients, and reachable within [`MAX_HARMONICS`] for smooth orbits.
+pub const MIN_TRUNCATION_TOLERANCE: f64 = 1e-10;
+/// Largest `truncation_tolerance` [units of `L`]: above it the estimate (an amplitude of
+/// the dropped harmonics) no longer describes a small correction.
+pub const MAX_TRUNCATION_TOLERANCE: f64 = 1e-1;
 
 fn finite(field: &str, v: f64) -> Result<f64> {
     if v.is_finite() {
@@ -558,6 +571,16 @@ impl SolverOptions {
         if let Some(c) = self.line_cutoff_vc {
             let c = positive("line_cutoff_vc", c)?;
             at_most("line_cutoff_vc", c, MAX_LINE_CUTOFF_VC, "VC")?;
+        }
+        if let Some(t) = self.truncation_tolerance {
+            if !(MIN_TRUNCATION_TOLERANCE..=MAX_TRUNCATION_TOLERANCE).contains(&t) {
+                return Err(EngineError::invalid(
+                    "truncation_tolerance",
+                    format!(
+                        "must be in [{MIN_TRUNCATION_TOLERANCE:e}, {MAX_TRUNCATION_TOLERANCE:e}] (units of the length scale), got {t}"
+                    ),
+                ));
+            }
         }
         Ok(())
     }

@@ -272,6 +272,7 @@ impl From<pb::SolveRequest> for SolveRequest {
             period: r.period.map(to_usize),
             line_orders: (!r.line_orders.is_empty()).then_some(r.line_orders),
             line_cutoff_vc: r.line_cutoff_vc,
+            truncation_tolerance: r.truncation_tolerance,
         }
     }
 }
@@ -292,6 +293,7 @@ impl From<SolveRequest> for pb::SolveRequest {
             period: r.period.map(to_u32),
             line_orders: r.line_orders.unwrap_or_default(),
             line_cutoff_vc: r.line_cutoff_vc,
+            truncation_tolerance: r.truncation_tolerance,
         }
     }
 }
@@ -453,6 +455,7 @@ impl From<pb::SweepRequest> for SweepRequest {
             max_iterations: r.max_iterations.map(to_usize),
             timeout_ms: r.timeout_ms,
             period: r.period.map(to_usize),
+            truncation_tolerance: r.truncation_tolerance,
         }
     }
 }
@@ -471,6 +474,7 @@ impl From<SweepRequest> for pb::SweepRequest {
             max_iterations: r.max_iterations.map(to_u32),
             timeout_ms: r.timeout_ms,
             period: r.period.map(to_u32),
+            truncation_tolerance: r.truncation_tolerance,
         }
     }
 }
@@ -505,6 +509,7 @@ impl From<SweepPointJson> for pb::SweepPoint {
             truncation_estimate: p.truncation_estimate,
             reason: p.reason,
             period: to_u32(p.period),
+            harmonics: to_u32(p.harmonics),
             attractor: p.attractor.map(|a| pb::SweepAttractor {
                 class: a.class,
                 period: a.period.map(to_u32),
@@ -535,6 +540,7 @@ impl From<pb::SweepPoint> for SweepPointJson {
             residual_norm: p.residual_norm,
             truncation_estimate: p.truncation_estimate,
             reason: p.reason,
+            harmonics: to_usize(p.harmonics),
             period: to_usize(p.period).max(1),
             attractor: p.attractor.map(|a| {
                 Box::new(SweepAttractorJson {

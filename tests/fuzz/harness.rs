@@ -637,6 +637,7 @@ impl EngineInput {
             period: None,
             line_orders: None,
             line_cutoff_vc: None,
+            truncation_tolerance: None,
         }
     }
 }
@@ -857,6 +858,7 @@ pub fn run_engine(input: &EngineInput) -> &'static str {
                 max_iterations: req.max_iterations,
                 timeout_ms: None,
                 period: req.period,
+                truncation_tolerance: req.truncation_tolerance,
             };
             let cancel = AtomicBool::new(false);
             let mut n = 0usize;

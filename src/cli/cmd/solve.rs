@@ -18,6 +18,7 @@ pub(crate) fn run(args: SolveArgs) -> anyhow::Result<()> {
         harmonics,
         samples,
         period,
+        truncation_tolerance,
         method,
         stability,
         repeat,
@@ -44,6 +45,7 @@ pub(crate) fn run(args: SolveArgs) -> anyhow::Result<()> {
         harmonics,
         samples,
         period,
+        truncation_tolerance,
         method,
         stability: Some(stability),
         ..Default::default()
