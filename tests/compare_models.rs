@@ -251,3 +251,100 @@ fn the_general_form_is_validated_by_path() {
     });
     assert_eq!(e.field(), Some("max_lines"));
 }
+
+/// A measured signal's peaks are labelled by the nearest line combination of the model's bases
+/// within the spectral resolution (fs/n = 0.25 Hz here): tones placed exactly at BPFI, BPFI−1X
+/// and 1X of an inner-race model read so; with the study's healthy model the BPFI−1X tone
+/// (265.0 Hz, 5.3 Hz from 4X) has no characteristic frequency within tolerance.
+#[test]
+fn signal_peaks_take_the_models_line_labels() {
+    use bearing::api::ops::{SignalJson, SpectrumRequest};
+    let inner: ModelJson = serde_json::from_str(r#"{"defects": [{"race": "inner"}]}"#).unwrap();
+    let f = bearing::service::frequencies(Some(&inner), Some(4055.0)).unwrap();
+    let tones = [
+        (f.bpfi_hz, 1.0),
+        (f.bpfi_hz - f.shaft_hz, 0.5),
+        (f.shaft_hz, 0.3),
+    ];
+    let (fs, n) = (4096.0, 16384);
+    let x: Vec<f64> = (0..n)
+        .map(|i| {
+            let t = i as f64 / fs;
+            tones
+                .iter()
+                .map(|(hz, a)| a * (std::f64::consts::TAU * hz * t + 0.3).cos())
+                .sum()
+        })
+        .collect();
+    let req = |model: ModelJson| SpectrumRequest {
+        model: Some(model),
+        speed_rpm: Some(4055.0),
+        signal: Some(SignalJson {
+            sample_rate_hz: fs,
+            x: x.clone(),
+            y: x.iter().map(|v| 0.1 * v).collect(),
+        }),
+        ..Default::default()
+    };
+    let r = bearing::service::ops::spectrum(&req(inner)).unwrap();
+    let label_at = |r: &bearing::api::ops::SpectrumResponse, hz: f64| {
+        r.peaks
+            .iter()
+            .filter(|p| p.direction == "x")
+            .min_by(|a, b| {
+                (a.frequency_hz - hz)
+                    .abs()
+                    .total_cmp(&(b.frequency_hz - hz).abs())
+            })
+            .and_then(|p| p.label.clone())
+    };
+    assert_eq!(label_at(&r, tones[0].0).as_deref(), Some("BPFI"));
+    assert_eq!(label_at(&r, tones[1].0).as_deref(), Some("BPFI−1X"));
+    assert_eq!(label_at(&r, tones[2].0).as_deref(), Some("1X"));
+    let healthy = bearing::service::ops::spectrum(&req(ModelJson::default())).unwrap();
+    assert_eq!(label_at(&healthy, tones[1].0), None);
+}
+
+/// The gRPC form carries the general comparison both ways unchanged (proto fields 40..43 of
+/// CompareRequest, 40..42 of CompareResponse; convert/compare.rs), including a telling line
+/// absent from the others (no closest model, no ratio).
+#[test]
+fn the_general_form_round_trips_through_the_proto() {
+    use bearing::server::proto::v1 as pb;
+    let req = CompareRequest {
+        max_lines: Some(7),
+        floor: Some(2e-3),
+        ratio: Some(4.0),
+        ..request(five())
+    };
+    let back = CompareRequest::from(pb::CompareRequest::from(req.clone()));
+    assert_eq!(back, req);
+    // An empty repeated field is the healthy-vs-defective form.
+    let old = CompareRequest {
+        speed_rpm: Some(4055.0),
+        ..Default::default()
+    };
+    assert_eq!(
+        CompareRequest::from(pb::CompareRequest::from(old.clone())),
+        old
+    );
+    let r = compare(&request(vec![five()[1].clone(), five()[2].clone()])).unwrap();
+    assert!(r.models[1].telling.iter().any(|t| t.ratio.is_none()));
+    let back = CompareResponse::from(pb::CompareResponse::from(r.clone()));
+    // Amplitudes are rebuilt from cos/sin on the way back: equal to round-off.
+    for (a, b) in r.models.iter().zip(&back.models) {
+        assert_eq!(a.telling, b.telling);
+        assert_eq!(a.bases, b.bases);
+        for (la, lb) in a.lines.iter().zip(&b.lines) {
+            assert_eq!(
+                (&la.k, &la.label, la.x.cos, la.y.sin),
+                (&lb.k, &lb.label, lb.x.cos, lb.y.sin)
+            );
+            assert!((la.amplitude.x - lb.amplitude.x).abs() <= 1e-15 * la.amplitude.x.max(1.0));
+        }
+    }
+    assert_eq!(
+        (back.floor, back.ratio, back.converged),
+        (r.floor, r.ratio, r.converged)
+    );
+}

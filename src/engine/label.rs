@@ -123,6 +123,25 @@ pub fn label(bases: &[Base], k: &[i64], balls: u32) -> String {
     print(best)
 }
 
+/// The label of the line of `lines` (integer vectors on `bases`) whose frequency is nearest to
+/// `f_hz`, if it is within `tolerance_hz` (a signal spectrum's peak is labelled by the
+/// combination within the spectral resolution); `None` when no line is that close.
+pub fn nearest_line(
+    bases: &[Base],
+    lines: &[Vec<i64>],
+    balls: u32,
+    f_hz: f64,
+    tolerance_hz: f64,
+) -> Option<String> {
+    let freq = |k: &[i64]| -> f64 { k.iter().zip(bases).map(|(&a, b)| a as f64 * b.hz).sum() };
+    lines
+        .iter()
+        .map(|k| ((freq(k) - f_hz).abs(), k))
+        .filter(|(d, _)| d.is_finite() && *d <= tolerance_hz)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, k)| label(bases, k, balls))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

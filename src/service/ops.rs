@@ -264,7 +264,24 @@ fn line_options(req: &SpectrumRequest) -> Result<crate::engine::model::SolverOpt
     .to_engine()
 }
 
-/// `Spectrum`: of a measured signal, or the line spectrum of the HB steady state.
+/// A signal spectrum's peaks relabelled by the line combinations of a model beyond the study's
+/// form (its bases, E27, and the default line set of linefit.rs at `harmonics`): each peak takes
+/// the label of the nearest line within the spectral resolution, or none.
+fn label_by_lines(r: &mut SpectrumResponse, model: &Model, f: &Frequencies, harmonics: usize) {
+    use crate::engine::{excitation, label, linefit};
+    let bases = excitation::bases(model, f);
+    let balls = model.bearing.balls;
+    let rates: Vec<f64> = bases.iter().map(|b| b.hz / f.vc_hz).collect();
+    let set = linefit::line_set(&rates, &linefit::default_orders(&bases, balls, harmonics));
+    for p in &mut r.peaks {
+        p.label = label::nearest_line(&bases, &set, balls, p.frequency_hz, r.resolution_hz);
+    }
+}
+
+/// `Spectrum`: of a measured signal, or the line spectrum of the HB steady state. With a
+/// measured signal and a model beyond the study's form (unbalance, inner-race or ball defects),
+/// the peaks are labelled by that model's line combinations (`BPFI−1X`, `2BSF−FTF`, …) within
+/// the spectral resolution.
 pub fn spectrum(req: &SpectrumRequest) -> Result<SpectrumResponse> {
     let model = model_of(&req.model)?;
     let rpm = required("speed_rpm", req.speed_rpm, "shaft speed in rpm")?;
@@ -281,7 +298,11 @@ pub fn spectrum(req: &SpectrumRequest) -> Result<SpectrumResponse> {
                 rpm,
                 window,
             )?;
-            Ok(spectrum_json(&s, "signal", "signal", &f))
+            let mut r = spectrum_json(&s, "signal", "signal", &f);
+            if !model.is_study_form() {
+                label_by_lines(&mut r, &model, &f, line_options(req)?.harmonics);
+            }
+            Ok(r)
         }
         None => {
             let mut spec = SolveSpec::new(model, rpm);
