@@ -705,15 +705,49 @@ impl From<&Frequencies> for FrequenciesJson {
     }
 }
 
-/// Floquet stability.
+/// Floquet stability of a periodic answer; for a multi-base (quasi-periodic) answer the largest
+/// Lyapunov exponent along its signal (MODEL.md E29).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct StabilityJson {
-    /// All multipliers inside the unit circle.
+    /// All multipliers inside the unit circle; for a multi-base answer: `verdict` is `stable`.
     pub stable: bool,
-    /// Largest multiplier modulus.
+    /// Largest multiplier modulus; for a multi-base answer `exp(λ1·T_VC)`, the growth of a
+    /// perturbation per VC period (`T_VC = 1/VC`).
     pub max_floquet_multiplier: f64,
-    /// Multipliers `[re, im]` by decreasing modulus.
+    /// Multipliers `[re, im]` by decreasing modulus (empty for a multi-base answer).
     pub multipliers: Vec<[f64; 2]>,
+    /// Multi-base answer: λ1 [1/s], the largest Lyapunov exponent of the variational equations
+    /// along the answer's signal (Benettin, renormalised each VC period; the least-squares slope
+    /// of the log growth over `lyapunov_periods` VC periods after a warm-up of 50).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lyapunov_per_s: Option<f64>,
+    /// Multi-base answer: the spread of λ1 [1/s], `|slope of the first half − slope of the
+    /// second half|` of the counted periods.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lyapunov_spread: Option<f64>,
+    /// Multi-base answer: VC periods counted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lyapunov_periods: Option<usize>,
+    /// Multi-base answer: `stable` (λ1 < −spread), `unstable` (λ1 > spread) or `unknown`
+    /// (|λ1| ≤ spread: not clear of its spread).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verdict: Option<String>,
+}
+
+impl StabilityJson {
+    /// The wire form of an engine stability.
+    pub fn from_engine(st: &crate::engine::solve::Stability) -> StabilityJson {
+        let q = st.lyapunov.as_ref();
+        StabilityJson {
+            stable: st.stable,
+            max_floquet_multiplier: st.max_floquet_multiplier,
+            multipliers: st.multipliers.iter().map(|&(a, b)| [a, b]).collect(),
+            lyapunov_per_s: q.map(|q| q.lyapunov_per_s),
+            lyapunov_spread: q.map(|q| q.spread_per_s),
+            lyapunov_periods: q.map(|q| q.periods),
+            verdict: q.map(|q| q.verdict.as_str().into()),
+        }
+    }
 }
 
 /// `POST /v1/solve` response.

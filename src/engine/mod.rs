@@ -32,6 +32,7 @@ pub mod kinematics;
 pub mod linefit;
 pub mod model;
 pub mod period;
+pub mod quasi_stability;
 pub mod rk;
 pub mod solve;
 pub mod spectrum;

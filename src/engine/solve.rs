@@ -69,8 +69,12 @@ pub struct Stability {
     pub stable: bool,
     /// Largest multiplier modulus.
     pub max_floquet_multiplier: f64,
-    /// The multipliers `(re, im)`, by decreasing modulus.
+    /// The multipliers `(re, im)`, by decreasing modulus (empty for a multi-base answer).
     pub multipliers: Vec<(f64, f64)>,
+    /// A multi-base answer (E29): the largest Lyapunov exponent along its signal; then
+    /// `max_floquet_multiplier` is `exp(λ1·T_VC)`, the growth per VC period, and `stable` is
+    /// the verdict `stable` ([`super::quasi_stability`]).
+    pub lyapunov: Option<Box<super::quasi_stability::QuasiStability>>,
 }
 
 /// A steady-state solution. For a period-ν orbit (E30, `nondim.period = ν`) the coefficients
@@ -404,7 +408,7 @@ pub fn solve_from(spec: &SolveSpec, prev: Option<&Solution>) -> Result<Solution>
     if spec.options.period != 1 {
         return solve(spec, None);
     }
-    super::linefit::solve_general(spec, prev).map(|r| r.0)
+    solve_multi_base(spec, prev)
 }
 
 /// Solves the periodic steady state of `spec`, from `guess` if given (falling back to a cold
@@ -421,7 +425,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 ),
             ));
         }
-        return super::linefit::solve_general(spec, None).map(|r| r.0);
+        return solve_multi_base(spec, None);
     }
     // A period-ν orbit (E30) is solved in its own time s = Ωt/ν; ν = 1 is E12 unchanged.
     let nd = Nondim::new(&spec.model, spec.speed_rpm).with_period(spec.options.period);
@@ -448,7 +452,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
             }
         }
         // Only models beyond the study's form take this route, and they returned above.
-        Method::RkFit => return super::linefit::solve_general(spec, None).map(|r| r.0),
+        Method::RkFit => return solve_multi_base(spec, None),
         Method::Rk | Method::Shooting => {
             let st = static_equilibrium(&nd, n);
             let start = match guess {
@@ -597,5 +601,25 @@ pub fn stability_from_monodromy(m: &nalgebra::Matrix4<f64>) -> Option<Stability>
         stable: max < 1.0,
         max_floquet_multiplier: max,
         multipliers: ev.iter().map(|c| (c.re, c.im)).collect(),
+        lyapunov: None,
     })
+}
+
+/// A model beyond the study's form: the RK line fit ([`super::linefit::solve_general`]) from
+/// `prev`, with the stability of E29 ([`super::quasi_stability`]) when asked and converged.
+pub fn solve_multi_base(spec: &SolveSpec, prev: Option<&Solution>) -> Result<Solution> {
+    let mut sol = super::linefit::solve_general(spec, prev)?.0;
+    if spec.stability && sol.converged {
+        let q = super::quasi_stability::of_solution(
+            &sol,
+            &super::quasi_stability::QuasiOptions::default(),
+        )?;
+        sol.stability = Some(Stability {
+            stable: q.verdict == super::quasi_stability::Verdict::Stable,
+            max_floquet_multiplier: q.growth_per_vc_period,
+            multipliers: Vec::new(),
+            lyapunov: Some(Box::new(q)),
+        });
+    }
+    Ok(sol)
 }

@@ -240,6 +240,10 @@ impl From<StabilityJson> for pb::Stability {
                 .into_iter()
                 .map(|[re, im]| pb::Complex { re, im })
                 .collect(),
+            lyapunov_per_s: s.lyapunov_per_s,
+            lyapunov_spread: s.lyapunov_spread,
+            lyapunov_periods: s.lyapunov_periods.map(|p| p as u32),
+            verdict: s.verdict,
         }
     }
 }
@@ -250,6 +254,10 @@ impl From<pb::Stability> for StabilityJson {
             stable: s.stable,
             max_floquet_multiplier: s.max_floquet_multiplier,
             multipliers: s.multipliers.into_iter().map(|c| [c.re, c.im]).collect(),
+            lyapunov_per_s: s.lyapunov_per_s,
+            lyapunov_spread: s.lyapunov_spread,
+            lyapunov_periods: s.lyapunov_periods.map(|p| p as usize),
+            verdict: s.verdict,
         }
     }
 }

@@ -109,8 +109,10 @@ impl Outcome {
     }
 }
 
-/// The result of [`SolveCache::lookup`].
+/// The result of [`SolveCache::lookup`]. (Returned once per request and matched at once, so
+/// the size of its variants does not matter.)
 #[derive(Debug)]
+#[allow(clippy::large_enum_variant)]
 pub enum Lookup {
     /// An exact repeat: the cached response with `warm_start: "cache"`.
     Hit(SolveResponse),

@@ -50,11 +50,7 @@ pub fn solve_response(spec: &SolveSpec, s: &Solution, warm_start: &str) -> Solve
         route: s.route.as_str().into(),
         coefficients: Coefficients::from_solution(s),
         frequencies: FrequenciesJson::from(&f),
-        stability: s.stability.as_ref().map(|st| StabilityJson {
-            stable: st.stable,
-            max_floquet_multiplier: st.max_floquet_multiplier,
-            multipliers: st.multipliers.iter().map(|&(a, b)| [a, b]).collect(),
-        }),
+        stability: s.stability.as_ref().map(StabilityJson::from_engine),
         warm_start: warm_start.into(),
         truncation_estimate: s.truncation_estimate,
         bases: Vec::new(),
