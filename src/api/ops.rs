@@ -47,6 +47,87 @@ pub struct SweepRequest {
     #[schema(minimum = 1, maximum = 16)]
     #[serde(default, deserialize_with = "crate::api::integral::option")]
     pub period: Option<usize>,
+    /// A multi-base model (unbalance, inner-race or ball defects, several defects): the largest
+    /// lines reported per point (default 24, at most 200). Such a sweep takes at most 1002
+    /// speeds over all passes (each is an RK line fit, ~0.3–1 s).
+    #[schema(minimum = 1, maximum = 200)]
+    #[serde(default, deserialize_with = "crate::api::integral::option")]
+    pub lines: Option<usize>,
+}
+
+/// One line of a multi-base sweep point.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SweepLineJson {
+    /// Integer coefficients on the point's `bases`.
+    pub k: Vec<i64>,
+    /// Its combination (`BPFI−1X`, `1X`, `2BSF−FTF`, …).
+    pub label: String,
+    /// Frequency [Hz].
+    pub frequency_hz: f64,
+    /// `√(cos² + sin²)` per direction (units of `length_scale_m`).
+    pub amplitude: crate::api::MeanJson,
+}
+
+/// The part of a sweep point that only a multi-base model has (MODEL.md E27–E29).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct MultiBasePointJson {
+    /// The base frequencies.
+    pub bases: Vec<crate::api::BaseJson>,
+    /// The largest lines, by the larger of the two amplitudes (at most the request's `lines`).
+    pub lines: Vec<SweepLineJson>,
+    /// Amplitude of the whole signal per direction: the RMS of `X − mean` (of `Y − mean`),
+    /// `√(Σ_lines (cos² + sin²)/2)` (units of `length_scale_m`).
+    pub rms: crate::api::MeanJson,
+    /// λ1 [1/s] along the answer (E29); `max_floquet_multiplier` is `exp(λ1·T_VC)`.
+    pub lyapunov_per_s: Option<f64>,
+    /// Its spread [1/s].
+    pub lyapunov_spread: Option<f64>,
+    /// `stable`, `unstable` or `unknown` (|λ1| ≤ spread); null when not converged.
+    pub verdict: Option<String>,
+}
+
+/// A resonance of a multi-base sweep: a peak of one line's amplitude against speed.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct LineResonanceJson {
+    /// The pass: `up` or `down`.
+    pub pass: String,
+    /// Speed of the peak (grid point) [rpm].
+    pub speed_rpm: f64,
+    /// The line's label.
+    pub label: String,
+    /// The line's integer vector.
+    pub k: Vec<i64>,
+    /// Its frequency there [Hz].
+    pub line_hz: f64,
+    /// `x` or `y`: the direction of the larger amplitude.
+    pub direction: String,
+    /// Peak amplitude (units of `length_scale_m`).
+    pub amplitude: f64,
+    /// The nearer linearised mode (`x` or `y`, E18) …
+    pub mode: String,
+    /// … and its natural frequency [Hz].
+    pub natural_hz: f64,
+}
+
+/// A speed interval where the run-up and the run-down of a multi-base sweep differ.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct HysteresisJson {
+    /// Lowest speed [rpm].
+    pub from_rpm: f64,
+    /// Highest speed [rpm].
+    pub to_rpm: f64,
+    /// Largest RMS difference in it (units of `length_scale_m`).
+    pub max_difference: f64,
+}
+
+/// The part of a sweep summary that only a multi-base model has.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct MultiBaseSummaryJson {
+    /// Peaks of line amplitudes against speed (a line over 3× its median over the pass and at
+    /// least 1e-3, the 32 largest per pass).
+    pub resonances: Vec<LineResonanceJson>,
+    /// Speed intervals where the up and down passes' RMS differ by > 20 % and > 0.05.
+    pub hysteresis: Vec<HysteresisJson>,
 }
 
 /// `amplitude.x[k−1] = √(cos² + sin²)` of harmonic k.
@@ -99,6 +180,11 @@ pub struct SweepPointJson {
     /// period-2ν orbit above it): the attractor a time integration goes to (MODEL.md E31–E32).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub attractor: Option<Box<SweepAttractorJson>>,
+    /// A multi-base model: the bases, the largest lines, the RMS per direction, λ1. Then
+    /// `coefficients`/`amplitude` hold the lines that are harmonics of VC, `iterations` the VC
+    /// periods integrated, `residual_norm` the fit's RMS residual, and jumps raise `branch`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub multi_base: Option<Box<MultiBasePointJson>>,
 }
 
 /// The attractor of a sweep point without a stable periodic orbit.
@@ -223,6 +309,10 @@ pub struct SweepSummaryJson {
     /// Switches between period-ν branches (period doubling and its reversal), in order.
     #[serde(default)]
     pub period_switches: Vec<PeriodSwitchJson>,
+    /// A multi-base model: line resonances and hysteresis (its `jumps` are step changes of the
+    /// RMS between neighbours, > 1.5× and > 0.05; `folds` stay empty).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub multi_base: Option<MultiBaseSummaryJson>,
 }
 
 /// The summary line wrapper `{"summary": {...}}`.

@@ -16,6 +16,8 @@
 //! - [`identify`]: contact stiffness, clearance and damping from measurements, E21–E23 (§9)
 //! - [`attractor`]: attractors by time integration: Poincaré section, class, Lyapunov exponent
 //!   (Benettin, generic), E31–E32 (§12)
+//! - [`quasi_stability`]: the Lyapunov exponent along a multi-base answer, E29
+//! - [`torus_sweep`]: run-up/run-down of a multi-base model (jumps, hysteresis, line resonances)
 //! - [`bifurcation`]: multistart search for coexisting attractors, bifurcation diagram E33
 //! - [`cancel`]: cooperative cancellation of the long loops (a job's deadline)
 //! - [`error`]: the one error type
@@ -37,6 +39,7 @@ pub mod rk;
 pub mod solve;
 pub mod spectrum;
 pub mod sweep;
+pub mod torus_sweep;
 
 pub use error::{EngineError, Result};
 pub use model::{Bearing, Defect, Model, Race, Rotor, SolverOptions};

@@ -12,10 +12,11 @@ use super::proto::v1 as pb;
 mod attractor;
 use crate::api::ops::{
     Amplitudes, CompareRequest, CompareResponse, DampingFitRequest, DampingFitResponse,
-    DirectionComparisonJson, FoldJson, HarmonicComparisonJson, JumpJson, LinearEstimateJson,
-    LoadPointJson, PeakJson, PeriodSwitchJson, ResonanceJson, ResonanceRequest, ResonanceResponse,
-    SignalJson, SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse,
-    StiffnessFitRequest, StiffnessFitResponse, SweepAttractorJson, SweepPointJson, SweepRequest,
+    DirectionComparisonJson, FoldJson, HarmonicComparisonJson, HysteresisJson, JumpJson,
+    LineResonanceJson, LinearEstimateJson, LoadPointJson, MultiBasePointJson, MultiBaseSummaryJson,
+    PeakJson, PeriodSwitchJson, ResonanceJson, ResonanceRequest, ResonanceResponse, SignalJson,
+    SimulateRequest, SimulateResponse, SpectrumRequest, SpectrumResponse, StiffnessFitRequest,
+    StiffnessFitResponse, SweepAttractorJson, SweepLineJson, SweepPointJson, SweepRequest,
     SweepSummaryJson, SweepSummaryLine,
 };
 use crate::api::{
@@ -455,6 +456,7 @@ impl From<pb::SweepRequest> for SweepRequest {
             max_iterations: r.max_iterations.map(to_usize),
             timeout_ms: r.timeout_ms,
             period: r.period.map(to_usize),
+            lines: r.lines.map(to_usize),
         }
     }
 }
@@ -473,6 +475,7 @@ impl From<SweepRequest> for pb::SweepRequest {
             max_iterations: r.max_iterations.map(to_u32),
             timeout_ms: r.timeout_ms,
             period: r.period.map(to_u32),
+            lines: r.lines.map(to_u32),
         }
     }
 }
@@ -516,6 +519,7 @@ impl From<SweepPointJson> for pb::SweepPoint {
                 reason: a.reason,
                 transient_periods: to_u32(a.transient_periods),
             }),
+            multi_base: p.multi_base.map(|m| (*m).into()),
         }
     }
 }
@@ -549,6 +553,135 @@ impl From<pb::SweepPoint> for SweepPointJson {
                     transient_periods: to_usize(a.transient_periods),
                 })
             }),
+            multi_base: p.multi_base.map(|m| Box::new(m.into())),
+        }
+    }
+}
+
+impl From<MultiBasePointJson> for pb::MultiBasePoint {
+    fn from(m: MultiBasePointJson) -> Self {
+        pb::MultiBasePoint {
+            bases: m
+                .bases
+                .into_iter()
+                .map(|b| pb::Base {
+                    name: b.name,
+                    hz: b.hz,
+                })
+                .collect(),
+            lines: m
+                .lines
+                .into_iter()
+                .map(|l| pb::SweepLine {
+                    k: l.k,
+                    label: l.label,
+                    frequency_hz: l.frequency_hz,
+                    amplitude_x: l.amplitude.x,
+                    amplitude_y: l.amplitude.y,
+                })
+                .collect(),
+            rms_x: m.rms.x,
+            rms_y: m.rms.y,
+            lyapunov_per_s: m.lyapunov_per_s,
+            lyapunov_spread: m.lyapunov_spread,
+            verdict: m.verdict,
+        }
+    }
+}
+
+impl From<pb::MultiBasePoint> for MultiBasePointJson {
+    fn from(m: pb::MultiBasePoint) -> Self {
+        MultiBasePointJson {
+            bases: m
+                .bases
+                .into_iter()
+                .map(|b| crate::api::BaseJson {
+                    name: b.name,
+                    hz: b.hz,
+                })
+                .collect(),
+            lines: m
+                .lines
+                .into_iter()
+                .map(|l| SweepLineJson {
+                    k: l.k,
+                    label: l.label,
+                    frequency_hz: l.frequency_hz,
+                    amplitude: crate::api::MeanJson {
+                        x: l.amplitude_x,
+                        y: l.amplitude_y,
+                    },
+                })
+                .collect(),
+            rms: crate::api::MeanJson {
+                x: m.rms_x,
+                y: m.rms_y,
+            },
+            lyapunov_per_s: m.lyapunov_per_s,
+            lyapunov_spread: m.lyapunov_spread,
+            verdict: m.verdict,
+        }
+    }
+}
+
+impl From<MultiBaseSummaryJson> for pb::MultiBaseSummary {
+    fn from(m: MultiBaseSummaryJson) -> Self {
+        pb::MultiBaseSummary {
+            resonances: m
+                .resonances
+                .into_iter()
+                .map(|r| pb::LineResonance {
+                    pass: r.pass,
+                    speed_rpm: r.speed_rpm,
+                    label: r.label,
+                    k: r.k,
+                    line_hz: r.line_hz,
+                    direction: r.direction,
+                    amplitude: r.amplitude,
+                    mode: r.mode,
+                    natural_hz: r.natural_hz,
+                })
+                .collect(),
+            hysteresis: m
+                .hysteresis
+                .into_iter()
+                .map(|h| pb::HysteresisInterval {
+                    from_rpm: h.from_rpm,
+                    to_rpm: h.to_rpm,
+                    max_difference: h.max_difference,
+                })
+                .collect(),
+        }
+    }
+}
+
+impl From<pb::MultiBaseSummary> for MultiBaseSummaryJson {
+    fn from(m: pb::MultiBaseSummary) -> Self {
+        MultiBaseSummaryJson {
+            resonances: m
+                .resonances
+                .into_iter()
+                .map(|r| LineResonanceJson {
+                    pass: r.pass,
+                    speed_rpm: r.speed_rpm,
+                    label: r.label,
+                    k: r.k,
+                    line_hz: r.line_hz,
+                    direction: r.direction,
+                    amplitude: r.amplitude,
+                    mode: r.mode,
+                    natural_hz: r.natural_hz,
+                })
+                .collect(),
+            hysteresis: m
+                .hysteresis
+                .into_iter()
+                .map(|h| HysteresisJson {
+                    from_rpm: h.from_rpm,
+                    to_rpm: h.to_rpm,
+                    max_difference: h.max_difference,
+                })
+                .collect(),
         }
     }
 }
@@ -688,6 +821,7 @@ impl From<SweepSummaryJson> for pb::SweepSummary {
             continuation_steps: to_u32(s.continuation_steps),
             failed_points: to_u32(s.failed_points),
             period_switches: map(s.period_switches),
+            multi_base: s.multi_base.map(Into::into),
         }
     }
 }
@@ -703,6 +837,7 @@ impl From<pb::SweepSummary> for SweepSummaryJson {
             continuation_steps: to_usize(s.continuation_steps),
             failed_points: to_usize(s.failed_points),
             period_switches: map(s.period_switches),
+            multi_base: s.multi_base.map(Into::into),
         }
     }
 }

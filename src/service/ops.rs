@@ -12,6 +12,7 @@ use crate::engine::spectrum::{self, HarmonicComparison, Window};
 use crate::engine::sweep::{
     self, Direction, Pass, ResonanceKind, SweepPoint, SweepSpec, SweepSummary,
 };
+use crate::engine::torus_sweep::{self, TorusPoint, TorusSummary};
 use crate::engine::{rk, EngineError, Result};
 use std::sync::atomic::AtomicBool;
 
@@ -45,8 +46,19 @@ pub fn parse_direction(field: &str, d: Option<&str>, default: Direction) -> Resu
     }
 }
 
-/// The engine's sweep spec for a request, validated.
+/// The engine's sweep spec for a request, validated (a multi-base model by
+/// [`torus_sweep::validate`], every other by [`SweepSpec::validate`]).
 pub fn sweep_spec(req: &SweepRequest) -> Result<SweepSpec> {
+    let spec = sweep_spec_unchecked(req)?;
+    if spec.model.is_study_form() {
+        spec.validate()?;
+    } else {
+        torus_sweep::validate(&spec, req.lines.unwrap_or(torus_sweep::DEFAULT_LINES))?;
+    }
+    Ok(spec)
+}
+
+fn sweep_spec_unchecked(req: &SweepRequest) -> Result<SweepSpec> {
     let spec = SweepSpec {
         model: model_of(&req.model)?,
         options: SolverJson {
@@ -62,7 +74,6 @@ pub fn sweep_spec(req: &SweepRequest) -> Result<SweepSpec> {
         step_rpm: required("step_rpm", req.step_rpm, "grid step in rpm")?,
         direction: parse_direction("direction", req.direction.as_deref(), Direction::Up)?,
     };
-    spec.validate()?;
     Ok(spec)
 }
 
@@ -100,6 +111,7 @@ pub fn point_json(p: &SweepPoint) -> SweepPointJson {
         truncation_estimate: p.truncation_estimate,
         reason: p.reason.clone(),
         period: p.period,
+        multi_base: None,
         attractor: p.attractor.as_ref().map(|a| {
             Box::new(SweepAttractorJson {
                 class: a.class.as_str().into(),
@@ -174,6 +186,7 @@ pub fn summary_json(s: &SweepSummary) -> SweepSummaryJson {
                 reason: p.reason.clone(),
             })
             .collect(),
+        multi_base: None,
     }
 }
 
@@ -195,8 +208,99 @@ pub fn sweep(
     cancel: &AtomicBool,
 ) -> Result<SweepSummaryJson> {
     let spec = sweep_spec(req)?;
+    if !spec.model.is_study_form() {
+        let lines = req.lines.unwrap_or(torus_sweep::DEFAULT_LINES);
+        let s = torus_sweep::sweep(
+            &spec,
+            lines,
+            &mut |p: &TorusPoint| on_point(torus_point_json(p)),
+            cancel,
+        )?;
+        return Ok(torus_summary_json(&s));
+    }
     let s = sweep::sweep(&spec, &mut |p: &SweepPoint| on_point(point_json(p)), cancel)?;
     Ok(summary_json(&s))
+}
+
+/// A multi-base sweep point on the wire: the d = 1 fields of [`point_json`] (the VC harmonics
+/// of its lines) and `multi_base`.
+pub fn torus_point_json(p: &TorusPoint) -> SweepPointJson {
+    let mut j = point_json(&p.point);
+    let q = p
+        .point
+        .stability
+        .as_ref()
+        .and_then(|s| s.lyapunov.as_deref());
+    j.multi_base = Some(Box::new(MultiBasePointJson {
+        bases: p
+            .bases
+            .iter()
+            .map(|b| crate::api::BaseJson {
+                name: b.name.into(),
+                hz: b.hz,
+            })
+            .collect(),
+        lines: p
+            .lines
+            .iter()
+            .map(|l| SweepLineJson {
+                k: l.k.clone(),
+                label: l.label.clone(),
+                frequency_hz: l.hz,
+                amplitude: crate::api::MeanJson {
+                    x: l.amplitude[0],
+                    y: l.amplitude[1],
+                },
+            })
+            .collect(),
+        rms: crate::api::MeanJson {
+            x: p.rms[0],
+            y: p.rms[1],
+        },
+        lyapunov_per_s: q.map(|q| q.lyapunov_per_s),
+        lyapunov_spread: q.map(|q| q.spread_per_s),
+        verdict: q.map(|q| q.verdict.as_str().into()),
+    }));
+    j
+}
+
+/// A multi-base sweep's summary on the wire.
+pub fn torus_summary_json(s: &TorusSummary) -> SweepSummaryJson {
+    let base = SweepSummary {
+        points: s.points,
+        jumps: s.jumps.clone(),
+        linear_estimates: s.linear_estimates.clone(),
+        failed_points: s.failed_points,
+        ..Default::default()
+    };
+    let mut j = summary_json(&base);
+    j.multi_base = Some(MultiBaseSummaryJson {
+        resonances: s
+            .resonances
+            .iter()
+            .map(|r| LineResonanceJson {
+                pass: pass_str(r.pass),
+                speed_rpm: r.speed_rpm,
+                label: r.label.clone(),
+                k: r.k.clone(),
+                line_hz: r.line_hz,
+                direction: xy(r.direction),
+                amplitude: r.amplitude,
+                mode: xy(r.mode),
+                natural_hz: r.natural_hz,
+            })
+            .collect(),
+        hysteresis: s
+            .hysteresis
+            .iter()
+            .map(|h| HysteresisJson {
+                from_rpm: h.from_rpm,
+                to_rpm: h.to_rpm,
+                max_difference: h.max_difference,
+            })
+            .collect(),
+    });
+    j
 }
 
 fn parse_window(w: Option<&str>) -> Result<Window> {

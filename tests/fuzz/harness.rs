@@ -815,7 +815,13 @@ pub fn run_engine(input: &EngineInput) -> &'static str {
                 max_iterations: req.max_iterations,
                 timeout_ms: None,
                 period: req.period,
+                lines: None,
             };
+            // A multi-base model's sweep is an RK line fit per speed (~0.3–1 s each, tested in
+            // engine_torus_sweep.rs): the replay checks its validation only.
+            if service_ops::sweep_spec(&wreq).is_ok_and(|s| !s.model.is_study_form()) {
+                return "sweep";
+            }
             let cancel = AtomicBool::new(false);
             let mut n = 0usize;
             let r = service_ops::sweep(

@@ -186,6 +186,20 @@ def _fix_range(body, lo_default=None, hi_default=None, max_points=MAX_POINTS):
     body["from_rpm"], body["to_rpm"], body["step_rpm"] = lo, hi, step
 
 
+def _multi_base(model) -> bool:
+    """Whether a model leaves the study's form (unbalance, a non-outer or a second defect)."""
+    if not isinstance(model, dict):
+        return False
+    rotor = model.get("rotor")
+    if isinstance(rotor, dict) and rotor.get("unbalance_kg_m"):
+        return True
+    defects = model.get("defects")
+    if isinstance(defects, list) and defects:
+        return True
+    d = model.get("defect")
+    return isinstance(d, dict) and d.get("race") not in (None, "outer")
+
+
 def _same_length(d, keys):
     arrays = [d.get(k) for k in keys]
     if all(isinstance(a, list) for a in arrays):
@@ -244,6 +258,11 @@ def _map_positive(path: str, body: dict):
         _fix_coefficients(body.get("initial_guess"))
     elif path == "/v1/sweep":
         _fix_range(body)
+        if _multi_base(body.get("model")):
+            # A multi-base sweep point is an RK line fit (~0.3-1 s): a few speeds.
+            lo, hi = body.get("from_rpm"), body.get("to_rpm")
+            if lo is not None and hi is not None:
+                body["step_rpm"] = max(_value(body, "step_rpm", 25.0), (hi - lo) / (CHEAP_SPEEDS - 1))
     elif path == "/v1/attractor":
         _cheap_attractor(body)
     elif path == "/v1/bifurcation":

@@ -1,0 +1,483 @@
+//! Run-up / run-down of a model with several base frequencies (MODEL.md E27–E29: unbalance,
+//! inner-race or ball defects, several defects). The frequency ratios are constants of the
+//! geometry, so the line set is the same at every speed and continuation in speed works as for
+//! d = 1: each speed is solved from the previous answer ([`solve::solve_from`]: today the RK line
+//! fit from the state its lines give at t = 0; the multi-frequency HB when it lands), with the
+//! stability of E29 ([`super::quasi_stability`]).
+//!
+//! - Every speed of the grid ([`super::sweep::speed_grid`]) is answered: a converged answer with
+//!   its stability, or the failure with its reason (the next speed then starts from the last
+//!   answer that has lines). The cancellation flag is checked between speeds and inside the
+//!   integrator (a request's deadline).
+//! - Amplitude of a point per direction: the RMS of `X − mean` over the whole signal,
+//!   `√(Σ_lines (c² + s²)/2)` of its fitted lines ([`rms`]).
+//! - Jumps: neighbours of a pass whose RMS (the larger of x and y) differ by more than
+//!   [`JUMP_RATIO`]× and by more than [`JUMP_ABS`] (units of `L`); the branch number rises by one
+//!   after each. Folds are not detected (a multi-base answer has no monodromy to watch: the
+//!   growth per VC period of the two sides is on the wire).
+//! - Hysteresis (up_down): maximal runs of grid speeds where the up and down RMS differ by more
+//!   than [`HYSTERESIS_REL`] of the larger and [`JUMP_ABS`].
+//! - Resonances: interior local maxima over a pass of a line's amplitude (the larger of x and y)
+//!   that are at least [`PEAK_OVER_MEDIAN`]× the line's median over the pass and at least
+//!   [`PEAK_MIN`] (units of `L`), for the lines among the largest of some point, named by the
+//!   line's label (excitation::label) and matched to the nearer linearised natural frequency
+//!   (E18, [`super::sweep::linear_estimates`]).
+
+use super::error::{EngineError, Result};
+use super::excitation::{label, Base};
+use super::solve::{self, Solution, SolveSpec};
+use super::sweep::{self, Direction, Jump, LinearEstimate, Pass, SweepPoint, SweepSpec};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Most speeds of a multi-base sweep (over all passes). Each costs an RK line fit (~0.3–1 s on
+/// one core) until the multi-frequency HB lands: the issue's 10 rpm run-up and run-down over
+/// 1000→6000 rpm (2 × 501 speeds) fits.
+pub const MAX_MULTI_BASE_POINTS: usize = 1002;
+/// Default count of largest lines per point on the wire.
+pub const DEFAULT_LINES: usize = 24;
+/// Most lines per point on the wire.
+pub const MAX_LINES_PER_POINT: usize = 200;
+/// A jump: the RMS of neighbours differ by this factor …
+pub const JUMP_RATIO: f64 = 1.5;
+/// … and by this much (units of `L`, = δ0 for the study's bearing).
+pub const JUMP_ABS: f64 = 0.05;
+/// Hysteresis: up and down RMS differ by this fraction of the larger (and by [`JUMP_ABS`]).
+pub const HYSTERESIS_REL: f64 = 0.2;
+/// A resonance peak is this many times the line's median over the pass …
+pub const PEAK_OVER_MEDIAN: f64 = 3.0;
+/// … and at least this (units of `L`).
+pub const PEAK_MIN: f64 = 1e-3;
+/// A converged point whose fit's RMS residual exceeds this fraction of its RMS level carries
+/// a `reason` saying its response is not quasi-periodic on the line set.
+pub const POOR_FIT: f64 = 0.1;
+/// Most resonances reported per pass (the largest).
+pub const MAX_RESONANCES: usize = 32;
+
+/// One line of a point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointLine {
+    /// Integer coefficients on the bases.
+    pub k: Vec<i64>,
+    /// Label (`BPFI−1X`, `1X`, …).
+    pub label: String,
+    /// Frequency [Hz].
+    pub hz: f64,
+    /// Amplitude `√(c² + s²)` in x and y (units of `L`).
+    pub amplitude: [f64; 2],
+}
+
+/// One answered speed of a multi-base sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorusPoint {
+    /// The d = 1 fields that still make sense: the VC harmonics as `coefficients`, converged,
+    /// stability (E29), branch, iterations (VC periods integrated), residual (the fit's RMS), reason.
+    pub point: SweepPoint,
+    /// The bases.
+    pub bases: Vec<Base>,
+    /// The largest lines (by the larger of the two amplitudes), at most the request's count.
+    pub lines: Vec<PointLine>,
+    /// RMS of `X − mean` and `Y − mean` over the signal (units of `L`); NaN when unanswered.
+    pub rms: [f64; 2],
+    /// The engine's answer (for a caller that restarts from it, e.g. a check).
+    pub solution: Option<Box<Solution>>,
+}
+
+/// A resonance peak of one line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineResonance {
+    /// The pass.
+    pub pass: Pass,
+    /// Speed of the peak (grid point) [rpm].
+    pub speed_rpm: f64,
+    /// The line's label.
+    pub label: String,
+    /// The line's integer vector.
+    pub k: Vec<i64>,
+    /// The line's frequency there [Hz].
+    pub line_hz: f64,
+    /// 0 = x, 1 = y: the direction of the larger amplitude.
+    pub direction: usize,
+    /// Peak amplitude (units of `L`).
+    pub amplitude: f64,
+    /// The nearer linearised mode (0 = x, 1 = y) and its natural frequency [Hz] (E18).
+    pub mode: usize,
+    /// That natural frequency [Hz].
+    pub natural_hz: f64,
+}
+
+/// A speed interval where the run-up and the run-down answer differently.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hysteresis {
+    /// Lowest speed of the run [rpm].
+    pub from_rpm: f64,
+    /// Highest speed [rpm].
+    pub to_rpm: f64,
+    /// Largest RMS difference in it (units of `L`).
+    pub max_difference: f64,
+}
+
+/// The summary of a multi-base sweep.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TorusSummary {
+    /// Points answered.
+    pub points: usize,
+    /// Points without a converged answer.
+    pub failed_points: usize,
+    /// Jumps (step changes of RMS between neighbours).
+    pub jumps: Vec<Jump>,
+    /// Where up and down differ.
+    pub hysteresis: Vec<Hysteresis>,
+    /// Peaks of line amplitudes.
+    pub resonances: Vec<LineResonance>,
+    /// E17–E20 (from the static equilibrium of the model).
+    pub linear_estimates: Vec<LinearEstimate>,
+}
+
+/// RMS of `X − mean`, `Y − mean` of a line spectrum: `√(Σ (c² + s²)/2)` per direction.
+pub fn rms(lf: &super::linefit::LineFit) -> [f64; 2] {
+    let mut s = [0.0f64; 2];
+    for c in &lf.coef {
+        s[0] += 0.5 * (c[0] * c[0] + c[1] * c[1]);
+        s[1] += 0.5 * (c[2] * c[2] + c[3] * c[3]);
+    }
+    [s[0].sqrt(), s[1].sqrt()]
+}
+
+/// Validates a multi-base sweep: the model, options, and a grid of at most
+/// [`MAX_MULTI_BASE_POINTS`] speeds over all passes; `lines` in `1..=MAX_LINES_PER_POINT`.
+pub fn validate(spec: &SweepSpec, lines: usize) -> Result<()> {
+    spec.model.validate()?;
+    spec.options.validate()?;
+    if spec.options.period != 1 {
+        return Err(EngineError::invalid(
+            "period",
+            format!(
+                "must be 1 for a model with more than one base frequency, got {}",
+                spec.options.period
+            ),
+        ));
+    }
+    let passes = if spec.direction == Direction::UpDown {
+        2
+    } else {
+        1
+    };
+    sweep::validate_grid(
+        spec.from_rpm,
+        spec.to_rpm,
+        spec.step_rpm,
+        MAX_MULTI_BASE_POINTS / passes,
+        "speeds",
+        if passes == 2 {
+            "pass of an up_down sweep of a multi-base model"
+        } else {
+            "sweep of a multi-base model"
+        },
+    )?;
+    if lines == 0 || lines > MAX_LINES_PER_POINT {
+        return Err(EngineError::invalid(
+            "lines",
+            format!("must be in 1..={MAX_LINES_PER_POINT}, got {lines}"),
+        ));
+    }
+    Ok(())
+}
+
+fn point_of(
+    spec: &SweepSpec,
+    rpm: f64,
+    pass: Pass,
+    branch: usize,
+    r: &std::result::Result<Solution, EngineError>,
+    lines: usize,
+) -> TorusPoint {
+    let k = spec.options.harmonics;
+    let mut p = SweepPoint {
+        speed_rpm: rpm,
+        pass,
+        converged: false,
+        stability: None,
+        instability: None,
+        confirmed_by_integration: None,
+        branch,
+        coefficients: vec![0.0; 2 * (2 * k + 1)],
+        harmonics: k,
+        iterations: 0,
+        residual_norm: f64::NAN,
+        reason: None,
+        truncation_estimate: None,
+        period: 1,
+        attractor: None,
+    };
+    let mut out = TorusPoint {
+        point: p.clone(),
+        bases: Vec::new(),
+        lines: Vec::new(),
+        rms: [f64::NAN; 2],
+        solution: None,
+    };
+    match r {
+        Err(e) => {
+            p.reason = Some(e.to_string());
+        }
+        Ok(s) => {
+            p.converged = s.converged;
+            p.stability = s.stability.clone();
+            p.coefficients = s.coefficients.clone();
+            p.harmonics = s.harmonics;
+            p.iterations = s.iterations;
+            p.residual_norm = s.residual_norm;
+            if !s.converged {
+                p.reason = Some(format!(
+                    "the RK line fit did not become stationary within {} VC periods (fit RMS residual {:.2e})",
+                    s.iterations, s.residual_norm
+                ));
+            }
+            if let Some((bases, lf)) = s.fit.as_deref() {
+                let vc = s.nondim.omega / std::f64::consts::TAU;
+                let mut all: Vec<PointLine> =
+                    lf.k.iter()
+                        .zip(&lf.freq)
+                        .zip(&lf.coef)
+                        .map(|((kk, f), c)| PointLine {
+                            label: label(bases, kk, spec.model.bearing.balls),
+                            k: kk.clone(),
+                            hz: f * vc,
+                            amplitude: [c[0].hypot(c[1]), c[2].hypot(c[3])],
+                        })
+                        .collect();
+                all.sort_by(|a, b| {
+                    let (x, y) = (
+                        a.amplitude[0].max(a.amplitude[1]),
+                        b.amplitude[0].max(b.amplitude[1]),
+                    );
+                    y.total_cmp(&x)
+                });
+                all.truncate(lines);
+                out.lines = all;
+                out.bases = bases.clone();
+                out.rms = rms(lf);
+                let lv = out.rms[0].max(out.rms[1]);
+                if s.converged && lf.residual_rms > POOR_FIT * lv {
+                    p.reason = Some(format!(
+                        "the line fit leaves an RMS residual of {:.3e} beside an RMS level of {lv:.3e}: \
+                         the response is not quasi-periodic on the model's line set (see the stability)",
+                        lf.residual_rms
+                    ));
+                }
+            }
+            out.solution = Some(Box::new(s.clone()));
+        }
+    }
+    out.point = p;
+    out
+}
+
+fn level(p: &TorusPoint) -> f64 {
+    p.rms[0].max(p.rms[1])
+}
+
+/// Per pass: for each line index, its amplitude at each point of the pass (NaN when the point
+/// has no lines), and the set of indices among some point's largest.
+struct PassLines {
+    pass: Pass,
+    speeds: Vec<f64>,
+    /// `[point][line]` → (larger amplitude, its direction, hz).
+    amp: Vec<Vec<(f64, usize, f64)>>,
+    /// Line vectors and labels (the same line set at every speed).
+    names: Vec<(Vec<i64>, String)>,
+    top: std::collections::BTreeSet<usize>,
+}
+
+/// Runs the sweep of a multi-base model, handing each point to `observer` as soon as it is
+/// solved; [`EngineError::Cancelled`] when `cancel` is raised. `lines`: lines per point.
+pub fn sweep(
+    spec: &SweepSpec,
+    lines: usize,
+    observer: &mut dyn FnMut(&TorusPoint),
+    cancel: &AtomicBool,
+) -> Result<TorusSummary> {
+    validate(spec, lines)?;
+    let grid = spec.grid();
+    let mut summary = TorusSummary {
+        linear_estimates: sweep::linear_estimates(&spec.model, spec.options.samples),
+        ..Default::default()
+    };
+    let passes: Vec<Pass> = match spec.direction {
+        Direction::Up => vec![Pass::Up],
+        Direction::Down => vec![Pass::Down],
+        Direction::UpDown => vec![Pass::Up, Pass::Down],
+    };
+    let mut prev: Option<Solution> = None;
+    let mut levels: Vec<(Pass, Vec<(f64, f64)>)> = Vec::new();
+    let mut pass_lines: Vec<PassLines> = Vec::new();
+    for pass in passes {
+        let speeds: Vec<f64> = match pass {
+            Pass::Up => grid.clone(),
+            Pass::Down => grid.iter().rev().copied().collect(),
+        };
+        let mut branch = 0;
+        let mut last: Option<TorusPoint> = None;
+        let mut lv = Vec::new();
+        let mut pl = PassLines {
+            pass,
+            speeds: Vec::new(),
+            amp: Vec::new(),
+            names: Vec::new(),
+            top: Default::default(),
+        };
+        for &rpm in &speeds {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(EngineError::Cancelled);
+            }
+            let mut ss = SolveSpec::new(spec.model.clone(), rpm);
+            ss.options = spec.options.clone();
+            ss.stability = true;
+            let r = solve::solve_from(&ss, prev.as_ref());
+            if matches!(r, Err(EngineError::Cancelled)) || cancel.load(Ordering::Relaxed) {
+                return Err(EngineError::Cancelled);
+            }
+            if let Err(e @ EngineError::InvalidInput { .. }) = &r {
+                return Err(e.clone());
+            }
+            let mut tp = point_of(spec, rpm, pass, branch, &r, lines);
+            if let (Some(l), true) = (&last, tp.rms[0].is_finite()) {
+                let (a, b) = (level(l), level(&tp));
+                if l.rms[0].is_finite()
+                    && (a - b).abs() > JUMP_ABS
+                    && a.max(b) > JUMP_RATIO * a.min(b)
+                {
+                    branch += 1;
+                    tp.point.branch = branch;
+                    summary.jumps.push(Jump {
+                        pass,
+                        from_rpm: l.point.speed_rpm,
+                        to_rpm: rpm,
+                        amplitude_before: a,
+                        amplitude_after: b,
+                        periods_integrated: tp.point.iterations,
+                    });
+                }
+            }
+            summary.points += 1;
+            if !tp.point.converged {
+                summary.failed_points += 1;
+            }
+            if let Ok(s) = &r {
+                if let Some((bases, lf)) = s.fit.as_deref() {
+                    if pl.names.is_empty() {
+                        pl.names =
+                            lf.k.iter()
+                                .map(|k| (k.clone(), label(bases, k, spec.model.bearing.balls)))
+                                .collect();
+                    }
+                    let vc = s.nondim.omega / std::f64::consts::TAU;
+                    pl.speeds.push(rpm);
+                    pl.amp.push(
+                        lf.coef
+                            .iter()
+                            .zip(&lf.freq)
+                            .map(|(c, f)| {
+                                let (x, y) = (c[0].hypot(c[1]), c[2].hypot(c[3]));
+                                (x.max(y), usize::from(y > x), f * vc)
+                            })
+                            .collect(),
+                    );
+                    for l in &tp.lines {
+                        if let Some(i) = lf.k.iter().position(|k| *k == l.k) {
+                            pl.top.insert(i);
+                        }
+                    }
+                }
+                if s.fit.is_some() {
+                    prev = Some(s.clone());
+                }
+            }
+            lv.push((rpm, level(&tp)));
+            observer(&tp);
+            last = Some(tp);
+        }
+        levels.push((pass, lv));
+        pass_lines.push(pl);
+    }
+    for pl in &pass_lines {
+        summary
+            .resonances
+            .extend(resonances(pl, &summary.linear_estimates));
+    }
+    if let [(Pass::Up, up), (Pass::Down, down)] = &levels[..] {
+        summary.hysteresis = hysteresis(up, down);
+    }
+    Ok(summary)
+}
+
+fn resonances(pl: &PassLines, lin: &[LinearEstimate]) -> Vec<LineResonance> {
+    // Ascending speed order.
+    let mut idx: Vec<usize> = (0..pl.speeds.len()).collect();
+    idx.sort_by(|&a, &b| pl.speeds[a].total_cmp(&pl.speeds[b]));
+    let mut out = Vec::new();
+    for &i in &pl.top {
+        let series: Vec<(f64, usize, f64)> = idx.iter().map(|&p| pl.amp[p][i]).collect();
+        if series.len() < 3 {
+            continue;
+        }
+        let mut sorted: Vec<f64> = series.iter().map(|s| s.0).collect();
+        sorted.sort_by(|a, b| a.total_cmp(b));
+        let median = sorted[sorted.len() / 2];
+        for j in 1..series.len() - 1 {
+            let (a, dir, hz) = series[j];
+            if a > series[j - 1].0
+                && a > series[j + 1].0
+                && a >= PEAK_MIN
+                && a >= PEAK_OVER_MEDIAN * median
+            {
+                let (mode, natural_hz) = lin
+                    .iter()
+                    .map(|l| (l.direction, l.natural_hz))
+                    .min_by(|x, y| (x.1 - hz).abs().total_cmp(&(y.1 - hz).abs()))
+                    .unwrap_or((dir, f64::NAN));
+                out.push(LineResonance {
+                    pass: pl.pass,
+                    speed_rpm: pl.speeds[idx[j]],
+                    label: pl.names[i].1.clone(),
+                    k: pl.names[i].0.clone(),
+                    line_hz: hz,
+                    direction: dir,
+                    amplitude: a,
+                    mode,
+                    natural_hz,
+                });
+            }
+        }
+    }
+    out.sort_by(|a, b| b.amplitude.total_cmp(&a.amplitude));
+    out.truncate(MAX_RESONANCES);
+    out
+}
+
+fn hysteresis(up: &[(f64, f64)], down: &[(f64, f64)]) -> Vec<Hysteresis> {
+    let mut out: Vec<Hysteresis> = Vec::new();
+    let mut open: Option<Hysteresis> = None;
+    for &(rpm, a) in up {
+        let b = down
+            .iter()
+            .find(|d| (d.0 - rpm).abs() <= 1e-9 * rpm)
+            .map_or(f64::NAN, |d| d.1);
+        let d = (a - b).abs();
+        let differs =
+            a.is_finite() && b.is_finite() && d > JUMP_ABS && d > HYSTERESIS_REL * a.max(b);
+        if !differs {
+            out.extend(open.take());
+            continue;
+        }
+        let h = open.get_or_insert(Hysteresis {
+            from_rpm: rpm,
+            to_rpm: rpm,
+            max_difference: d,
+        });
+        h.to_rpm = rpm;
+        h.max_difference = h.max_difference.max(d);
+    }
+    out.extend(open);
+    out
+}

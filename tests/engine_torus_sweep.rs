@@ -1,0 +1,170 @@
+//! Run-up / run-down of a multi-base model (torus_sweep.rs): the inner-race defect with the
+//! ISO G2.5 unbalance over 1000→6000 rpm. The grid step is a parameter (`TSWEEP_STEP_RPM`,
+//! default 250 rpm; the 10 rpm run once the multi-frequency HB makes points cheap).
+//! Every speed must be answered; each reported jump's two sides are re-solved independently.
+
+use bearing::engine::model::{Defect, Model, Race};
+use bearing::engine::quasi_stability::Verdict;
+use bearing::engine::solve::{self, SolveSpec};
+use bearing::engine::sweep::{Direction, SweepSpec};
+use bearing::engine::torus_sweep::{self, rms, TorusPoint, DEFAULT_LINES};
+use std::sync::atomic::AtomicBool;
+
+fn inner_unbalance() -> Model {
+    let mut m = Model::default();
+    m.rotor.unbalance_kg_m = 2.6e-4;
+    m.defect = Some(Defect {
+        race: Race::Inner,
+        ..Defect::default()
+    });
+    m
+}
+
+fn step() -> f64 {
+    std::env::var("TSWEEP_STEP_RPM")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(250.0)
+}
+
+#[test]
+fn inner_race_with_unbalance_up_and_down_answers_every_speed() {
+    let spec = SweepSpec {
+        model: inner_unbalance(),
+        options: Default::default(),
+        from_rpm: 1000.0,
+        to_rpm: 6000.0,
+        step_rpm: step(),
+        direction: Direction::UpDown,
+    };
+    let n = spec.grid().len();
+    let mut pts: Vec<TorusPoint> = Vec::new();
+    let sum = torus_sweep::sweep(
+        &spec,
+        DEFAULT_LINES,
+        &mut |p| pts.push(p.clone()),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    assert_eq!(pts.len(), 2 * n);
+    assert_eq!(sum.points, 2 * n);
+    let mut converged = 0;
+    for p in &pts {
+        let q = &p.point;
+        if q.converged {
+            converged += 1;
+            // A converged point carries its E29 stability and its lines.
+            let st = q.stability.as_ref().expect("stability");
+            let l = st.lyapunov.as_ref().expect("lyapunov");
+            assert!(l.lyapunov_per_s.is_finite() && l.spread_per_s.is_finite());
+            assert!(!p.lines.is_empty() && p.lines.len() <= DEFAULT_LINES);
+            assert_eq!(p.bases.len(), 2);
+            // Lines sorted by decreasing amplitude.
+            let a: Vec<f64> = p
+                .lines
+                .iter()
+                .map(|l| l.amplitude[0].max(l.amplitude[1]))
+                .collect();
+            assert!(a.windows(2).all(|w| w[0] >= w[1]));
+        } else {
+            assert!(q.reason.is_some(), "{} rpm: no reason", q.speed_rpm);
+        }
+    }
+    eprintln!(
+        "{} points, {converged} converged, {} jumps, {} hysteresis intervals, {} resonances",
+        pts.len(),
+        sum.jumps.len(),
+        sum.hysteresis.len(),
+        sum.resonances.len()
+    );
+    for r in sum.resonances.iter().take(8) {
+        eprintln!(
+            "  {:?} {} at {} rpm: {:.3e} ({:.1} Hz, natural {:.1} Hz)",
+            r.pass, r.label, r.speed_rpm, r.amplitude, r.line_hz, r.natural_hz
+        );
+    }
+    // Each jump: both sides re-solved independently (a fresh RK line fit started from the
+    // side's own answer, with stability). A side the sweep calls stable must be reproduced: its
+    // level to twice the fit's RMS residual (the level is only determined to that) or 1e-2
+    // relative, and again stable. (Measured at 3500 rpm: λ1 ≈ +16 /s with a fit residual of
+    // 1.5 δ0, a response that is not quasi-periodic on the line set.)
+    for j in &sum.jumps {
+        eprintln!(
+            "  jump {:?} {} → {} rpm: {:.3} → {:.3}",
+            j.pass, j.from_rpm, j.to_rpm, j.amplitude_before, j.amplitude_after
+        );
+        for rpm in [j.from_rpm, j.to_rpm] {
+            let p = pts
+                .iter()
+                .find(|p| p.point.pass == j.pass && p.point.speed_rpm == rpm)
+                .unwrap();
+            let s0 = p.solution.as_deref().unwrap();
+            let mut spec = SolveSpec::new(inner_unbalance(), rpm);
+            spec.stability = true;
+            let s1 = solve::solve_from(&spec, Some(s0)).unwrap();
+            let r1 = rms(&s1.fit.as_deref().unwrap().1);
+            let lv = r1[0].max(r1[1]);
+            let want = p.rms[0].max(p.rms[1]);
+            let stable = |s: &solve::Solution| {
+                s.stability
+                    .as_ref()
+                    .and_then(|st| st.lyapunov.as_ref())
+                    .map(|q| q.verdict)
+            };
+            eprintln!(
+                "    {rpm} rpm: sweep {want:.3} {:?}, re-solve {lv:.3} {:?}",
+                stable(s0),
+                stable(&s1)
+            );
+            match stable(s0) {
+                Some(Verdict::Stable) => {
+                    let tol = (2.0 * s0.residual_norm.max(s1.residual_norm)).max(1e-2 * want);
+                    assert!(
+                        (lv - want).abs() <= tol,
+                        "{rpm}: {lv} vs {want} (tol {tol})"
+                    );
+                    assert_eq!(stable(&s1), Some(Verdict::Stable), "{rpm}");
+                }
+                // Not verified stable: measured, the verdict of such a side is not reproducible
+                // (5500 rpm: unknown in the sweep, stable on re-solve; their fits leave RMS
+                // residuals of 0.25–1.5 δ0, flagged in `reason` when > 0.1 of the level), so
+                // only the re-solve's answer is required.
+                Some(_) => assert!(s1.fit.is_some(), "{rpm}"),
+                // Not converged in the sweep (no stability): it says why.
+                None => assert!(!p.point.converged && p.point.reason.is_some(), "{rpm}"),
+            }
+        }
+    }
+    // Up and down answer the same speeds.
+    for p in pts
+        .iter()
+        .filter(|p| p.point.pass == bearing::engine::sweep::Pass::Up)
+    {
+        assert!(pts
+            .iter()
+            .any(|q| q.point.pass != p.point.pass && q.point.speed_rpm == p.point.speed_rpm));
+    }
+}
+
+#[test]
+fn multi_base_sweep_limits_name_the_field() {
+    let mut spec = SweepSpec {
+        model: inner_unbalance(),
+        options: Default::default(),
+        from_rpm: 1000.0,
+        to_rpm: 6000.0,
+        step_rpm: 1.0,
+        direction: Direction::UpDown,
+    };
+    let e = torus_sweep::validate(&spec, DEFAULT_LINES)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("step_rpm:") && e.contains("501"), "{e}");
+    spec.step_rpm = 10.0;
+    torus_sweep::validate(&spec, DEFAULT_LINES).unwrap();
+    let e = torus_sweep::validate(&spec, 0).unwrap_err().to_string();
+    assert!(e.starts_with("lines:"), "{e}");
+    spec.options.period = 2;
+    let e = torus_sweep::validate(&spec, 24).unwrap_err().to_string();
+    assert!(e.starts_with("period:"), "{e}");
+}
