@@ -626,6 +626,20 @@ fn layout(
     if let Some(c) = o.cutoff_vc {
         orders.cutoff_vc = c;
     }
+    // The enumeration of the box costs Π(2K_i + 1): bound it before enumerating.
+    let cells: f64 = orders
+        .orders
+        .iter()
+        .map(|&k| 2.0 * k.max(0) as f64 + 1.0)
+        .product();
+    if cells > set::MAX_BOX_CELLS as f64 {
+        return Err(EngineError::Numerical(format!(
+            "options: the torus line set's box {:?} spans {cells:.0} vectors, more than the limit \
+             {} (reduce line_orders)",
+            orders.orders,
+            set::MAX_BOX_CELLS
+        )));
+    }
     let (roles, rates) = axes(&b, kin.vc_hz, nd.balls);
     let naturals = if o.band {
         natural_frequencies(nd)

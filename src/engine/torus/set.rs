@@ -33,6 +33,9 @@ pub const BAND_ORDER_FACTOR: i64 = 3;
 
 /// Most lines a torus takes (bounds the unknowns `4·lines + 2` and the Krylov memory).
 pub const MAX_TORUS_LINES: usize = 6000;
+/// Most integer vectors the box `Π(2K_i + 1)` may span (bounds the set's enumeration; the
+/// resonance band's box is 3^d times larger and only enumerated when asked for).
+pub const MAX_BOX_CELLS: usize = 4_000_000;
 /// Most grid points of a torus AFT (bounds the cost of one residual).
 pub const MAX_TORUS_GRID: usize = 1 << 20;
 
