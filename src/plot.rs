@@ -151,6 +151,26 @@ pub fn sweep(
     )
 }
 
+/// The labels of the two lines of a multi-base sweep with the largest amplitude at any point
+/// (`None` for the study's sweeps).
+fn sweep_lines(points: &[&SweepPointJson]) -> Option<Vec<String>> {
+    let mut best: Vec<(String, f64)> = Vec::new();
+    for m in points.iter().filter_map(|p| p.multi_base.as_deref()) {
+        for l in &m.lines {
+            let a = l.amplitude.x.max(l.amplitude.y);
+            match best.iter_mut().find(|b| b.0 == l.label) {
+                Some(b) => b.1 = b.1.max(a),
+                None => best.push((l.label.clone(), a)),
+            }
+        }
+    }
+    if !points.iter().any(|p| p.multi_base.is_some()) {
+        return None;
+    }
+    best.sort_by(|a, b| b.1.total_cmp(&a.1));
+    Some(best.into_iter().take(2).map(|b| b.0).collect())
+}
+
 fn draw_sweep<DB: DrawingBackend>(
     root: &Area<DB>,
     points: &[SweepPointJson],
@@ -162,19 +182,48 @@ fn draw_sweep<DB: DrawingBackend>(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
             (a.min(p.speed_rpm), b.max(p.speed_rpm))
         });
-    let series: [(&str, usize, usize); 4] = [
-        ("|X1|", 0, 0),
-        ("|Y1|", 1, 0),
-        ("|X2|", 0, 1),
-        ("|Y2|", 1, 1),
-    ];
+    // A multi-base sweep draws the RMS of the whole signal per direction and its two
+    // largest lines (h = 2, 3: the lines' indices in `multi`); the study's, harmonics 1 and 2.
+    let multi = sweep_lines(&conv);
+    let series: Vec<(String, usize, usize)> = match &multi {
+        Some(labels) => {
+            let mut v = vec![("rms X".to_string(), 0, 0), ("rms Y".to_string(), 1, 0)];
+            for (i, l) in labels.iter().enumerate() {
+                v.push((format!("|{l}|"), 2, i));
+            }
+            v
+        }
+        None => vec![
+            ("|X1|".into(), 0, 0),
+            ("|Y1|".into(), 1, 0),
+            ("|X2|".into(), 0, 1),
+            ("|Y2|".into(), 1, 1),
+        ],
+    };
     let amp = |p: &SweepPointJson, d: usize, h: usize| {
+        if let Some(m) = p.multi_base.as_deref() {
+            return match (d, &multi) {
+                (0, _) => m.rms.x,
+                (1, _) => m.rms.y,
+                (_, Some(labels)) => m
+                    .lines
+                    .iter()
+                    .find(|l| l.label == labels[h])
+                    .map_or(0.0, |l| l.amplitude.x.max(l.amplitude.y)),
+                _ => 0.0,
+            };
+        }
         let v = if d == 0 {
             &p.amplitude.x
         } else {
             &p.amplitude.y
         };
         v.get(h).copied().unwrap_or(0.0)
+    };
+    let caption = if multi.is_some() {
+        "Amplitude against speed (RMS and the two largest lines)"
+    } else {
+        "Frequency–amplitude curves (harmonics of VC)"
     };
     let top = conv
         .iter()
@@ -190,7 +239,7 @@ fn draw_sweep<DB: DrawingBackend>(
         .max(1e-6);
     let pad = (hi - lo).max(1.0) * 0.02;
     let mut chart = ChartBuilder::on(root)
-        .caption("Frequency–amplitude curves (harmonics of VC)", font(22))
+        .caption(caption, font(22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(70)
@@ -205,8 +254,9 @@ fn draw_sweep<DB: DrawingBackend>(
         .axis_desc_style(font(16))
         .draw()
         .map_err(draw_err)?;
-    for (i, &(name, d, h)) in series.iter().enumerate() {
-        let color = COLORS[i];
+    for (i, (name, d, h)) in series.iter().enumerate() {
+        let (d, h) = (*d, *h);
+        let color = COLORS[i % COLORS.len()];
         for pass in ["up", "down"] {
             let pts: Vec<(f64, f64)> = conv
                 .iter()

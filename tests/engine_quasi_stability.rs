@@ -140,6 +140,7 @@ fn multi_base_exponent_matches_two_nearby_trajectories() {
     );
     assert_eq!(q.verdict, Verdict::Stable);
     assert!(st.stable);
-    // The answer is genuinely multi-base.
-    assert_eq!(sol.method, solve::Method::RkFit);
+    // The answer is genuinely multi-base: the torus HB's (E28) lines.
+    assert_eq!(sol.method, solve::Method::Hb);
+    assert!(sol.fit.as_ref().is_some_and(|f| f.0.len() == 2));
 }

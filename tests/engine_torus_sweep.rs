@@ -1,6 +1,6 @@
 //! Run-up / run-down of a multi-base model (torus_sweep.rs): the inner-race defect with the
 //! ISO G2.5 unbalance over 1000→6000 rpm. The grid step is a parameter (`TSWEEP_STEP_RPM`,
-//! default 250 rpm; the 10 rpm run once the multi-frequency HB makes points cheap).
+//! default 500 rpm: each point costs ~6 s today, mostly its E29 exponent along ~2500 lines).
 //! Every speed must be answered; each reported jump's two sides are re-solved independently.
 
 use bearing::engine::model::{Defect, Model, Race};
@@ -24,7 +24,7 @@ fn step() -> f64 {
     std::env::var("TSWEEP_STEP_RPM")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(250.0)
+        .unwrap_or(500.0)
 }
 
 #[test]

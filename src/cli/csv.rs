@@ -42,6 +42,26 @@ pub(crate) fn write_sweep_csv(
             header.push(format!("amp_{d}{h}_delta0"));
         }
     }
+    // A multi-base sweep: the RMS per direction, E29's exponent and verdict, and one column
+    // pair per line that is among some point's largest (empty where it is not).
+    let multi = points.iter().any(|p| p.multi_base.is_some());
+    let mut labels: Vec<&str> = Vec::new();
+    for m in points.iter().filter_map(|p| p.multi_base.as_deref()) {
+        for l in &m.lines {
+            if !labels.contains(&l.label.as_str()) {
+                labels.push(&l.label);
+            }
+        }
+    }
+    if multi {
+        for c in ["rms_x_delta0", "rms_y_delta0", "lyapunov_per_s", "verdict"] {
+            header.push(c.into());
+        }
+        for l in &labels {
+            header.push(format!("amp_x_{l}_delta0"));
+            header.push(format!("amp_y_{l}_delta0"));
+        }
+    }
     header.push("reason".into());
     w.write_record(&header)?;
     for p in points {
@@ -58,6 +78,19 @@ pub(crate) fn write_sweep_csv(
         ];
         for a in p.amplitude.x.iter().chain(&p.amplitude.y) {
             row.push(a.to_string());
+        }
+        if multi {
+            let m = p.multi_base.as_deref();
+            let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+            row.push(opt(m.map(|m| m.rms.x)));
+            row.push(opt(m.map(|m| m.rms.y)));
+            row.push(opt(m.and_then(|m| m.lyapunov_per_s)));
+            row.push(m.and_then(|m| m.verdict.clone()).unwrap_or_default());
+            for l in &labels {
+                let line = m.and_then(|m| m.lines.iter().find(|x| x.label == *l));
+                row.push(opt(line.map(|x| x.amplitude.x)));
+                row.push(opt(line.map(|x| x.amplitude.y)));
+            }
         }
         row.push(p.reason.clone().unwrap_or_default());
         w.write_record(&row)?;

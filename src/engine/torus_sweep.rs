@@ -282,10 +282,13 @@ fn level(p: &TorusPoint) -> f64 {
 struct PassLines {
     pass: Pass,
     speeds: Vec<f64>,
-    /// `[point][line]` → (larger amplitude, its direction, hz).
-    amp: Vec<Vec<(f64, usize, f64)>>,
-    /// Line vectors and labels (the same line set at every speed).
+    /// `[point][line]` → (larger amplitude, its direction, hz), `None` where the point's line
+    /// set lacks the line (an RK-fit fallback point has its own set).
+    amp: Vec<Vec<Option<(f64, usize, f64)>>>,
+    /// Line vectors and labels, in order of first appearance along the pass.
     names: Vec<(Vec<i64>, String)>,
+    /// The index of each line vector in `names`.
+    index: std::collections::HashMap<Vec<i64>, usize>,
     top: std::collections::BTreeSet<usize>,
 }
 
@@ -324,6 +327,7 @@ pub fn sweep(
             speeds: Vec::new(),
             amp: Vec::new(),
             names: Vec::new(),
+            index: Default::default(),
             top: Default::default(),
         };
         for &rpm in &speeds {
@@ -365,26 +369,26 @@ pub fn sweep(
             }
             if let Ok(s) = &r {
                 if let Some((bases, lf)) = s.fit.as_deref() {
-                    if pl.names.is_empty() {
-                        pl.names =
-                            lf.k.iter()
-                                .map(|k| (k.clone(), label(bases, k, spec.model.bearing.balls)))
-                                .collect();
-                    }
+                    // The line set can differ between points (the torus set and an RK-fit
+                    // fallback's): amplitudes are kept by line vector.
                     let vc = s.nondim.omega / std::f64::consts::TAU;
+                    let mut row = vec![None; pl.names.len()];
+                    for ((k, c), f) in lf.k.iter().zip(&lf.coef).zip(&lf.freq) {
+                        let i = *pl.index.entry(k.clone()).or_insert_with(|| {
+                            pl.names
+                                .push((k.clone(), label(bases, k, spec.model.bearing.balls)));
+                            pl.names.len() - 1
+                        });
+                        if row.len() <= i {
+                            row.resize(i + 1, None);
+                        }
+                        let (x, y) = (c[0].hypot(c[1]), c[2].hypot(c[3]));
+                        row[i] = Some((x.max(y), usize::from(y > x), f * vc));
+                    }
                     pl.speeds.push(rpm);
-                    pl.amp.push(
-                        lf.coef
-                            .iter()
-                            .zip(&lf.freq)
-                            .map(|(c, f)| {
-                                let (x, y) = (c[0].hypot(c[1]), c[2].hypot(c[3]));
-                                (x.max(y), usize::from(y > x), f * vc)
-                            })
-                            .collect(),
-                    );
+                    pl.amp.push(row);
                     for l in &tp.lines {
-                        if let Some(i) = lf.k.iter().position(|k| *k == l.k) {
+                        if let Some(&i) = pl.index.get(&l.k) {
                             pl.top.insert(i);
                         }
                     }
@@ -417,7 +421,16 @@ fn resonances(pl: &PassLines, lin: &[LinearEstimate]) -> Vec<LineResonance> {
     idx.sort_by(|&a, &b| pl.speeds[a].total_cmp(&pl.speeds[b]));
     let mut out = Vec::new();
     for &i in &pl.top {
-        let series: Vec<(f64, usize, f64)> = idx.iter().map(|&p| pl.amp[p][i]).collect();
+        // The points whose line set has line i, in ascending speed.
+        let pts: Vec<usize> = idx
+            .iter()
+            .copied()
+            .filter(|&p| pl.amp[p].get(i).copied().flatten().is_some())
+            .collect();
+        let series: Vec<(f64, usize, f64)> = pts
+            .iter()
+            .filter_map(|&p| pl.amp[p].get(i).copied().flatten())
+            .collect();
         if series.len() < 3 {
             continue;
         }
@@ -438,7 +451,7 @@ fn resonances(pl: &PassLines, lin: &[LinearEstimate]) -> Vec<LineResonance> {
                     .unwrap_or((dir, f64::NAN));
                 out.push(LineResonance {
                     pass: pl.pass,
-                    speed_rpm: pl.speeds[idx[j]],
+                    speed_rpm: pl.speeds[pts[j]],
                     label: pl.names[i].1.clone(),
                     k: pl.names[i].0.clone(),
                     line_hz: hz,

@@ -95,7 +95,30 @@ pub(crate) fn run(args: SweepArgs) -> anyhow::Result<()> {
                         format!("  period {} (harmonics of VC/{})", p.period, p.period)
                     } else {
                         String::new()
-                    } + &p.attractor.as_ref().map_or(String::new(), |a| {
+                    } + &p.multi_base.as_deref().map_or(String::new(), |m| {
+                        // A multi-base point: the columns above are the VC harmonics of its
+                        // lines; the whole signal's RMS, E29's exponent and the largest line.
+                        let top = m.lines.iter().max_by(|a, b| {
+                            a.amplitude
+                                .x
+                                .max(a.amplitude.y)
+                                .total_cmp(&b.amplitude.x.max(b.amplitude.y))
+                        });
+                        format!(
+                            "  rms {:.4}/{:.4}{}{}",
+                            m.rms.x,
+                            m.rms.y,
+                            m.lyapunov_per_s.map_or(String::new(), |l| format!(
+                                "  λ1 {l:.3} /s ({})",
+                                m.verdict.as_deref().unwrap_or("-")
+                            )),
+                            top.map_or(String::new(), |l| format!(
+                                "  largest {} {:.4}",
+                                l.label,
+                                l.amplitude.x.max(l.amplitude.y)
+                            ))
+                        )
+                    }) + &p.attractor.as_ref().map_or(String::new(), |a| {
                         format!(
                             "  attractor: {}{}",
                             a.class,
