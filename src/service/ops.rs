@@ -226,9 +226,13 @@ pub fn sweep(
 }
 
 /// A multi-base sweep point on the wire: the d = 1 fields of [`point_json`] (the VC harmonics
-/// of its lines) and `multi_base`.
+/// of its lines) and `multi_base`; a point without a signal (its solve failed: `reason` says
+/// why) has no `multi_base`, rather than NaN levels.
 pub fn torus_point_json(p: &TorusPoint) -> SweepPointJson {
     let mut j = point_json(&p.point);
+    if !(p.rms[0].is_finite() && p.rms[1].is_finite()) {
+        return j;
+    }
     let q = p
         .point
         .stability

@@ -282,6 +282,14 @@ def _map_positive(path: str, body: dict):
         _fix_compare(body)
     if path == "/v1/solve":
         _fix_coefficients(body.get("initial_guess"))
+        # line_orders: one order per base of the model (a 400 otherwise, which the schema cannot
+        # say), each in 0..=512 (MAX_LINE_ORDER; the schema gives no item bounds).
+        lo = body.get("line_orders")
+        if isinstance(lo, list):
+            if _multi_base(body.get("model")) or not lo:
+                del body["line_orders"]
+            else:
+                body["line_orders"] = [min(max(int(v), 0), 512) if isinstance(v, (int, float)) and not isinstance(v, bool) else 0 for v in lo[:3]]
         # truncation_tolerance (issue 14) applies to HB of a one-base model only (a 400 otherwise).
         if body.get("truncation_tolerance") is not None and body.get("method") not in (None, "hb"):
             del body["truncation_tolerance"]
