@@ -387,27 +387,7 @@ impl From<pb::SolveResponse> for SolveResponse {
                 x: r.mean_x,
                 y: r.mean_y,
             },
-            lines: r
-                .lines
-                .into_iter()
-                .map(|l| crate::api::LineJson {
-                    k: l.k,
-                    frequency_hz: l.frequency_hz,
-                    label: l.label,
-                    amplitude: crate::api::MeanJson {
-                        x: l.x_cos.hypot(l.x_sin),
-                        y: l.y_cos.hypot(l.y_sin),
-                    },
-                    x: crate::api::CosSin {
-                        cos: l.x_cos,
-                        sin: l.x_sin,
-                    },
-                    y: crate::api::CosSin {
-                        cos: l.y_cos,
-                        sin: l.y_sin,
-                    },
-                })
-                .collect(),
+            lines: r.lines.into_iter().map(Into::into).collect(),
             fallback_reason: r.fallback_reason,
         }
     }
