@@ -570,13 +570,38 @@ pub struct SolveRequest {
     /// per-base orders `K_i`, one per base in the order of `bases` (each 0..=512), replacing
     /// the defaults (README, "Multi-base models"). A set beyond the limits (6000 lines, 2^20
     /// grid points) is a 422 naming the figure.
-    #[schema(min_items = 1, max_items = 3)]
+    #[schema(schema_with = line_orders_schema)]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub line_orders: Option<Vec<i64>>,
     /// A model with several base frequencies: the line set's frequency cut-off in units of VC.
     #[schema(exclusive_minimum = 0.0, maximum = 256.0)]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub line_cutoff_vc: Option<f64>,
+}
+
+/// `line_orders`: null, or one to three integers in `0..=MAX_LINE_ORDER` (the engine's bound;
+/// the schema states it so that generated clients and schemathesis keep to it).
+fn line_orders_schema() -> utoipa::openapi::schema::Schema {
+    use crate::engine::model::MAX_LINE_ORDER;
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, SchemaType, Type};
+    use utoipa::openapi::{KnownFormat, SchemaFormat};
+    let item = ObjectBuilder::new()
+        .schema_type(Type::Integer)
+        .format(Some(SchemaFormat::KnownFormat(KnownFormat::Int64)))
+        .minimum(Some(0))
+        .maximum(Some(MAX_LINE_ORDER));
+    ArrayBuilder::new()
+        .schema_type(SchemaType::from_iter([Type::Array, Type::Null]))
+        .items(item)
+        .min_items(Some(1))
+        .max_items(Some(3))
+        .description(Some(
+            "A model with several base frequencies (MODEL.md E27–E28): the torus line set's \
+             per-base orders `K_i`, one per base in the order of `bases` (each 0..=512), \
+             replacing the defaults (README, \"Multi-base models\"). A set beyond the limits \
+             (6000 lines, 2^20 grid points) is a 422 naming the figure.",
+        ))
+        .into()
 }
 
 impl SolveRequest {

@@ -144,6 +144,11 @@ pub const FIELDS: &[&str] = &[
     "max_lines",
     "floor",
     "ratio",
+    "period",
+    "lines",
+    "line_orders",
+    "line_cutoff_vc",
+    "truncation_tolerance",
 ];
 
 /// A dotted error path (`model.bearing.balls`, `measurements[3].load_n`) whose every segment is
@@ -455,7 +460,10 @@ pub struct EngineInput {
 pub struct ExcitationKnobs {
     unbalance: Knob,
     phase: Knob,
-    /// Bit 0: also keep `defect` beside `defects` (a 400 naming `model.defect`).
+    /// Bit 0: also keep `defect` beside `defects` (a 400 naming `model.defect`). The torus
+    /// line set ([`EngineInput::line_set`]): bit 1 names `line_orders` (two orders, three with
+    /// bit 5, each `1 + (bits 2..=4)`; bit 7 makes the first 600, beyond the limit), bit 6 names
+    /// `line_cutoff_vc` (`2 + 3·(bits 2..=4)` VC; with bit 7, −1).
     mode: u8,
     defects: Vec<ExtraDefectKnobs>,
 }
@@ -582,6 +590,31 @@ impl EngineInput {
         }
     }
 
+    /// The torus line set options of `excitation.mode` (documented there): small sets, so that
+    /// a several-base solve stays short, and the out-of-range values the validation must name.
+    fn line_set(&self) -> (Option<Vec<i64>>, Option<f64>) {
+        let Some(ex) = &self.excitation else {
+            return (None, None);
+        };
+        let m = ex.mode;
+        let order = 1 + i64::from((m >> 2) & 7);
+        let orders = (m & 2 != 0).then(|| {
+            let mut o = vec![order; 2 + usize::from((m >> 5) & 1)];
+            if m & 0x80 != 0 {
+                o[0] = 600;
+            }
+            o
+        });
+        let cutoff = (m & 0x40 != 0).then(|| {
+            if m & 0x80 != 0 {
+                -1.0
+            } else {
+                2.0 + 3.0 * f64::from((m >> 2) & 7)
+            }
+        });
+        (orders, cutoff)
+    }
+
     fn harmonics(&self) -> Option<usize> {
         (self.harmonics != 0).then(|| 1 + usize::from(self.harmonics) % caps::MAX_HARMONICS)
     }
@@ -635,8 +668,8 @@ impl EngineInput {
             initial_guess,
             timeout_ms: None,
             period: None,
-            line_orders: None,
-            line_cutoff_vc: None,
+            line_orders: self.line_set().0,
+            line_cutoff_vc: self.line_set().1,
             truncation_tolerance: None,
         }
     }
@@ -684,7 +717,8 @@ fn integrable(req: &SolveRequest) -> bool {
 }
 
 /// Whether the request's model is beyond the study's form (unbalance, inner-race or ball
-/// defects, several defects): its solve, compare and sweep have no route yet (a 422).
+/// defects, several defects): its solve goes through the torus HB or the RK line fit, either of
+/// which may fail on valid input (a 422).
 fn beyond_study(req: &SolveRequest) -> bool {
     service::solve_spec(req).is_ok_and(|s| !s.model.is_study_form())
 }
