@@ -245,7 +245,7 @@ fn each_subcommand_equals_local(url: &str) {
     let signal = tmp(&format!("signal-{tag}.csv"));
     std::fs::write(&signal, xy.join("\n")).unwrap();
     let signal = signal.to_str().unwrap();
-    let json_cases: [&[&str]; 11] = [
+    let json_cases: [&[&str]; 12] = [
         &[
             "solve",
             "--rpm",
@@ -268,6 +268,20 @@ fn each_subcommand_equals_local(url: &str) {
             "--json",
         ],
         &["spectrum", "--rpm", "4055", "--defect", "--json"],
+        // The other stream (read by the same NDJSON / gRPC stream readers as the sweep).
+        &[
+            "bifurcation",
+            "--from",
+            "4000",
+            "--to",
+            "4100",
+            "--step",
+            "50",
+            "--points",
+            "8",
+            "--defect",
+            "--json",
+        ],
         &[
             "spectrum",
             "--rpm",

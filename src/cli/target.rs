@@ -111,36 +111,89 @@ impl Rest {
         req: &BifurcationRequest,
         on_point: &mut dyn FnMut(BifurcationPointJson),
     ) -> anyhow::Result<BifurcationSummaryJson> {
-        use std::io::BufRead;
         let resp = self.send("/v1/bifurcation", req)?;
-        let mut n = 0usize;
-        for line in std::io::BufReader::new(resp).lines() {
-            if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
-                bail!("interrupted");
-            }
-            let line = line.context("reading the bifurcation stream")?;
-            if line.trim().is_empty() {
-                continue;
-            }
-            let v: serde_json::Value =
-                serde_json::from_str(&line).context("a bifurcation line is not JSON")?;
-            if v.get("summary").is_some() {
-                let s: BifurcationSummaryLine = serde_json::from_value(v)?;
-                return Ok(s.summary);
-            }
-            if v.get("error").is_some() {
-                bail!(
-                    "the diagram stopped after {n} speeds: {}",
-                    server_error(200, &line)
-                );
-            }
-            on_point(serde_json::from_value(v).context("decoding a bifurcation point")?);
-            n += 1;
-        }
-        bail!("the bifurcation stream ended before its summary ({n} speeds received)")
+        read_ndjson(resp, ("bifurcation", "speeds"), on_point)
     }
 }
 
+/// Reads an NDJSON stream of the server's (API.md "Streams"): each point line to `on_point` as
+/// it arrives, an `{"error": …}` line as the error it carries, the `{"summary": …}` line as the
+/// answer. `what` names the stream and its items in the messages (`("sweep", "points")`).
+fn read_ndjson<P, S>(
+    resp: reqwest::blocking::Response,
+    (what, items): (&str, &str),
+    on_point: &mut dyn FnMut(P),
+) -> anyhow::Result<S>
+where
+    P: serde::de::DeserializeOwned,
+    S: serde::de::DeserializeOwned,
+{
+    use std::io::BufRead;
+    let mut n = 0usize;
+    for line in std::io::BufReader::new(resp).lines() {
+        if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+            bail!("interrupted");
+        }
+        let line = line.with_context(|| format!("reading the {what} stream"))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let mut v: serde_json::Value =
+            serde_json::from_str(&line).with_context(|| format!("a {what} line is not JSON"))?;
+        if let Some(summary) = v.get_mut("summary") {
+            return serde_json::from_value(summary.take())
+                .with_context(|| format!("decoding the {what} summary"));
+        }
+        if v.get("error").is_some() {
+            bail!(
+                "the {what} stopped after {n} {items}: {}",
+                server_error(200, &line)
+            );
+        }
+        on_point(serde_json::from_value(v).with_context(|| format!("decoding a {what} point"))?);
+        n += 1;
+    }
+    bail!("the {what} stream ended before its summary ({n} {items} received)")
+}
+
+/// One event of a server stream: a point, or the summary that ends it.
+enum StreamEvent<P, S> {
+    Point(P),
+    Summary(S),
+}
+
+/// Reads a gRPC server stream like [`read_ndjson`]: each point to `on_point`, the summary as the
+/// answer; `event` maps a message to its point or summary (`None`: a message with neither).
+/// Checks for Ctrl-C every 100 ms while it waits.
+async fn read_grpc_stream<E, P, S>(
+    mut stream: tonic::Streaming<E>,
+    (what, items): (&str, &str),
+    on_point: &mut dyn FnMut(P),
+    event: impl Fn(E) -> Option<StreamEvent<P, S>>,
+) -> anyhow::Result<S> {
+    let mut n = 0usize;
+    loop {
+        if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+            bail!("interrupted");
+        }
+        let next = tokio::select! {
+            m = stream.message() => m,
+            () = tokio::time::sleep(std::time::Duration::from_millis(100)) => continue,
+        };
+        match next {
+            Err(s) => bail!("the {what} stopped after {n} {items}: {}", grpc_error(&s)),
+            Ok(None) => bail!("the {what} stream ended before its summary ({n} {items} received)"),
+            Ok(Some(ev)) => match event(ev) {
+                Some(StreamEvent::Point(p)) => {
+                    on_point(p);
+                    n += 1;
+                }
+                Some(StreamEvent::Summary(s)) => return Ok(s),
+                None => bail!("a {what} event with neither a point nor a summary"),
+            },
+        }
+    }
+}
 impl Grpc {
     /// The `Bifurcation` server stream, like [`Grpc::sweep`].
     fn bifurcation(
@@ -151,35 +204,18 @@ impl Grpc {
         use crate::server::convert::BifurcationLine;
         let mut client = self.client.clone();
         self.rt.block_on(async {
-            let mut stream = client
+            let stream = client
                 .bifurcation(pb::BifurcationRequest::from(req.clone()))
                 .await
                 .map_err(|s| anyhow::anyhow!(grpc_error(&s)))?
                 .into_inner();
-            let mut n = 0usize;
-            loop {
-                if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
-                    bail!("interrupted");
+            read_grpc_stream(stream, ("bifurcation", "speeds"), on_point, |ev| {
+                match ev.event.map(BifurcationLine::from)? {
+                    BifurcationLine::Point(p) => Some(StreamEvent::Point(*p)),
+                    BifurcationLine::Summary(s) => Some(StreamEvent::Summary(s.summary)),
                 }
-                let next = tokio::select! {
-                    m = stream.message() => m,
-                    () = tokio::time::sleep(std::time::Duration::from_millis(100)) => continue,
-                };
-                match next {
-                    Err(s) => bail!("the diagram stopped after {n} speeds: {}", grpc_error(&s)),
-                    Ok(None) => {
-                        bail!("the bifurcation stream ended before its summary ({n} speeds)")
-                    }
-                    Ok(Some(ev)) => match ev.event.map(BifurcationLine::from) {
-                        Some(BifurcationLine::Point(p)) => {
-                            on_point(*p);
-                            n += 1;
-                        }
-                        Some(BifurcationLine::Summary(s)) => return Ok(s.summary),
-                        None => bail!("a bifurcation event with neither a point nor a summary"),
-                    },
-                }
-            }
+            })
+            .await
         })
     }
 }
@@ -233,33 +269,8 @@ impl Rest {
         req: &SweepRequest,
         on_point: &mut dyn FnMut(SweepPointJson),
     ) -> anyhow::Result<SweepSummaryJson> {
-        use std::io::BufRead;
         let resp = self.send("/v1/sweep", req)?;
-        let mut n = 0usize;
-        for line in std::io::BufReader::new(resp).lines() {
-            if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
-                bail!("interrupted");
-            }
-            let line = line.context("reading the sweep stream")?;
-            if line.trim().is_empty() {
-                continue;
-            }
-            let v: serde_json::Value =
-                serde_json::from_str(&line).context("a sweep line is not JSON")?;
-            if v.get("summary").is_some() {
-                let s: SweepSummaryLine = serde_json::from_value(v)?;
-                return Ok(s.summary);
-            }
-            if v.get("error").is_some() {
-                bail!(
-                    "the sweep stopped after {n} points: {}",
-                    server_error(200, &line)
-                );
-            }
-            on_point(serde_json::from_value(v).context("decoding a sweep point")?);
-            n += 1;
-        }
-        bail!("the sweep stream ended before its summary ({n} points received)")
+        read_ndjson(resp, ("sweep", "points"), on_point)
     }
 }
 
@@ -328,35 +339,18 @@ impl Grpc {
         use crate::server::convert::SweepLine;
         let mut client = self.client.clone();
         self.rt.block_on(async {
-            let mut stream = client
+            let stream = client
                 .sweep(pb::SweepRequest::from(req.clone()))
                 .await
                 .map_err(|s| anyhow::anyhow!(grpc_error(&s)))?
                 .into_inner();
-            let mut n = 0usize;
-            loop {
-                if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
-                    bail!("interrupted");
+            read_grpc_stream(stream, ("sweep", "points"), on_point, |ev| {
+                match ev.event.map(SweepLine::from)? {
+                    SweepLine::Point(p) => Some(StreamEvent::Point(p)),
+                    SweepLine::Summary(s) => Some(StreamEvent::Summary(s.summary)),
                 }
-                let next = tokio::select! {
-                    m = stream.message() => m,
-                    () = tokio::time::sleep(std::time::Duration::from_millis(100)) => continue,
-                };
-                match next {
-                    Err(s) => bail!("the sweep stopped after {n} points: {}", grpc_error(&s)),
-                    Ok(None) => {
-                        bail!("the sweep stream ended before its summary ({n} points received)")
-                    }
-                    Ok(Some(ev)) => match ev.event.map(SweepLine::from) {
-                        Some(SweepLine::Point(p)) => {
-                            on_point(p);
-                            n += 1;
-                        }
-                        Some(SweepLine::Summary(s)) => return Ok(s.summary),
-                        None => bail!("a sweep event with neither a point nor a summary"),
-                    },
-                }
-            }
+            })
+            .await
         })
     }
 }
