@@ -44,66 +44,34 @@ allN=$(cat "$tmp"/* | tr '\n' ' ')
 rm -rf "$tmp"
 engine1=$(python3 -c "print(1e6/$one)")
 
-server_pid=
-start_server() {
-    if python3 -c "import socket; socket.create_connection(('127.0.0.1', $PORT), 0.5)" 2>/dev/null; then
-        echo "port $PORT is taken (PORT=... to choose another)" >&2; exit 1
-    fi
-    target/release/bearing-server --listen "127.0.0.1:$PORT" --queue-depth 64 "$@" \
-        >/tmp/bearing-bench-server.log 2>&1 &
-    server_pid=$!
-    for _ in $(seq 100); do
-        if python3 -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:$PORT/healthz', timeout=1)" 2>/dev/null; then
-            return
-        fi
-        sleep 0.1
-    done
-    echo "server did not start" >&2; exit 1
-}
-stop_server() {
-    if [ -n "$server_pid" ]; then
-        kill -TERM "$server_pid" 2>/dev/null || true
-        wait "$server_pid" || true
-        server_pid=
-    fi
-}
-trap stop_server EXIT
+# shellcheck source=bench/server_lib.sh
+. bench/server_lib.sh
 
-# run_wrk VARY CONNS; wrk output -> "rps p50_us p99_us non200"
+# run_wrk VARY CONNS; wrk output -> "rps p50_us p99_us non200 n"
 run_wrk() {
     local out
     out=$(VARY=$1 wrk -t"$THREADS" -c"$2" -d"$DURATION" --latency -s bench/solve.lua "http://127.0.0.1:$PORT/v1/solve")
     echo "$out" >>/tmp/bearing-bench-wrk.log
-    echo "$out" | python3 -c '
-import re, sys
-t = sys.stdin.read()
-def us(v):
-    m = re.match(r"([\d.]+)(us|ms|s)", v)
-    return float(m.group(1)) * {"us": 1, "ms": 1e3, "s": 1e6}[m.group(2)]
-p = dict(re.findall(r"^\s+(50|99)%\s+(\S+)", t, re.M))
-rps = float(re.search(r"Requests/sec:\s+([\d.]+)", t).group(1))
-bad = re.search(r"Non-2xx or 3xx responses:\s+(\d+)", t)
-print("%.0f %.0f %.0f %s" % (rps, us(p["50"]), us(p["99"]), bad.group(1) if bad else 0))
-'
+    echo "$out" | parse_wrk
 }
 : >/tmp/bearing-bench-wrk.log
 
 start_server --no-cache
-read -r off_rps off_p50 off_p99 off_bad < <(run_wrk 1 "$CONNS")
+read -r off_rps off_p50 off_p99 off_bad _ < <(run_wrk 1 "$CONNS")
 stop_server
 
 start_server --no-cache --workers 1
-read -r one_rps one_p50 one_p99 one_bad < <(run_wrk 1 "$CONNS")
+read -r one_rps one_p50 one_p99 one_bad _ < <(run_wrk 1 "$CONNS")
 stop_server
 
 start_server
 curl -s -o /dev/null -XPOST "http://127.0.0.1:$PORT/v1/solve" -H 'content-type: application/json' \
     -d '{"speed_rpm": 4055.0, "model": {"defect": {}}}'
-read -r hit_rps hit_p50 hit_p99 hit_bad < <(run_wrk 0 "$HIT_CONNS")
+read -r hit_rps hit_p50 hit_p99 hit_bad _ < <(run_wrk 0 "$HIT_CONNS")
 stop_server
 
 start_server
-read -r warm_rps warm_p50 warm_p99 warm_bad < <(run_wrk 1 "$CONNS")
+read -r warm_rps warm_p50 warm_p99 warm_bad _ < <(run_wrk 1 "$CONNS")
 stop_server
 
 echo

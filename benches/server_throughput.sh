@@ -37,56 +37,28 @@ engine_wall=$(python3 -c "print(($t1 - $t0) / $REPEAT * 1e6)")
 engine_cpu=$( { /usr/bin/time -f "%U %S" taskset -c "$SERVER_CORE" "$BIN_DIR/bearing" solve --local --rpm 4055 \
     --defect --repeat "$REPEAT" >/dev/null; } 2>&1 | tail -1 | python3 -c "import sys; u,s=map(float,sys.stdin.read().split()); print((u+s)/$REPEAT*1e6)")
 
-server_pid=
-start_server() {
-    if python3 -c "import socket; socket.create_connection(('127.0.0.1', $PORT), 0.5)" 2>/dev/null; then
-        echo "port $PORT is taken (PORT=... to choose another)" >&2; exit 1
-    fi
-    taskset -c "$SERVER_CORE" "$BIN_DIR/bearing-server" --listen "127.0.0.1:$PORT" --workers 1 \
-        --io-threads 1 --queue-depth 64 "$@" >/tmp/bearing-throughput-server.log 2>&1 &
-    server_pid=$!
-    for _ in $(seq 100); do
-        if python3 -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:$PORT/healthz', timeout=1)" 2>/dev/null; then
-            return
-        fi
-        sleep 0.1
-    done
-    echo "server did not start" >&2; exit 1
-}
-stop_server() {
-    if [ -n "$server_pid" ]; then
-        kill -TERM "$server_pid" 2>/dev/null || true
-        wait "$server_pid" || true
-        server_pid=
-    fi
-}
-trap stop_server EXIT
+SERVER_BIN=$BIN_DIR/bearing-server
+SERVER_LOG=/tmp/bearing-throughput-server.log
+SERVER_PREFIX=(taskset -c "$SERVER_CORE")
+# shellcheck source=bench/server_lib.sh
+. bench/server_lib.sh
+# The server: one worker and one I/O thread, on its own core.
+SERVER_ARGS=(--workers 1 --io-threads 1)
 
-# run_wrk VARY CONNS -> "rps p50_us p99_us non200"
+# run_wrk VARY CONNS -> "rps p50_us p99_us non200 n"
 run_wrk() {
     VARY=$1 taskset -c "$LOAD_CORE" wrk -t1 -c"$2" -d"$DURATION" --latency -s bench/solve.lua \
-        "http://127.0.0.1:$PORT/v1/solve" | python3 -c '
-import re, sys
-t = sys.stdin.read()
-def us(v):
-    m = re.match(r"([\d.]+)(us|ms|s)", v)
-    return float(m.group(1)) * {"us": 1, "ms": 1e3, "s": 1e6}[m.group(2)]
-p = dict(re.findall(r"^\s+(50|99)%\s+(\S+)", t, re.M))
-rps = float(re.search(r"Requests/sec:\s+([\d.]+)", t).group(1))
-bad = re.search(r"Non-2xx or 3xx responses:\s+(\d+)", t)
-n = int(re.search(r"(\d+) requests in", t).group(1))
-print("%.0f %.0f %.0f %s %d" % (rps, us(p["50"]), us(p["99"]), bad.group(1) if bad else 0, n))
-'
+        "http://127.0.0.1:$PORT/v1/solve" | parse_wrk
 }
 
-start_server --no-cache
+start_server "${SERVER_ARGS[@]}" --no-cache
 c0=$(cpu_s "$server_pid")
 read -r off_rps off_p50 off_p99 off_bad off_n < <(run_wrk 1 "$CONNS")
 c1=$(cpu_s "$server_pid")
 server_cpu=$(python3 -c "print(($c1 - $c0) / $off_n * 1e6)")
 stop_server
 
-start_server
+start_server "${SERVER_ARGS[@]}"
 curl -s -o /dev/null -XPOST "http://127.0.0.1:$PORT/v1/solve" -H 'content-type: application/json' \
     -d '{"speed_rpm": 4055.0, "model": {"defect": {}}}'
 read -r hit_rps hit_p50 hit_p99 hit_bad _ < <(run_wrk 0 1)
