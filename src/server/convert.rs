@@ -327,29 +327,10 @@ impl From<SolveResponse> for pb::SolveResponse {
             warm_start: r.warm_start,
             truncation_estimate: r.truncation_estimate,
             period: to_u32(r.period),
-            bases: r
-                .bases
-                .into_iter()
-                .map(|b| pb::Base {
-                    name: b.name,
-                    hz: b.hz,
-                })
-                .collect(),
+            bases: r.bases.into_iter().map(pb::Base::from).collect(),
             mean_x: r.mean.x,
             mean_y: r.mean.y,
-            lines: r
-                .lines
-                .into_iter()
-                .map(|l| pb::Line {
-                    k: l.k,
-                    frequency_hz: l.frequency_hz,
-                    label: l.label,
-                    x_cos: l.x.cos,
-                    x_sin: l.x.sin,
-                    y_cos: l.y.cos,
-                    y_sin: l.y.sin,
-                })
-                .collect(),
+            lines: r.lines.into_iter().map(pb::Line::from).collect(),
             fallback_reason: r.fallback_reason,
         }
     }
@@ -553,14 +534,7 @@ impl From<pb::SweepPoint> for SweepPointJson {
 impl From<MultiBasePointJson> for pb::MultiBasePoint {
     fn from(m: MultiBasePointJson) -> Self {
         pb::MultiBasePoint {
-            bases: m
-                .bases
-                .into_iter()
-                .map(|b| pb::Base {
-                    name: b.name,
-                    hz: b.hz,
-                })
-                .collect(),
+            bases: m.bases.into_iter().map(pb::Base::from).collect(),
             lines: m
                 .lines
                 .into_iter()
