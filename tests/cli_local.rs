@@ -119,6 +119,47 @@ fn sweep_csv_and_ndjson() {
     assert_eq!(lines[6]["summary"]["points"], 6);
 }
 
+/// A sweep whose points differ in their harmonics (the defective 6312 doubles its period near
+/// 3075 rpm: K = 8 of VC, then 16 of VC/2) writes one CSV whose every row has the header's
+/// columns, the narrower rows left empty, and says each row's period.
+#[test]
+fn sweep_csv_with_a_period_doubling() {
+    let csv = tmp("p2.csv");
+    let o = bearing(&[
+        "sweep",
+        "--local",
+        "--model",
+        "outer",
+        "--from",
+        "3060",
+        "--to",
+        "3090",
+        "--step",
+        "10",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let header = r.headers().unwrap().clone();
+    let period = header
+        .iter()
+        .position(|h| h == "period")
+        .expect("a period column");
+    assert!(header.iter().any(|h| h == "amp_x16_delta0"), "{header:?}");
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    let periods: Vec<&str> = rows.iter().map(|x| &x[period]).collect();
+    assert!(
+        periods.contains(&"1") && periods.contains(&"2"),
+        "{periods:?}"
+    );
+    for row in &rows {
+        assert_eq!(row.len(), header.len());
+    }
+}
+
 #[test]
 fn spectrum_compare_frequencies_simulate() {
     let o = bearing(&["spectrum", "--local", "--rpm", "4055", "--defect"]);

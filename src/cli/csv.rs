@@ -16,12 +16,21 @@ pub(crate) fn read_csv(path: &std::path::Path, columns: &[&str]) -> anyhow::Resu
     )?)
 }
 
-/// A sweep as CSV: one row per point, the amplitudes of every harmonic in units of δ0.
+/// A sweep as CSV: one row per point, the amplitudes of every harmonic in units of δ0. `amp_x{h}`
+/// is harmonic h of the point's own fundamental, VC/`period` (a period-2 point's `amp_x2` is at
+/// VC); a point with fewer harmonics than the widest leaves the rest empty.
 pub(crate) fn write_sweep_csv(
     path: &std::path::Path,
     points: &[SweepPointJson],
 ) -> anyhow::Result<()> {
-    let k = points.first().map_or(0, |p| p.amplitude.x.len());
+    // Points may differ in their number of harmonics (a truncation tolerance adapts K, a
+    // period-ν orbit has more lines): the widest point sets the columns, the others leave
+    // theirs empty.
+    let k = points
+        .iter()
+        .map(|p| p.amplitude.x.len())
+        .max()
+        .unwrap_or(0);
     let mut w =
         ::csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))?;
     let mut header: Vec<String> = [
@@ -31,6 +40,7 @@ pub(crate) fn write_sweep_csv(
         "stable",
         "max_floquet_multiplier",
         "branch",
+        "period",
         "mean_x_delta0",
         "mean_y_delta0",
     ]
@@ -73,11 +83,12 @@ pub(crate) fn write_sweep_csv(
             p.max_floquet_multiplier
                 .map_or(String::new(), |v| v.to_string()),
             p.branch.to_string(),
+            p.period.to_string(),
             p.coefficients.x.mean.to_string(),
             p.coefficients.y.mean.to_string(),
         ];
-        for a in p.amplitude.x.iter().chain(&p.amplitude.y) {
-            row.push(a.to_string());
+        for amp in [&p.amplitude.x, &p.amplitude.y] {
+            row.extend((0..k).map(|h| amp.get(h).map_or(String::new(), |a| a.to_string())));
         }
         if multi {
             let m = p.multi_base.as_deref();
