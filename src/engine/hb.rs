@@ -117,6 +117,9 @@ pub struct Hb {
     /// `buf` holds the force FFT and `out` the stiffness of the last `residual(.., true)`
     /// (cleared when the Jacobian assembly reuses `buf`).
     fresh: bool,
+    /// The `z` of the last `residual(.., true)` at the current speed (empty when the samples in
+    /// `out` are not known to be `z`'s): [`Hb::monodromy`] at that `z` reuses them.
+    evaluated: Vec<f64>,
 }
 
 impl Hb {
@@ -142,6 +145,7 @@ impl Hb {
             y: vec![0.0; samples],
             out: Samples::new(samples),
             fresh: false,
+            evaluated: Vec::new(),
         }
     }
 
@@ -163,6 +167,9 @@ impl Hb {
     /// Moves the problem to another speed of the same model (`nd` must differ from the
     /// current parameters only in the speed-dependent `ζ, κ, w, k̄, Ω`).
     pub fn set_speed(&mut self, nd: &Nondim) {
+        if self.nd != *nd {
+            self.evaluated.clear();
+        }
         self.nd = *nd;
         self.grid.set_kappa(nd.kappa);
     }
@@ -234,8 +241,18 @@ impl Hb {
     /// N = 1024). Cheap (no time integration); checked against the RK variational equations in
     /// the tests.
     pub fn monodromy(&mut self, z: &[f64]) -> nalgebra::Matrix4<f64> {
-        let mut r = vec![0.0; self.dim()];
-        self.residual(z, &mut r, true);
+        // The orbit just converged by Newton has its samples (and force FFT) in the buffers
+        // already: the same evaluation, bit for bit, is not repeated.
+        let same = self.evaluated.len() == z.len()
+            && self
+                .evaluated
+                .iter()
+                .zip(z)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+        if !(self.fresh && same) {
+            let mut r = vec![0.0; self.dim()];
+            self.residual(z, &mut r, true);
+        }
         let h = 2.0 * std::f64::consts::PI / self.n as f64;
         let phi = monodromy_product(&self.out, self.n, h, self.nd.zeta, self.nd.kbar);
         nalgebra::Matrix4::from_fn(|i, j| phi[i][j])
@@ -244,7 +261,12 @@ impl Hb {
     /// X and Y at the `N` samples of the ansatz `z` (E13 by one inverse FFT).
     pub fn synthesize(&mut self, z: &[f64]) -> (&[f64], &[f64]) {
         let (k, n, per) = (self.k, self.n, 2 * self.k + 1);
-        self.buf.iter_mut().for_each(|c| *c = C64::default());
+        // The buffers stop holding the last residual's evaluation.
+        self.evaluated.clear();
+        // Every bin but the 2K + 1 written below is zero.
+        self.buf[k + 1..n - k]
+            .iter_mut()
+            .for_each(|c| *c = C64::default());
         self.buf[0] = C64::new(z[0], z[per]);
         for h in 1..=k {
             let (ax, bx) = (z[2 * h - 1], z[2 * h]);
@@ -278,6 +300,10 @@ impl Hb {
         self.synthesize(z);
         self.grid.eval(&self.x, &self.y, &mut self.out, stiffness);
         self.fresh = stiffness;
+        self.evaluated.clear();
+        if stiffness {
+            self.evaluated.extend_from_slice(z);
+        }
         // Forces: FFT of fx + i fy.
         for i in 0..n {
             self.buf[i] = C64::new(self.out.fx[i], self.out.fy[i]);

@@ -271,55 +271,75 @@ pub const MIN_TRUNCATION_TOLERANCE: f64 = 1e-10;
 /// the dropped harmonics) no longer describes a small correction.
 pub const MAX_TRUNCATION_TOLERANCE: f64 = 1e-1;
 
-fn finite(field: &str, v: f64) -> Result<f64> {
+/// A field's JSON path `prefix.name`, formatted only when an error names it: validation runs
+/// on every request, and the success path builds no strings.
+#[derive(Clone, Copy)]
+struct FieldPath<'a>(&'a str, &'a str);
+
+impl std::fmt::Display for FieldPath<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}.{}", self.0, self.1)
+    }
+}
+
+impl From<FieldPath<'_>> for String {
+    fn from(p: FieldPath<'_>) -> String {
+        p.to_string()
+    }
+}
+
+fn finite(field: impl std::fmt::Display + Copy, v: f64) -> Result<f64> {
     if v.is_finite() {
         Ok(v)
     } else {
         Err(EngineError::invalid(
-            field,
+            field.to_string(),
             format!("must be a finite number, got {v}"),
         ))
     }
 }
 
-fn positive(field: &str, v: f64) -> Result<f64> {
+fn positive(field: impl std::fmt::Display + Copy, v: f64) -> Result<f64> {
     finite(field, v)?;
     if v > 0.0 {
         Ok(v)
     } else {
-        Err(EngineError::invalid(field, format!("must be > 0, got {v}")))
+        Err(EngineError::invalid(
+            field.to_string(),
+            format!("must be > 0, got {v}"),
+        ))
     }
 }
 
-fn non_negative(field: &str, v: f64) -> Result<f64> {
+fn non_negative(field: impl std::fmt::Display + Copy, v: f64) -> Result<f64> {
     finite(field, v)?;
     if v >= 0.0 {
         Ok(v)
     } else {
         Err(EngineError::invalid(
-            field,
+            field.to_string(),
             format!("must be >= 0, got {v}"),
         ))
     }
 }
 
-fn at_least(field: &str, v: f64, min: f64, unit: &str) -> Result<f64> {
+fn at_least(field: impl std::fmt::Display + Copy, v: f64, min: f64, unit: &str) -> Result<f64> {
     if v >= min {
         Ok(v)
     } else {
         Err(EngineError::invalid(
-            field,
+            field.to_string(),
             format!("must be >= {min} {unit}, got {v}"),
         ))
     }
 }
 
-fn at_most(field: &str, v: f64, max: f64, unit: &str) -> Result<f64> {
+fn at_most(field: impl std::fmt::Display + Copy, v: f64, max: f64, unit: &str) -> Result<f64> {
     if v <= max {
         Ok(v)
     } else {
         Err(EngineError::invalid(
-            field,
+            field.to_string(),
             format!("must be <= {max} {unit}, got {v}"),
         ))
     }
@@ -328,19 +348,19 @@ fn at_most(field: &str, v: f64, max: f64, unit: &str) -> Result<f64> {
 impl Bearing {
     /// Checks every field; `prefix` is the JSON path of the bearing object.
     pub fn validate(&self, prefix: &str) -> Result<()> {
-        let f = |name: &str| format!("{prefix}.{name}");
+        let f = |name: &'static str| FieldPath(prefix, name);
         if !(3..=64).contains(&self.balls) {
             return Err(EngineError::invalid(
                 f("balls"),
                 format!("must be in 3..=64, got {}", self.balls),
             ));
         }
-        let d = positive(&f("ball_diameter_m"), self.ball_diameter_m)?;
-        at_least(&f("ball_diameter_m"), d, MIN_DIAMETER_M, "m")?;
-        at_most(&f("ball_diameter_m"), d, 1.0, "m")?;
-        let pd = positive(&f("pitch_diameter_m"), self.pitch_diameter_m)?;
-        at_least(&f("pitch_diameter_m"), pd, MIN_DIAMETER_M, "m")?;
-        at_most(&f("pitch_diameter_m"), pd, 10.0, "m")?;
+        let d = positive(f("ball_diameter_m"), self.ball_diameter_m)?;
+        at_least(f("ball_diameter_m"), d, MIN_DIAMETER_M, "m")?;
+        at_most(f("ball_diameter_m"), d, 1.0, "m")?;
+        let pd = positive(f("pitch_diameter_m"), self.pitch_diameter_m)?;
+        at_least(f("pitch_diameter_m"), pd, MIN_DIAMETER_M, "m")?;
+        at_most(f("pitch_diameter_m"), pd, 10.0, "m")?;
         if pd <= d {
             return Err(EngineError::invalid(
                 f("pitch_diameter_m"),
@@ -350,11 +370,11 @@ impl Bearing {
         match (self.inner_race_diameter_m, self.outer_race_diameter_m) {
             (None, None) => {}
             (Some(di), Some(d_o)) => {
-                positive(&f("inner_race_diameter_m"), di)?;
-                at_least(&f("inner_race_diameter_m"), di, MIN_DIAMETER_M, "m")?;
-                positive(&f("outer_race_diameter_m"), d_o)?;
-                at_least(&f("outer_race_diameter_m"), d_o, MIN_DIAMETER_M, "m")?;
-                at_most(&f("outer_race_diameter_m"), d_o, 10.0, "m")?;
+                positive(f("inner_race_diameter_m"), di)?;
+                at_least(f("inner_race_diameter_m"), di, MIN_DIAMETER_M, "m")?;
+                positive(f("outer_race_diameter_m"), d_o)?;
+                at_least(f("outer_race_diameter_m"), d_o, MIN_DIAMETER_M, "m")?;
+                at_most(f("outer_race_diameter_m"), d_o, 10.0, "m")?;
                 if d_o <= di {
                     return Err(EngineError::invalid(
                         f("outer_race_diameter_m"),
@@ -375,7 +395,7 @@ impl Bearing {
                 ))
             }
         }
-        let a = non_negative(&f("contact_angle_rad"), self.contact_angle_rad)?;
+        let a = non_negative(f("contact_angle_rad"), self.contact_angle_rad)?;
         if a >= PI / 2.0 {
             return Err(EngineError::invalid(
                 f("contact_angle_rad"),
@@ -383,24 +403,24 @@ impl Bearing {
             ));
         }
         let kc = positive(
-            &f("contact_stiffness_n_per_m1_5"),
+            f("contact_stiffness_n_per_m1_5"),
             self.contact_stiffness_n_per_m1_5,
         )?;
         at_least(
-            &f("contact_stiffness_n_per_m1_5"),
+            f("contact_stiffness_n_per_m1_5"),
             kc,
             MIN_CONTACT_STIFFNESS,
             "N/m^1.5",
         )?;
-        at_most(&f("contact_stiffness_n_per_m1_5"), kc, 1e14, "N/m^1.5")?;
-        let cl = non_negative(&f("radial_clearance_m"), self.radial_clearance_m)?;
+        at_most(f("contact_stiffness_n_per_m1_5"), kc, 1e14, "N/m^1.5")?;
+        let cl = non_negative(f("radial_clearance_m"), self.radial_clearance_m)?;
         if cl > 0.0 && cl < MIN_POSITIVE_CLEARANCE_M {
             return Err(EngineError::invalid(
                 f("radial_clearance_m"),
                 format!("must be 0 or >= {MIN_POSITIVE_CLEARANCE_M} m, got {cl}"),
             ));
         }
-        at_most(&f("radial_clearance_m"), cl, 1e-3, "m")?;
+        at_most(f("radial_clearance_m"), cl, 1e-3, "m")?;
         Ok(())
     }
 }
@@ -408,22 +428,22 @@ impl Bearing {
 impl Rotor {
     /// Checks every field; `prefix` is the JSON path of the rotor object.
     pub fn validate(&self, prefix: &str) -> Result<()> {
-        let f = |name: &str| format!("{prefix}.{name}");
-        let m = positive(&f("mass_kg"), self.mass_kg)?;
-        at_least(&f("mass_kg"), m, MIN_MASS_KG, "kg")?;
-        at_most(&f("mass_kg"), m, 1e6, "kg")?;
-        let w = non_negative(&f("load_n"), self.load_n)?;
-        at_most(&f("load_n"), w, 1e8, "N")?;
-        let c = non_negative(&f("damping_n_s_per_m"), self.damping_n_s_per_m)?;
-        at_most(&f("damping_n_s_per_m"), c, 1e8, "N s/m")?;
+        let f = |name: &'static str| FieldPath(prefix, name);
+        let m = positive(f("mass_kg"), self.mass_kg)?;
+        at_least(f("mass_kg"), m, MIN_MASS_KG, "kg")?;
+        at_most(f("mass_kg"), m, 1e6, "kg")?;
+        let w = non_negative(f("load_n"), self.load_n)?;
+        at_most(f("load_n"), w, 1e8, "N")?;
+        let c = non_negative(f("damping_n_s_per_m"), self.damping_n_s_per_m)?;
+        at_most(f("damping_n_s_per_m"), c, 1e8, "N s/m")?;
         let kb = non_negative(
-            &f("extra_horizontal_stiffness_n_per_m"),
+            f("extra_horizontal_stiffness_n_per_m"),
             self.extra_horizontal_stiffness_n_per_m,
         )?;
-        at_most(&f("extra_horizontal_stiffness_n_per_m"), kb, 1e12, "N/m")?;
-        let u = non_negative(&f("unbalance_kg_m"), self.unbalance_kg_m)?;
-        at_most(&f("unbalance_kg_m"), u, MAX_UNBALANCE_KG_M, "kg m")?;
-        let p = finite(&f("unbalance_phase_rad"), self.unbalance_phase_rad)?;
+        at_most(f("extra_horizontal_stiffness_n_per_m"), kb, 1e12, "N/m")?;
+        let u = non_negative(f("unbalance_kg_m"), self.unbalance_kg_m)?;
+        at_most(f("unbalance_kg_m"), u, MAX_UNBALANCE_KG_M, "kg m")?;
+        let p = finite(f("unbalance_phase_rad"), self.unbalance_phase_rad)?;
         if p.abs() > 100.0 {
             return Err(EngineError::invalid(
                 f("unbalance_phase_rad"),
@@ -443,22 +463,22 @@ impl Defect {
     /// on a ball (E26) the windows about ψ = 0 and ψ = π merge at Δψ = π, and the pit would be
     /// in contact all the time.
     pub fn validate(&self, prefix: &str, balls: u32) -> Result<()> {
-        let f = |name: &str| format!("{prefix}.{name}");
-        let c = finite(&f("center_rad"), self.center_rad)?;
+        let f = |name: &'static str| FieldPath(prefix, name);
+        let c = finite(f("center_rad"), self.center_rad)?;
         if c.abs() > 100.0 {
             return Err(EngineError::invalid(
                 f("center_rad"),
                 format!("must be in [-100, 100] rad, got {c}"),
             ));
         }
-        let s = positive(&f("span_rad"), self.span_rad)?;
+        let s = positive(f("span_rad"), self.span_rad)?;
         if s >= PI {
             return Err(EngineError::invalid(
                 f("span_rad"),
                 format!("must be in (0, pi), got {s}"),
             ));
         }
-        let p = finite(&f("spin_phase_rad"), self.spin_phase_rad)?;
+        let p = finite(f("spin_phase_rad"), self.spin_phase_rad)?;
         if p.abs() > 100.0 {
             return Err(EngineError::invalid(
                 f("spin_phase_rad"),
@@ -478,8 +498,8 @@ impl Defect {
                 format!("must be in 0..{balls}, got {}", self.ball),
             ));
         }
-        let d = positive(&f("depth_m"), self.depth_m)?;
-        at_most(&f("depth_m"), d, 0.1, "m")?;
+        let d = positive(f("depth_m"), self.depth_m)?;
+        at_most(f("depth_m"), d, 0.1, "m")?;
         Ok(())
     }
 }

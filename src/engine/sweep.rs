@@ -441,7 +441,9 @@ struct Level {
 struct PathPoint {
     z: Vec<f64>,
     p: f64,
-    stable: bool,
+    /// `None` until asked: only the peak search ([`find_resonances`]) needs a path point's
+    /// stability, at its few peak candidates, so it is evaluated there.
+    stable: Option<bool>,
     /// The branch's turning point (the end of the branch for this pass).
     fold: bool,
     /// Branch number within the pass.
@@ -580,9 +582,15 @@ impl<'a> Cont<'a> {
     /// The unit tangent at a converged (z, p), oriented along `prev` (or with dp > 0).
     fn tangent(&mut self, z: &[f64], p: f64, prev: Option<&[f64]>) -> Option<Vec<f64>> {
         let (_, j, rp) = self.linearise(z, p);
+        self.tangent_from(&j, &rp, prev)
+    }
+
+    /// [`Cont::tangent`] from the Jacobian `j` and `∂R/∂(p/ρ)` `rp` already evaluated at the
+    /// point (the corrector's last linearisation is the converged point's).
+    fn tangent_from(&self, j: &DMatrix<f64>, rp: &[f64], prev: Option<&[f64]>) -> Option<Vec<f64>> {
         let n = self.dim;
         let mut a = DMatrix::zeros(n + 1, n + 1);
-        a.view_mut((0, 0), (n, n)).copy_from(&j);
+        a.view_mut((0, 0), (n, n)).copy_from(j);
         for i in 0..n {
             a[(i, n)] = rp[i];
         }
@@ -612,8 +620,16 @@ impl<'a> Cont<'a> {
         Some(t)
     }
 
-    /// Corrector on the extended system from the predictor `(zp, pp)` with tangent `t`.
-    fn correct(&mut self, zp: &[f64], pp: f64, t: &[f64]) -> Option<(Vec<f64>, f64, usize)> {
+    /// Corrector on the extended system from the predictor `(zp, pp)` with tangent `t`: the
+    /// converged `(z, p)`, the iterations, and the Jacobian and `∂R/∂(p/ρ)` evaluated at the
+    /// converged point by the last convergence test (the tangent there reuses them).
+    #[allow(clippy::type_complexity)]
+    fn correct(
+        &mut self,
+        zp: &[f64],
+        pp: f64,
+        t: &[f64],
+    ) -> Option<(Vec<f64>, f64, usize, DMatrix<f64>, Vec<f64>)> {
         let n = self.dim;
         let (mut z, mut p) = (zp.to_vec(), pp);
         // Path points need not be exact (every requested speed is re-solved at fixed speed to
@@ -629,7 +645,7 @@ impl<'a> Cont<'a> {
             }
             let zmax = z.iter().fold(1.0f64, |m, v| m.max(v.abs()));
             if rn <= tol * scale || (last_step <= 1e-13 * zmax && rn <= 1e3 * tol * scale) {
-                return Some((z, p, it));
+                return Some((z, p, it, j, rp));
             }
             let mut a = DMatrix::zeros(n + 1, n + 1);
             a.view_mut((0, 0), (n, n)).copy_from(&j);
@@ -978,12 +994,15 @@ fn run_pass(
         observer(&pt);
         stable
     };
+    // At the pass's first speed: a cold start leaves `c.hb` wherever the last pass's peak
+    // search put it.
+    c.at(p0);
     let r0 = c.hb.residual_norm(&z0);
     let st0 = emit(c, summary, observer, p0, z0.clone(), 0, r0, branch);
     path.push(PathPoint {
         z: z0.clone(),
         p: p0,
-        stable: st0,
+        stable: Some(st0),
         fold: false,
         branch,
     });
@@ -1107,7 +1126,7 @@ fn run_pass(
                     path.push(PathPoint {
                         z: z.clone(),
                         p,
-                        stable: st,
+                        stable: Some(st),
                         fold: false,
                         branch,
                     });
@@ -1138,15 +1157,14 @@ fn run_pass(
         let n = c.dim;
         let zp: Vec<f64> = (0..n).map(|i| u_z[i] + ds * t[i]).collect();
         let pp = u_p + ds * t[n] * RHO;
-        let Some((z_new, p_new, its)) = c.correct(&zp, pp, &t) else {
+        let Some((z_new, p_new, its, j_new, rp_new)) = c.correct(&zp, pp, &t) else {
             ds *= 0.5;
             continue;
         };
-        let Some(t_new) = c.tangent(&z_new, p_new, Some(&t)) else {
+        let Some(t_new) = c.tangent_from(&j_new, &rp_new, Some(&t)) else {
             ds *= 0.5;
             continue;
         };
-        let stable_new = c.is_stable(&z_new, p_new);
         if t_new[n] * sigma <= 0.0 {
             // Fold: the branch turns back. Locate it on the parabola through the last three
             // path speeds (in arclength), then jump.
@@ -1174,7 +1192,7 @@ fn run_pass(
             path.push(PathPoint {
                 z: z_fold.clone(),
                 p: p_fold,
-                stable: true,
+                stable: Some(true),
                 fold: true,
                 branch,
             });
@@ -1210,11 +1228,10 @@ fn run_pass(
                         periods_integrated: periods,
                     });
                     branch += 1;
-                    let st = c.is_stable(&z_j, p_j);
                     path.push(PathPoint {
                         z: z_j.clone(),
                         p: p_j,
-                        stable: st,
+                        stable: None,
                         fold: false,
                         branch,
                     });
@@ -1259,7 +1276,7 @@ fn run_pass(
         path.push(PathPoint {
             z: z_new.clone(),
             p: p_new,
-            stable: stable_new,
+            stable: None,
             fold: false,
             branch,
         });
@@ -1400,12 +1417,13 @@ fn find_resonances(
     if len < 3 {
         return out;
     }
+    let mut known: Vec<Option<bool>> = path.iter().map(|q| q.stable).collect();
     for d in 0..2 {
         for h in 1..=k.min(4) {
             let amps: Vec<f64> = path.iter().map(|q| amplitude(&q.z, k, d, h)).collect();
             for i in 0..len {
                 let q = &path[i];
-                if !q.stable || amps[i] < 1e-3 {
+                if amps[i] < 1e-3 {
                     continue;
                 }
                 let prev = (i > 0 && path[i - 1].branch == q.branch).then(|| amps[i - 1]);
@@ -1430,6 +1448,12 @@ fn find_resonances(
                     continue;
                 };
                 if m != h {
+                    continue;
+                }
+                // Only stable path points are peaks (the test is independent of the ones
+                // above, so asking it last only saves the monodromies of non-peaks).
+                let stable = *known[i].get_or_insert_with(|| c.is_stable(&q.z, q.p));
+                if !stable {
                     continue;
                 }
                 let (sp, amp) = if at_fold {
