@@ -419,8 +419,8 @@ fn dist(a: &[f64; 4], b: &[f64; 4]) -> f64 {
 }
 
 /// `(p, max_n ‖P_{n+p} − P_n‖∞)` for the smallest `p ≤ max_p` within `tol`, else the smallest
-/// defect over all `p`.
-fn period_defect(pts: &[[f64; 4]], max_p: usize, tol: f64) -> (Option<usize>, f64) {
+/// defect over all `p` (max norm over the four components, in either state layout).
+pub(crate) fn period_defect(pts: &[[f64; 4]], max_p: usize, tol: f64) -> (Option<usize>, f64) {
     let mut best = f64::INFINITY;
     for p in 1..=max_p.min(pts.len().saturating_sub(1)) {
         let d = (0..pts.len() - p).fold(0.0f64, |m, n| m.max(dist(&pts[n + p], &pts[n])));

@@ -163,7 +163,9 @@ pub struct SweepAttractor {
     pub second_frequency_hz: Option<f64>,
     /// Why `unknown`, or a caveat.
     pub reason: Option<String>,
-    /// VC periods discarded as transient by the characterisation.
+    /// VC periods discarded as transient: the characterisation's, plus those of the sweep's
+    /// jump integration it went on from when that one had already settled on a periodic
+    /// section (its minimum transient is then skipped).
     pub transient_periods: usize,
 }
 
@@ -180,12 +182,26 @@ fn sweep_attractor_options() -> AttractorOptions {
 
 /// The attractor reached at `p` from `start` (`[X, Y, X', Y']` in E12's time `s = Ωt`), or
 /// `None` when the characterisation fails (a non-finite state or a raised deadline flag).
-fn characterise_at(c: &Cont<'_>, p: f64, start: [f64; 4]) -> Option<SweepAttractor> {
+/// `settled`: the periods of the sweep's own integration that ended in `start` with its
+/// Poincaré section already periodic within [`SETTLED_SECTION`] (a jump that stopped early,
+/// [`NoLanding::settled`]); that integration was the transient, so the characterisation's
+/// minimum transient is skipped (its own criterion still has to see the window periodic within
+/// the classification tolerance, 100× looser) and those periods count in `transient_periods`.
+fn characterise_at(
+    c: &Cont<'_>,
+    p: f64,
+    start: [f64; 4],
+    settled: Option<usize>,
+) -> Option<SweepAttractor> {
+    let mut opts = sweep_attractor_options();
+    if settled.is_some() {
+        opts.transient_periods_min = 0;
+    }
     let a = attractor::characterise(
         c.model,
         p,
         Some(attractor::section_from_state(start)),
-        &sweep_attractor_options(),
+        &opts,
     )
     .ok()?;
     Some(SweepAttractor {
@@ -194,7 +210,7 @@ fn characterise_at(c: &Cont<'_>, p: f64, start: [f64; 4]) -> Option<SweepAttract
         lyapunov_spread: a.lyapunov_spread,
         second_frequency_hz: a.second_frequency_hz,
         reason: a.reason,
-        transient_periods: a.transient_periods,
+        transient_periods: a.transient_periods + settled.unwrap_or(0),
     })
 }
 
@@ -962,7 +978,7 @@ fn run_pass(
                 }
                 _ => fallback,
             };
-            pt.attractor = characterise_at(c, p, start);
+            pt.attractor = characterise_at(c, p, start, None);
         }
         if pt.period != c.shown {
             summary.period_switches.push(PeriodSwitch {
@@ -1033,7 +1049,7 @@ fn run_pass(
                 );
             } else {
                 let start = vc_state(&interpolate(a.0, a.1, b.0, b.1, p), k, period);
-                let att = characterise_at(c, p, start);
+                let att = characterise_at(c, p, start, None);
                 emit_failure(
                     observer,
                     summary,
@@ -1121,12 +1137,22 @@ fn run_pass(
                     }
                 }
                 Err(end) => {
-                    reached = end;
+                    reached = end.state;
                     // The attractor the run goes to, from where the jump's integration ended
-                    // (its 2500 periods are the transient: the cost does not double).
-                    let att = reached.and_then(|st| characterise_at(c, p, st));
+                    // (its periods are the transient: the cost does not double).
+                    let att = reached
+                        .and_then(|st| characterise_at(c, p, st, end.settled.map(|_| end.periods)));
+                    let why = match end.settled {
+                        Some(q) => format!(
+                            "a time integration from the last state settled after {} periods (its Poincaré section repeating at a lag of {q} periods within {SETTLED_SECTION:.0e} units of L over {JUMP_CHUNK} periods) on a motion HB Newton from it does not polish into a stable VC-periodic orbit (subharmonic response, or an orbit beyond K = {k})",
+                            end.periods
+                        ),
+                        None => format!(
+                            "a time integration from the last state did not settle within {JUMP_PERIODS} periods (quasi-periodic, subharmonic or chaotic response)"
+                        ),
+                    };
                     emit_failure(observer, summary, pass, p, (k, period), &u_z, o.iterations, o.residual_norm, format!(
-                        "no VC-periodic steady state: the continuation stalled at {u_p:.1} rpm, Newton from the last point stopped ({}), and a time integration from the last state did not settle within {JUMP_PERIODS} periods (quasi-periodic, subharmonic or chaotic response)",
+                        "no VC-periodic steady state: the continuation stalled at {u_p:.1} rpm, Newton from the last point stopped ({}), and {why}",
                         o.termination.as_str()), att);
                 }
             }
@@ -1323,14 +1349,38 @@ fn interpolate(z0: &[f64], p0: f64, z1: &[f64], p1: f64, p: f64) -> Vec<f64> {
 /// ~700 periods from an O(1) distance to 1e-6; slow passage just past a fold takes longer).
 const JUMP_PERIODS: usize = 2500;
 
+/// Periods of a jump's integration between its landing tests.
+const JUMP_CHUNK: usize = 100;
+
+/// A jump's Poincaré section is settled when, over a whole chunk of [`JUMP_CHUNK`] periods, it
+/// repeats with some period `p ≤` [`JUMP_SECTION_MAX_PERIOD`] within this [units of L, max
+/// norm]: the jump's own stationarity test (`change ≤ 1e-6`) applied at lag `p`, and 100× below
+/// the attractor classification tolerance ([`attractor::DEFAULT_TOLERANCE`]). An integration
+/// settled there stays there: integrating on only adds periods of the same section, so when HB
+/// Newton from it found no stable VC-periodic orbit, it never will.
+const SETTLED_SECTION: f64 = 1e-6;
+
+/// Largest section period a jump's early stop looks for (the attractor classification's
+/// `max_period`).
+const JUMP_SECTION_MAX_PERIOD: usize = 16;
+
+/// Why a jump found no stable VC-periodic orbit to land on.
+struct NoLanding {
+    /// The state the integration reached (`None` if it failed).
+    state: Option<[f64; 4]>,
+    /// VC periods integrated.
+    periods: usize,
+    /// `Some(p)` when the integration stopped early on a section of period `p` settled within
+    /// [`SETTLED_SECTION`]; `None` after [`JUMP_PERIODS`] periods or a failure.
+    settled: Option<usize>,
+}
+
 /// Integrates E12 at `p` from the orbit `z` (the state at the fold) until the period map
 /// settles, then polishes the landing orbit by HB Newton. Returns it and the periods used, or
-/// the state the integration reached when it found no stable orbit (`None` if it failed).
-fn jump(
-    c: &mut Cont<'_>,
-    z: &[f64],
-    p: f64,
-) -> std::result::Result<(Vec<f64>, usize), Option<[f64; 4]>> {
+/// why there is none: the state the integration reached (`None` if it failed) when it found no
+/// stable orbit within [`JUMP_PERIODS`] periods, or as soon as its section settled on a period-p
+/// cycle ([`SETTLED_SECTION`]) that Newton does not turn into one.
+fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, usize), NoLanding> {
     let nd = c.nd(p);
     let k = c.k;
     let n_out = (4 * k + 2).max(256);
@@ -1344,20 +1394,29 @@ fn jump(
     let mut y = [0.0; 20];
     y[..4].copy_from_slice(&state_at_zero(z, k));
     let mut periods = 0;
+    let failed = |periods| NoLanding {
+        state: None,
+        periods,
+        settled: None,
+    };
     // Integrate in chunks; after each, try to polish the transient's last period into an
     // HB orbit. Accept it when Newton converges close to where the transient is and the orbit
     // is stable — the transient is then inside its basin and would only creep closer.
-    const CHUNK: usize = 100;
+    let mut section: Vec<[f64; 4]> = Vec::with_capacity(JUMP_CHUNK);
     while periods < JUMP_PERIODS {
         let mut change = f64::INFINITY;
-        for _ in 0..CHUNK {
+        section.clear();
+        for _ in 0..JUMP_CHUNK {
             let prev = y;
-            it.period(&mut y, 4, None).ok_or(None)?;
+            it.period(&mut y, 4, None).ok_or(failed(periods))?;
             change = (0..4).fold(0.0f64, |m, i| m.max((y[i] - prev[i]).abs()));
+            section.push([y[0], y[1], y[2], y[3]]);
         }
-        periods += CHUNK;
+        periods += JUMP_CHUNK;
         let mut probe = y;
-        let samples = it.period(&mut probe, 4, Some(n_out)).ok_or(None)?;
+        let samples = it
+            .period(&mut probe, 4, Some(n_out))
+            .ok_or(failed(periods))?;
         let xs: Vec<f64> = samples.iter().map(|q| q[0]).collect();
         let ys: Vec<f64> = samples.iter().map(|q| q[1]).collect();
         let mut proj = super::hb::project(&xs, k);
@@ -1373,11 +1432,24 @@ fn jump(
                 return Ok((o.z, periods));
             }
         }
+        let (settled, _) =
+            attractor::period_defect(&section, JUMP_SECTION_MAX_PERIOD, SETTLED_SECTION);
+        if settled.is_some() {
+            return Err(NoLanding {
+                state: Some([y[0], y[1], y[2], y[3]]),
+                periods,
+                settled,
+            });
+        }
     }
     // The transient did not settle on a stable VC-periodic orbit (quasi-periodic,
     // subharmonic or chaotic response): there is no periodic branch to land on here. The
     // state reached is where the attractor characterisation goes on from.
-    Err(Some([y[0], y[1], y[2], y[3]]))
+    Err(NoLanding {
+        state: Some([y[0], y[1], y[2], y[3]]),
+        periods,
+        settled: None,
+    })
 }
 
 /// Local maxima of each harmonic's amplitude along the stable part of the path (per branch),

@@ -1,0 +1,82 @@
+//! Issue 14's low-speed cuts in the defective sweep: a stalled point's jump integration stops
+//! as soon as its Poincaré section has settled on a periodic cycle HB cannot polish, instead of
+//! running its full 2500 periods, and the attractor characterisation goes on from there without
+//! a second minimum transient. Checked against the brute-force run the sweep used to do: the
+//! full 2500 periods of the same integration from the same state, then the same
+//! characterisation with its own 200-period minimum transient.
+
+use bearing::engine::attractor::{self, AttractorClass, AttractorOptions};
+use bearing::engine::model::Nondim;
+use bearing::engine::rk::{Integrator, RkOptions};
+use bearing::engine::solve::state_at_zero;
+use bearing::engine::sweep::{self, Direction, SweepPoint, SweepSpec};
+use bearing::engine::{Model, SolverOptions};
+use std::sync::atomic::AtomicBool;
+
+/// The study's defective bearing, run up 1040→1080 rpm: the branch folds at ~1065 rpm, the
+/// continuation stalls, and at 1070 rpm neither Newton from the last point nor the jump lands
+/// on a stable VC-periodic orbit at K = 8, while the integration settles on a period-1 section.
+#[test]
+fn stalled_jump_stops_once_settled_and_agrees_with_the_long_run() {
+    let model = Model::study_defective();
+    let spec = SweepSpec {
+        model: model.clone(),
+        options: SolverOptions::default(),
+        from_rpm: 1040.0,
+        to_rpm: 1080.0,
+        step_rpm: 10.0,
+        direction: Direction::Up,
+    };
+    let cancel = AtomicBool::new(false);
+    let mut pts: Vec<SweepPoint> = Vec::new();
+    sweep::sweep(&spec, &mut |p: &SweepPoint| pts.push(p.clone()), &cancel).unwrap();
+    let p = pts
+        .iter()
+        .find(|p| (p.speed_rpm - 1070.0).abs() < 1e-9)
+        .unwrap();
+    assert!(!p.converged);
+    let why = p.reason.as_deref().unwrap();
+    assert!(why.contains("settled after"), "{why}");
+    let a = p.attractor.as_ref().unwrap();
+    assert_eq!(a.class, AttractorClass::Periodic { period: 1 }, "{a:?}");
+    // The early stop is the point of the change: far fewer periods than the 2500 of the long
+    // run plus its 360 of characterisation.
+    assert!(a.transient_periods < 1000, "{a:?}");
+
+    // The long run: the jump's integration (rtol 1e-8, from the state at s = 0 of the last
+    // converged orbit, whose coefficients the failed point carries) for the full 2500 periods.
+    let nd = Nondim::new(&model, 1070.0);
+    let mut it = Integrator::new(
+        &nd,
+        RkOptions {
+            rtol: 1e-8,
+            atol: 1e-10,
+        },
+    );
+    let mut y = [0.0; 20];
+    y[..4].copy_from_slice(&state_at_zero(&p.coefficients, p.harmonics));
+    for _ in 0..2500 {
+        it.period(&mut y, 4, None).unwrap();
+    }
+    let long = attractor::characterise(
+        &model,
+        1070.0,
+        Some(attractor::section_from_state([y[0], y[1], y[2], y[3]])),
+        &AttractorOptions {
+            spectrum: false,
+            trajectory_periods: 0,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    // The same class, and the same λ1: both Benettin runs follow the same settled orbit (a
+    // multiplier ≈ e^{λ1·T} ≈ 0.5 per period: converged to rounding within the first block)
+    // over 128 periods from the same tangent start, so they agree to far better than 1e-2
+    // relative, which still leaves λ1 on another attractor or a different window out.
+    assert_eq!(long.class, a.class);
+    let (l_long, l) = (long.lyapunov_per_s.unwrap(), a.lyapunov_per_s.unwrap());
+    assert!(
+        (l_long - l).abs() <= 1e-2 * l_long.abs(),
+        "λ1 {l} vs the long run's {l_long}"
+    );
+}
