@@ -318,3 +318,49 @@ fn solve_answers_hb_and_limits_are_stated() {
         other => panic!("{other:?}"),
     }
 }
+
+/// The truncation estimate tracks the true error across set sizes: the inner-race pit at
+/// `K` = 6, 8, 10 (the default orders scale with `K`: VC order and cut-off 2.5K, 1X order
+/// `Nb·n + Nb`; 1403, 2460, 3808 lines). The estimate sums the amplitudes the lines just
+/// outside the set would carry (a bound on their signal's max norm when the force the AFT
+/// sees there is right), so the true error (the max over 100 periods of an RK run from the
+/// torus state) is of its size but below it by the lines' phases, and above it by the in-set
+/// error it does not see. Measured: error/estimate = 1.01, 0.47, 0.78 (errors 4.2e-3, 7.5e-4,
+/// 8.6e-4 δ0: beyond K = 8 the error levels off at ~8e-4, a floor of the grid's sampling of
+/// the pit along the shaft axis that no line outside the set carries); the band [0.2, 2] is
+/// those ratios widened by 2× either way, ten times tighter than must_show's factor 20. The
+/// estimate must fall as the set grows.
+#[test]
+fn truncation_estimate_tracks_the_error() {
+    let m = model(vec![inner()], 0.0);
+    let rpm = 4055.0;
+    let nd = Nondim::new(&m, rpm);
+    let mut rows = Vec::new();
+    for k in [6usize, 8, 10] {
+        let o = TorusOptions {
+            harmonics: k,
+            ..TorusOptions::default()
+        };
+        let s = torus::solve(&m, rpm, &o, None).expect("torus");
+        assert!(s.converged, "K = {k}: {:?}", s.reason);
+        let e = rk_vs(&nd, &s.lines, state0(&s.lines), 0, 100);
+        eprintln!(
+            "K = {k}: {} lines, grid {:?}: error {e:.2e} δ0, estimate {:.2e}, ratio {:.2}",
+            s.lines.k.len(),
+            s.grid,
+            s.truncation_estimate,
+            e / s.truncation_estimate
+        );
+        rows.push((e, s.truncation_estimate));
+    }
+    for (i, (e, te)) in rows.iter().enumerate() {
+        let ratio = e / te;
+        assert!(
+            (0.2..=2.0).contains(&ratio),
+            "set {i}: error {e:e} / estimate {te:e} = {ratio}"
+        );
+    }
+    for w in rows.windows(2) {
+        assert!(w[1].1 < w[0].1, "{rows:?}");
+    }
+}

@@ -75,6 +75,7 @@ pub struct Aft {
     kbar: f64,
     load: f64,
     plans: Vec<Plans>,
+    band: Option<Vec<usize>>,
     scratch: Vec<C64>,
     line: Vec<C64>,
     /// Stiffness samples of the last evaluation with stiffness (`k̄` in `kxx`).
@@ -208,6 +209,7 @@ impl Aft {
             kbar: nd.kbar,
             load: nd.load,
             plans,
+            band: None,
             scratch: vec![C64::default(); scratch_len],
             line: vec![C64::default(); maxn * 64],
             kxx: vec![0.0; total],
@@ -235,10 +237,41 @@ impl Aft {
         Some(p)
     }
 
-    /// In-place d-dimensional FFT (unnormalised), forward or inverse.
+    /// Limits the transforms to the spectral band `|k_a| ≤ band[a]` per axis (the set's
+    /// largest orders): the inverse FFT then skips the 1-D lines whose spectrum is zero, the
+    /// forward FFT those whose result no line of the set reads. `None`: the full transform.
+    pub fn set_band(&mut self, band: Option<Vec<usize>>) {
+        self.band = band;
+    }
+
+    /// Whether index `j` of axis `a` lies in the band.
+    #[inline]
+    fn in_band(&self, a: usize, j: usize) -> bool {
+        match &self.band {
+            Some(b) => j.min(self.dims[a] - j) <= b[a],
+            None => true,
+        }
+    }
+
+    /// In-place d-dimensional FFT (unnormalised), forward or inverse. The inverse runs the
+    /// axes in order and skips a 1-D line when an axis still to come is outside the band there
+    /// (its input is zero); the forward runs them in reverse and skips a line when an axis
+    /// already done is outside the band (its output is never read). With a band the forward
+    /// result is exact only inside the band.
     pub fn fft(&mut self, data: &mut [C64], inverse: bool) {
         let d = self.dims.len();
-        for a in 0..d {
+        let order: Vec<usize> = if inverse {
+            (0..d).collect()
+        } else {
+            (0..d).rev().collect()
+        };
+        for (step, &a) in order.iter().enumerate() {
+            // The axes whose band restricts the lines of this pass.
+            let others: Vec<usize> = if inverse {
+                order[step + 1..].to_vec()
+            } else {
+                order[..step].to_vec()
+            };
             let n = self.dims[a];
             let plan = if inverse {
                 self.plans[a].1.clone()
@@ -246,31 +279,47 @@ impl Aft {
                 self.plans[a].0.clone()
             };
             let stride = self.strides[a];
+            let outer = self.total / (n * stride);
+            // A line is (o, r): base o·n·stride + r, r < stride.
+            let keep = |this: &Aft, p: usize| -> bool {
+                this.band.is_none()
+                    || others
+                        .iter()
+                        .all(|&b| this.in_band(b, (p / this.strides[b]) % this.dims[b]))
+            };
             if stride == 1 {
-                plan.process_with_scratch(data, &mut self.scratch);
+                for o in 0..outer {
+                    let base = o * n;
+                    if keep(self, base) {
+                        plan.process_with_scratch(&mut data[base..base + n], &mut self.scratch);
+                    }
+                }
                 continue;
             }
-            // Batches of up to 64 lines along axis a, gathered contiguously.
-            let outer = self.total / (n * stride);
+            // Batches of up to 64 lines along axis a, gathered contiguously (read and written
+            // along rows of the grid, so both sides of the copy stream through memory).
             let batch = 64usize;
+            let mut rs: Vec<usize> = Vec::with_capacity(stride);
             for o in 0..outer {
                 let base = o * n * stride;
-                let mut r = 0;
-                while r < stride {
-                    let cnt = batch.min(stride - r);
+                rs.clear();
+                rs.extend((0..stride).filter(|&r| keep(self, base + r)));
+                for chunk in rs.chunks(batch) {
+                    let cnt = chunk.len();
                     let buf = &mut self.line[..cnt * n];
-                    for b in 0..cnt {
-                        for i in 0..n {
-                            buf[b * n + i] = data[base + i * stride + r + b];
+                    for i in 0..n {
+                        let row = base + i * stride;
+                        for (b, &r) in chunk.iter().enumerate() {
+                            buf[b * n + i] = data[row + r];
                         }
                     }
                     plan.process_with_scratch(buf, &mut self.scratch);
-                    for b in 0..cnt {
-                        for i in 0..n {
-                            data[base + i * stride + r + b] = buf[b * n + i];
+                    for i in 0..n {
+                        let row = base + i * stride;
+                        for (b, &r) in chunk.iter().enumerate() {
+                            data[row + r] = buf[b * n + i];
                         }
                     }
-                    r += cnt;
                 }
             }
         }

@@ -19,7 +19,13 @@
 //! - Linear algebra: GMRES(m) on `J·δ = −R`, right-preconditioned by the linear part plus the
 //!   mean stiffness (a 4×4 block per line, 2×2 for the means). A dense LU of the 1.5k–10k
 //!   unknowns of the default sets would cost 0.5–300 s per factorisation; a GMRES iteration
-//!   costs two d-dimensional FFTs of the grid.
+//!   costs two d-dimensional FFTs of the grid, pruned to the set's band of orders (aft.rs).
+//!   A block preconditioner with the exact d = 1 Jacobian along the cage axis (or the inner
+//!   pit's direction) and the stiffness averaged over the other angles was tried and did not
+//!   reduce the iterations (146 → 150–159 for inner + unbalance): the unbalance's 1X orbit
+//!   (~1 δ0 here) modulates the stiffness along the shaft axis as strongly as the ball passage.
+//!   Nor did the forcing term of Eisenstat and Walker (η from 1e-2 down to 1e-4): 146 → 115
+//!   GMRES iterations for inner + unbalance, but 914 → 2749 for the ball pit.
 //! - Newton: inexact (GMRES to a relative 1e-4), backtracking line search on `‖R‖₂`, stop at
 //!   `‖R‖₂ ≤ TOL·max(1, w)`.
 //! - Start: the study-form HB solution (hb.rs) of the model with its non-VC sources removed
@@ -104,7 +110,16 @@ impl Torus {
         freq: Vec<f64>,
         dims: &[usize],
     ) -> Torus {
-        let aft = Aft::new(nd, ex, roles, dims);
+        let mut aft = Aft::new(nd, ex, roles, dims);
+        let band: Vec<usize> = (0..dims.len())
+            .map(|a| {
+                k.iter()
+                    .map(|k| k[a].unsigned_abs() as usize)
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        aft.set_band(Some(band));
         let idx: Vec<usize> = k.iter().map(|k| aft.index(k).unwrap_or(0)).collect();
         let nidx: Vec<usize> = k
             .iter()
@@ -869,7 +884,10 @@ pub fn solve(
         };
     }
     super::cancel::check()?;
-    // The buffers hold the last accepted point's stiffness and force.
+    // The estimate reads lines outside the set: the force of the final point by the full FFT.
+    t.aft.set_band(None);
+    let mut rr = vec![0.0; t.dim()];
+    t.residual(&r.z, &mut rr, true);
     let te = t.truncation_estimate(&rates, &orders);
     let coef: Vec<[f64; 4]> = (0..t.k.len())
         .map(|l| {
