@@ -5,36 +5,15 @@
 use bearing::engine::excitation::{bases, label};
 use bearing::engine::kinematics::Frequencies;
 use bearing::engine::linefit::{self, LineFit};
-use bearing::engine::model::{Defect, Model, Nondim, Race};
+use bearing::engine::model::{Model, Nondim};
 use bearing::engine::rk::{Integrator, RkOptions};
 use bearing::engine::solve::{static_equilibrium, SolveSpec};
+mod common;
+
+use common::{ball, inner, model};
 use std::f64::consts::PI;
 
 const TAU: f64 = 2.0 * PI;
-
-fn inner() -> Defect {
-    Defect {
-        race: Race::Inner,
-        ..Defect::default()
-    }
-}
-
-fn ball() -> Defect {
-    Defect {
-        race: Race::Ball,
-        span_rad: PI / 12.0,
-        ..Defect::default()
-    }
-}
-
-fn model(defects: Vec<Defect>, unbalance: f64) -> Model {
-    let mut m = Model::default();
-    m.rotor.unbalance_kg_m = unbalance;
-    let mut it = defects.into_iter();
-    m.defect = it.next();
-    m.defects = it.collect();
-    m
-}
 
 /// `periods` VC periods from the static equilibrium; the state after each.
 fn run(nd: &Nondim, periods: usize, opts: RkOptions) -> Vec<[f64; 4]> {

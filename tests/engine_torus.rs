@@ -5,39 +5,17 @@
 
 use bearing::engine::excitation::label;
 use bearing::engine::linefit::LineFit;
-use bearing::engine::model::{Defect, Model, Nondim, Race};
+use bearing::engine::model::{Defect, Model, Nondim};
 use bearing::engine::rk::{Integrator, RkOptions};
 use bearing::engine::solve::{self, Method, SolveSpec};
 use bearing::engine::torus::{self, TorusOptions, TorusSolution};
 use bearing::engine::EngineError;
+mod common;
+
+use common::{ball, inner, model, UNBALANCE};
 use std::f64::consts::PI;
 
 const TAU: f64 = 2.0 * PI;
-/// ISO G2.5 for this rotor (issue 11).
-const UNBALANCE: f64 = 2.6e-4;
-
-fn inner() -> Defect {
-    Defect {
-        race: Race::Inner,
-        ..Defect::default()
-    }
-}
-
-fn ball_defect() -> Defect {
-    Defect {
-        race: Race::Ball,
-        span_rad: PI / 12.0,
-        ..Defect::default()
-    }
-}
-
-fn model(defects: Vec<Defect>, unbalance: f64) -> Model {
-    let mut m = Model::default();
-    m.rotor.unbalance_kg_m = unbalance;
-    m.defects = defects;
-    m
-}
-
 /// The integrator's tolerances for the reference: 1e-11 per step keeps its own error over
 /// 200 periods ~1e-7, far below every tolerance here.
 const RK: RkOptions = RkOptions {
@@ -145,7 +123,7 @@ fn inner_race_with_unbalance_follows_rk() {
 /// Issue 11: a ball pit of span π/12, ≤ 2e-2 δ0.
 #[test]
 fn ball_defect_follows_rk() {
-    must_show("ball", &model(vec![ball_defect()], 0.0), 4055.0, 2e-2, 600);
+    must_show("ball", &model(vec![ball()], 0.0), 4055.0, 2e-2, 600);
 }
 
 /// Issue 11: the study's outer pit with the unbalance at 2345 rpm, ≤ 5e-3 δ0.
@@ -183,7 +161,7 @@ fn spectra_carry_the_labelled_lines() {
         let a = line_amp(&s, l);
         assert!(a > 1e-4, "{l}: {a:e}");
     }
-    let s = solve_default(&model(vec![ball_defect()], 0.0), 4055.0);
+    let s = solve_default(&model(vec![ball()], 0.0), 4055.0);
     for l in ["2BSF", "2BSF−FTF", "2BSF+FTF"] {
         let a = line_amp(&s, l);
         assert!(a > 1e-4, "{l}: {a:e}");

@@ -1,0 +1,44 @@
+//! The models of issue 11's must-show list, shared by the engine tests of MODEL.md §11: the
+//! study's 6312 with an inner-race pit, a ball pit, the ISO G2.5 unbalance, as MODEL.md §11
+//! states them at t = 0 (pits 100 µm deep, span π/64 on a race, π/12 seen from a ball).
+//! Each test crate uses what it needs of them.
+#![allow(dead_code)]
+
+use bearing::engine::model::{Defect, Model, Race};
+use std::f64::consts::PI;
+
+/// ISO G2.5 for this rotor (issue 11) [kg·m].
+pub const UNBALANCE: f64 = 2.6e-4;
+
+/// An inner-race pit (E25) with the default centre, span and depth.
+pub fn inner() -> Defect {
+    Defect {
+        race: Race::Inner,
+        ..Defect::default()
+    }
+}
+
+/// A pit on ball 0 (E26), span π/12 seen from the ball's centre.
+pub fn ball() -> Defect {
+    Defect {
+        race: Race::Ball,
+        span_rad: PI / 12.0,
+        ..Defect::default()
+    }
+}
+
+/// The study's model with these defects (the first as `defect`, the rest as `defects`, so
+/// that the study's outer pit alone stays the study's form) and this unbalance [kg·m].
+pub fn model(defects: Vec<Defect>, unbalance: f64) -> Model {
+    let mut m = Model::default();
+    m.rotor.unbalance_kg_m = unbalance;
+    let mut it = defects.into_iter();
+    m.defect = it.next();
+    m.defects = it.collect();
+    m
+}
+
+/// The inner-race pit with the ISO G2.5 unbalance (the multi-base sweep's case).
+pub fn inner_unbalance() -> Model {
+    model(vec![inner()], UNBALANCE)
+}
