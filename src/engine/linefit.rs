@@ -13,6 +13,10 @@
 //!   section, but a stationary one is what its line spectrum predicts. Bounded by a period cap;
 //!   the integrator honours the cancellation flag.
 //! - Accuracy: the fit's RMS residual over its block (units of `L`), reported with the answer.
+//!   The answer of [`rk_fit_general`] is `converged` only when the record was stationary and
+//!   the residual is at most [`FIT_RESIDUAL_REL`] of the fit's RMS level ([`LineFit::level`]):
+//!   a stationary record the line set cannot follow (e.g. a chaotic or subharmonic response)
+//!   is not an answer on that set.
 
 use super::error::{EngineError, Result};
 use super::excitation::Base;
@@ -120,7 +124,35 @@ pub struct LineFit {
     pub residual_rms: f64,
 }
 
+/// A fit is an answer on its line set only when its RMS residual is at most this fraction of
+/// its RMS level: 1 % of the record's power outside the set. Measured on the study's bearing:
+/// 1e-5–1e-3 for the responses the torus HB also finds (inner race + unbalance, 4055 rpm:
+/// residual ~1e-5 δ0 beside a level ~0.1 δ0), ~5 where the response is not quasi-periodic on
+/// the set (1000 rpm: 1.9 beside 0.34).
+pub const FIT_RESIDUAL_REL: f64 = 0.1;
+
 impl LineFit {
+    /// RMS of `X − mean`, `Y − mean`: `√(Σ (c² + s²)/2)` per direction.
+    pub fn rms(&self) -> [f64; 2] {
+        let mut s = [0.0f64; 2];
+        for c in &self.coef {
+            s[0] += 0.5 * (c[0] * c[0] + c[1] * c[1]);
+            s[1] += 0.5 * (c[2] * c[2] + c[3] * c[3]);
+        }
+        [s[0].sqrt(), s[1].sqrt()]
+    }
+
+    /// The larger of the two [`LineFit::rms`].
+    pub fn level(&self) -> f64 {
+        let r = self.rms();
+        r[0].max(r[1])
+    }
+
+    /// Whether the residual is small against the level ([`FIT_RESIDUAL_REL`]).
+    pub fn follows_response(&self) -> bool {
+        self.residual_rms <= FIT_RESIDUAL_REL * self.level()
+    }
+
     /// `(X, Y)` at time `s`.
     pub fn eval(&self, s: f64) -> [f64; 2] {
         let mut x = self.mean;
@@ -476,13 +508,15 @@ pub fn rk_fit_general(
         })
     })?;
     let z = vc_coefficients(&bases, spec.model.bearing.balls, k, &r.fit);
+    // Stationary and small residual against the level (module doc).
+    let converged = r.converged && r.fit.follows_response();
     let sol = Solution {
         speed_rpm: spec.speed_rpm,
         nondim: nd,
         harmonics: k,
         coefficients: z,
-        converged: r.converged,
-        termination: if r.converged {
+        converged,
+        termination: if converged {
             Termination::Converged
         } else {
             Termination::MaxIterations

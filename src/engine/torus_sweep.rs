@@ -12,9 +12,18 @@
 //! - Amplitude of a point per direction: the RMS of `X − mean` over the whole signal,
 //!   `√(Σ_lines (c² + s²)/2)` of its fitted lines ([`rms`]).
 //! - Jumps: neighbours of a pass whose RMS (the larger of x and y) differ by more than
-//!   [`JUMP_RATIO`]× and by more than [`JUMP_ABS`] (units of `L`); the branch number rises by one
-//!   after each. Folds are not detected (a multi-base answer has no monodromy to watch: the
-//!   growth per VC period of the two sides is on the wire).
+//!   [`JUMP_RATIO`]× and by more than [`JUMP_ABS`] (units of `L`) are a candidate; a steep but
+//!   continuous flank of a coarse grid is one too, so a candidate is a jump only when
+//!   (a) the solve of its second point lost the previous branch ([`lost_branch`]: the torus
+//!   Newton from the previous answer failed and a restart or the depth continuation or the RK
+//!   fallback answered, or the RK transient from the previous state decided), the branch number
+//!   then rising by one at once, or (b) in an up_down sweep the two passes differ
+//!   (the hysteresis rule below) at either of its speeds, found after both passes (the points,
+//!   already streamed, keep their branch number).
+//! - Folds: natural-parameter continuation meets a turning point of the amplitude-vs-speed
+//!   branch as a jump: the branch it followed ends between the jump's two speeds. Each jump is
+//!   reported with a fold at its `from_rpm` (the last speed of the ended branch), as d = 1
+//!   folds are (`Fold`); the growth per VC period there (E29) is on the wire.
 //! - Hysteresis (up_down): maximal runs of grid speeds where the up and down RMS differ by more
 //!   than [`HYSTERESIS_REL`] of the larger and [`JUMP_ABS`].
 //! - Resonances: interior local maxima over a pass of a line's amplitude (the larger of x and y)
@@ -25,8 +34,8 @@
 
 use super::error::{EngineError, Result};
 use super::excitation::{label, Base};
-use super::solve::{self, Solution, SolveSpec};
-use super::sweep::{self, Direction, Jump, LinearEstimate, Pass, SweepPoint, SweepSpec};
+use super::solve::{self, Method, Route, Solution, SolveSpec};
+use super::sweep::{self, Direction, Fold, Jump, LinearEstimate, Pass, SweepPoint, SweepSpec};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Most speeds of a multi-base sweep (over all passes). Each costs an RK line fit (~0.3–1 s on
@@ -47,9 +56,10 @@ pub const HYSTERESIS_REL: f64 = 0.2;
 pub const PEAK_OVER_MEDIAN: f64 = 3.0;
 /// … and at least this (units of `L`).
 pub const PEAK_MIN: f64 = 1e-3;
-/// A converged point whose fit's RMS residual exceeds this fraction of its RMS level carries
-/// a `reason` saying its response is not quasi-periodic on the line set.
-pub const POOR_FIT: f64 = 0.1;
+/// A point whose fit's RMS residual exceeds this fraction of its RMS level carries a `reason`
+/// saying its response is not quasi-periodic on the line set (the RK fit is then not
+/// converged, [`super::linefit::FIT_RESIDUAL_REL`]).
+pub const POOR_FIT: f64 = super::linefit::FIT_RESIDUAL_REL;
 /// Most resonances reported per pass (the largest).
 pub const MAX_RESONANCES: usize = 32;
 
@@ -123,8 +133,11 @@ pub struct TorusSummary {
     pub points: usize,
     /// Points without a converged answer.
     pub failed_points: usize,
-    /// Jumps (step changes of RMS between neighbours).
+    /// Jumps (step changes of RMS between neighbours where the branch was lost or the passes
+    /// differ; module doc).
     pub jumps: Vec<Jump>,
+    /// The turning points those jumps leave (module doc).
+    pub folds: Vec<Fold>,
     /// Where up and down differ.
     pub hysteresis: Vec<Hysteresis>,
     /// Peaks of line amplitudes.
@@ -135,12 +148,7 @@ pub struct TorusSummary {
 
 /// RMS of `X − mean`, `Y − mean` of a line spectrum: `√(Σ (c² + s²)/2)` per direction.
 pub fn rms(lf: &super::linefit::LineFit) -> [f64; 2] {
-    let mut s = [0.0f64; 2];
-    for c in &lf.coef {
-        s[0] += 0.5 * (c[0] * c[0] + c[1] * c[1]);
-        s[1] += 0.5 * (c[2] * c[2] + c[3] * c[3]);
-    }
-    [s[0].sqrt(), s[1].sqrt()]
+    lf.rms()
 }
 
 /// Validates a multi-base sweep: the model, options, and a grid of at most
@@ -227,10 +235,18 @@ fn point_of(
             p.harmonics = s.harmonics;
             p.iterations = s.iterations;
             p.residual_norm = s.residual_norm;
+            let fallback = s.fallback_reason.as_deref().map_or(String::new(), |f| {
+                format!("RK line-fit fallback (torus HB: {f}); ")
+            });
             if !s.converged {
                 p.reason = Some(format!(
-                    "the RK line fit did not become stationary within {} VC periods (fit RMS residual {:.2e})",
+                    "{fallback}the RK line fit did not become stationary within {} VC periods (fit RMS residual {:.2e})",
                     s.iterations, s.residual_norm
+                ));
+            } else if !fallback.is_empty() {
+                p.reason = Some(format!(
+                    "{fallback}fit RMS residual {:.2e}",
+                    s.residual_norm
                 ));
             }
             if let Some((bases, lf)) = s.fit.as_deref() {
@@ -258,10 +274,13 @@ fn point_of(
                 out.bases = bases.clone();
                 out.rms = rms(lf);
                 let lv = out.rms[0].max(out.rms[1]);
-                if s.converged && lf.residual_rms > POOR_FIT * lv {
+                if lf.residual_rms > POOR_FIT * lv {
+                    let fallback = s.fallback_reason.as_deref().map_or(String::new(), |f| {
+                        format!("RK line-fit fallback (torus HB: {f}); ")
+                    });
                     p.reason = Some(format!(
-                        "the line fit leaves an RMS residual of {:.3e} beside an RMS level of {lv:.3e}: \
-                         the response is not quasi-periodic on the model's line set (see the stability)",
+                        "{fallback}the line fit leaves an RMS residual of {:.3e} beside an RMS level of {lv:.3e} \
+                         (more than {POOR_FIT}×): the response is not quasi-periodic on the model's line set",
                         lf.residual_rms
                     ));
                 }
@@ -271,6 +290,23 @@ fn point_of(
     }
     out.point = p;
     out
+}
+
+/// Whether `s`, solved from `prev`, lost `prev`'s branch: the torus Newton from `prev`'s lines
+/// failed (a second Newton from the d = 1 start, so more iterations in all than in the last
+/// Newton, or the depth continuation answered), or the answer is the RK fallback (the transient
+/// from `prev`'s state decides the branch).
+pub fn lost_branch(prev: Option<&Solution>, s: &Solution) -> bool {
+    prev.is_some()
+        && (s.method == Method::RkFit
+            || s.route == Route::DepthContinuation
+            || s.total_iterations > s.iterations)
+}
+
+/// Whether the up and down levels `a`, `b` at one speed differ (the hysteresis rule).
+fn passes_differ(a: f64, b: f64) -> bool {
+    let d = (a - b).abs();
+    a.is_finite() && b.is_finite() && d > JUMP_ABS && d > HYSTERESIS_REL * a.max(b)
 }
 
 fn level(p: &TorusPoint) -> f64 {
@@ -312,6 +348,8 @@ pub fn sweep(
         Direction::UpDown => vec![Pass::Up, Pass::Down],
     };
     let mut prev: Option<Solution> = None;
+    // Candidate jumps not confirmed in their pass (module doc), checked after both passes.
+    let mut candidates: Vec<Jump> = Vec::new();
     let mut levels: Vec<(Pass, Vec<(f64, f64)>)> = Vec::new();
     let mut pass_lines: Vec<PassLines> = Vec::new();
     for pass in passes {
@@ -351,16 +389,22 @@ pub fn sweep(
                     && (a - b).abs() > JUMP_ABS
                     && a.max(b) > JUMP_RATIO * a.min(b)
                 {
-                    branch += 1;
-                    tp.point.branch = branch;
-                    summary.jumps.push(Jump {
+                    let jump = Jump {
                         pass,
                         from_rpm: l.point.speed_rpm,
                         to_rpm: rpm,
                         amplitude_before: a,
                         amplitude_after: b,
                         periods_integrated: tp.point.iterations,
-                    });
+                    };
+                    let lost = r.as_ref().is_ok_and(|s| lost_branch(prev.as_ref(), s));
+                    if lost {
+                        branch += 1;
+                        tp.point.branch = branch;
+                        summary.jumps.push(jump);
+                    } else {
+                        candidates.push(jump);
+                    }
                 }
             }
             summary.points += 1;
@@ -411,7 +455,37 @@ pub fn sweep(
     }
     if let [(Pass::Up, up), (Pass::Down, down)] = &levels[..] {
         summary.hysteresis = hysteresis(up, down);
+        let at = |v: &[(f64, f64)], rpm: f64| {
+            v.iter()
+                .find(|d| (d.0 - rpm).abs() <= 1e-9 * rpm)
+                .map_or(f64::NAN, |d| d.1)
+        };
+        for j in candidates {
+            if [j.from_rpm, j.to_rpm]
+                .iter()
+                .any(|&x| passes_differ(at(up, x), at(down, x)))
+            {
+                summary.jumps.push(j);
+            }
+        }
+        summary.jumps.sort_by(|a, b| {
+            (a.pass == Pass::Down)
+                .cmp(&(b.pass == Pass::Down))
+                .then(if a.pass == Pass::Down {
+                    b.from_rpm.total_cmp(&a.from_rpm)
+                } else {
+                    a.from_rpm.total_cmp(&b.from_rpm)
+                })
+        });
     }
+    summary.folds = summary
+        .jumps
+        .iter()
+        .map(|j| Fold {
+            speed_rpm: j.from_rpm,
+            pass: j.pass,
+        })
+        .collect();
     Ok(summary)
 }
 
@@ -477,9 +551,7 @@ fn hysteresis(up: &[(f64, f64)], down: &[(f64, f64)]) -> Vec<Hysteresis> {
             .find(|d| (d.0 - rpm).abs() <= 1e-9 * rpm)
             .map_or(f64::NAN, |d| d.1);
         let d = (a - b).abs();
-        let differs =
-            a.is_finite() && b.is_finite() && d > JUMP_ABS && d > HYSTERESIS_REL * a.max(b);
-        if !differs {
+        if !passes_differ(a, b) {
             out.extend(open.take());
             continue;
         }

@@ -276,6 +276,7 @@ pub fn torus_summary_json(s: &TorusSummary) -> SweepSummaryJson {
     let base = SweepSummary {
         points: s.points,
         jumps: s.jumps.clone(),
+        folds: s.folds.clone(),
         linear_estimates: s.linear_estimates.clone(),
         failed_points: s.failed_points,
         ..Default::default()
