@@ -1,12 +1,14 @@
 //! Run-up / run-down of a multi-base model (torus_sweep.rs): the inner-race defect with the
 //! ISO G2.5 unbalance over 1000→6000 rpm. The grid step is a parameter (`TSWEEP_STEP_RPM`,
-//! default 500 rpm: each point costs ~6 s today, mostly its E29 exponent along ~2500 lines).
-//! Every speed must be answered; each reported jump's two sides are re-solved independently.
+//! default 500 rpm). Every speed must be answered; each reported jump is confirmed (the passes
+//! differ at it or the solve lost the branch) and carries its fold, and its two sides are
+//! re-solved independently. A speed where the torus Newton fails answers by the RK fallback
+//! with its reason.
 
 use bearing::engine::model::{Defect, Model, Race};
 use bearing::engine::quasi_stability::Verdict;
 use bearing::engine::solve::{self, SolveSpec};
-use bearing::engine::sweep::{Direction, SweepSpec};
+use bearing::engine::sweep::{Direction, Pass, SweepSpec};
 use bearing::engine::torus_sweep::{self, rms, TorusPoint, DEFAULT_LINES};
 use std::sync::atomic::AtomicBool;
 
@@ -135,11 +137,39 @@ fn inner_race_with_unbalance_up_and_down_answers_every_speed() {
             }
         }
     }
+    // Each jump is confirmed by the rule of torus_sweep.rs, checked here from the points: the
+    // up and down levels at one of its speeds differ (by the hysteresis rule), or its second
+    // point's solve lost the previous point's branch. Each has its fold at `from_rpm`.
+    let level = |pass, rpm: f64| {
+        pts.iter()
+            .find(|p| p.point.pass == pass && p.point.speed_rpm == rpm)
+            .map_or(f64::NAN, |p| p.rms[0].max(p.rms[1]))
+    };
+    assert_eq!(sum.folds.len(), sum.jumps.len());
+    for (j, f) in sum.jumps.iter().zip(&sum.folds) {
+        assert_eq!((f.pass, f.speed_rpm), (j.pass, j.from_rpm));
+        let differ = [j.from_rpm, j.to_rpm].iter().any(|&r| {
+            let (a, b) = (level(Pass::Up, r), level(Pass::Down, r));
+            let d = (a - b).abs();
+            d > torus_sweep::JUMP_ABS && d > torus_sweep::HYSTERESIS_REL * a.max(b)
+        });
+        let idx = pts
+            .iter()
+            .position(|p| p.point.pass == j.pass && p.point.speed_rpm == j.to_rpm)
+            .unwrap();
+        // The solve's start: the last earlier point of any pass that has lines.
+        let prev = pts[..idx]
+            .iter()
+            .rev()
+            .find_map(|p| p.solution.as_deref().filter(|s| s.fit.is_some()));
+        let lost = pts[idx]
+            .solution
+            .as_deref()
+            .is_some_and(|s| torus_sweep::lost_branch(prev, s));
+        assert!(differ || lost, "{j:?}: neither");
+    }
     // Up and down answer the same speeds.
-    for p in pts
-        .iter()
-        .filter(|p| p.point.pass == bearing::engine::sweep::Pass::Up)
-    {
+    for p in pts.iter().filter(|p| p.point.pass == Pass::Up) {
         assert!(pts
             .iter()
             .any(|q| q.point.pass != p.point.pass && q.point.speed_rpm == p.point.speed_rpm));
@@ -167,4 +197,54 @@ fn multi_base_sweep_limits_name_the_field() {
     spec.options.period = 2;
     let e = torus_sweep::validate(&spec, 24).unwrap_err().to_string();
     assert!(e.starts_with("period:"), "{e}");
+}
+
+/// At 1000 rpm the torus Newton fails for this model (its line search stalls: measured
+/// ‖R‖ ≈ 0.5 against a tolerance ~1e-8), so the answer is the RK line fit, whose response is not
+/// quasi-periodic on the line set (measured RMS residual 1.9 δ0 beside an RMS level 0.34 δ0):
+/// each point says it is the fallback and why, and is not converged.
+#[test]
+fn torus_failure_falls_back_with_its_reason() {
+    let spec = SweepSpec {
+        model: inner_unbalance(),
+        options: Default::default(),
+        from_rpm: 1000.0,
+        to_rpm: 1010.0,
+        step_rpm: 10.0,
+        direction: Direction::Up,
+    };
+    let mut pts: Vec<TorusPoint> = Vec::new();
+    torus_sweep::sweep(
+        &spec,
+        DEFAULT_LINES,
+        &mut |p| pts.push(p.clone()),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    assert_eq!(pts.len(), 2);
+    for p in &pts {
+        let s = p.solution.as_deref().unwrap();
+        assert_eq!(s.method, solve::Method::RkFit, "{}", p.point.speed_rpm);
+        let why = s.fallback_reason.as_deref().expect("fallback reason");
+        assert!(why.contains("torus Newton"), "{why}");
+        // The residual against the level, from the fit's own lines (not the engine's flag).
+        let lf = &s.fit.as_deref().unwrap().1;
+        let r = rms(lf);
+        let lv = r[0].max(r[1]);
+        if s.converged {
+            assert!(lf.residual_rms <= bearing::engine::linefit::FIT_RESIDUAL_REL * lv);
+        }
+        let reason = p.point.reason.as_deref().unwrap();
+        assert!(
+            reason.starts_with("RK line-fit fallback (torus HB: "),
+            "{reason}"
+        );
+        if lf.residual_rms > bearing::engine::linefit::FIT_RESIDUAL_REL * lv {
+            assert!(!p.point.converged);
+            assert!(reason.contains("not quasi-periodic"), "{reason}");
+        }
+        eprintln!("{} rpm: {reason}", p.point.speed_rpm);
+    }
+    // The case is the one documented above: at least one point with the poor fit.
+    assert!(pts.iter().any(|p| !p.point.converged));
 }
