@@ -3,10 +3,13 @@
 //! the RK variational equations, rk.rs) and, for a multi-base answer, two nearby RK
 //! trajectories of the full nonlinear system (a finite-difference Benettin).
 
-use bearing::engine::model::{Defect, Model, Race};
+mod common;
+
+use bearing::engine::model::Model;
 use bearing::engine::quasi_stability::{self, QuasiOptions, Verdict, START_TANGENT};
 use bearing::engine::rk::{Integrator, RkOptions};
 use bearing::engine::solve::{self, SolveSpec};
+use common::inner_unbalance;
 use std::f64::consts::PI;
 
 const TAU: f64 = 2.0 * PI;
@@ -57,16 +60,6 @@ fn d1_exponent_is_the_floquet_multiplier() {
         assert_eq!(q.verdict, Verdict::Stable);
         assert!((q.growth_per_vc_period - mu).abs() <= spread.max(2e-3 * want.abs()));
     }
-}
-
-fn inner_unbalance() -> Model {
-    let mut m = Model::default();
-    m.rotor.unbalance_kg_m = 2.6e-4;
-    m.defect = Some(Defect {
-        race: Race::Inner,
-        ..Defect::default()
-    });
-    m
 }
 
 /// Two RK trajectories of the nonlinear system from the answer's state at t = 0 and from it

@@ -5,22 +5,14 @@
 //! re-solved independently. A speed where the torus Newton fails answers by the RK fallback
 //! with its reason.
 
-use bearing::engine::model::{Defect, Model, Race};
+mod common;
+
 use bearing::engine::quasi_stability::Verdict;
 use bearing::engine::solve::{self, SolveSpec};
 use bearing::engine::sweep::{Direction, Pass, SweepSpec};
 use bearing::engine::torus_sweep::{self, rms, TorusPoint, DEFAULT_LINES};
+use common::inner_unbalance;
 use std::sync::atomic::AtomicBool;
-
-fn inner_unbalance() -> Model {
-    let mut m = Model::default();
-    m.rotor.unbalance_kg_m = 2.6e-4;
-    m.defect = Some(Defect {
-        race: Race::Inner,
-        ..Defect::default()
-    });
-    m
-}
 
 fn step() -> f64 {
     std::env::var("TSWEEP_STEP_RPM")
