@@ -219,7 +219,9 @@ pub async fn sweep(
             Err(e) => Err(e.into()),
         }
     })?;
-    job.started().await
+    job.ends_with(|l| matches!(l, SweepLine::Summary(_)))
+        .started()
+        .await
 }
 
 /// Runs a unary operation's CPU work on the pool under `deadline`. (Each operation first makes
@@ -359,5 +361,7 @@ pub async fn bifurcation(
             Err(e) => Err(e.into()),
         }
     })?;
-    job.started().await
+    job.ends_with(|l| matches!(l, BifurcationLine::Summary(_)))
+        .started()
+        .await
 }

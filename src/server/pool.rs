@@ -373,6 +373,7 @@ impl Pool {
             undelivered,
             done: false,
             head: None,
+            last: None,
         })
     }
 }
@@ -436,12 +437,31 @@ pub struct JobStream<T> {
     done: bool,
     /// The first item, taken by [`JobStream::started`] and yielded first.
     head: Option<T>,
+    /// Which item ends the stream ([`JobStream::ends_with`]): nothing is yielded after it.
+    last: Option<fn(&T) -> bool>,
 }
 
 // Nothing is pinned in place (the item is only moved in and out of `head`).
 impl<T> Unpin for JobStream<T> {}
 
 impl<T> JobStream<T> {
+    /// The stream ends with the first item for which `last` holds (a sweep's summary): it was
+    /// the job's answer, so neither the deadline passing nor anything else is reported after
+    /// it. (Without this, a summary read just before the deadline, while the worker was still
+    /// returning, was followed by a deadline error line.)
+    pub fn ends_with(mut self, last: fn(&T) -> bool) -> Self {
+        self.last = Some(last);
+        self
+    }
+
+    /// Marks the stream done when `item` is its last.
+    fn mark(&mut self, item: T) -> T {
+        if self.last.is_some_and(|f| f(&item)) {
+            self.done = true;
+        }
+        item
+    }
+
     /// Waits for the first item. A failure before it (a check on the worker, the deadline,
     /// cancellation) is returned as the error, so the transport can still answer with a plain
     /// status (REST 400 / 504 instead of a 200 stream whose only line is an error); otherwise
@@ -491,7 +511,7 @@ impl<T> futures_core::Stream for JobStream<T> {
             return Poll::Ready(None);
         }
         match self.rx.poll_recv(cx) {
-            Poll::Ready(Some(Ok(item))) => return Poll::Ready(Some(Ok(item))),
+            Poll::Ready(Some(Ok(item))) => return Poll::Ready(Some(Ok(self.mark(item)))),
             Poll::Ready(Some(Err(e))) => {
                 self.done = true;
                 return Poll::Ready(Some(Err(self.settle(e))));
@@ -765,6 +785,28 @@ mod tests {
             "{last:?}"
         );
         assert!(next(&mut s).await.is_none());
+    }
+
+    #[tokio::test]
+    async fn nothing_follows_the_last_item_even_past_the_deadline() {
+        // The job sends its last item (a sweep's summary) and is still returning when the
+        // deadline passes: the stream ends with that item (it yielded a deadline error after
+        // it, a line schemathesis found after a sweep's summary).
+        let p = pool(1, 0);
+        let mut s = p
+            .stream(Deadline::after(Duration::from_millis(30)), 4, |_, out| {
+                out.send(1);
+                out.send(-1);
+                std::thread::sleep(Duration::from_millis(100));
+                Ok(())
+            })
+            .unwrap()
+            .ends_with(|v: &i32| *v < 0);
+        assert_eq!(next(&mut s).await.unwrap().unwrap(), 1);
+        assert_eq!(next(&mut s).await.unwrap().unwrap(), -1);
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        let after = next(&mut s).await;
+        assert!(after.is_none(), "{after:?}");
     }
 
     #[tokio::test]
