@@ -275,9 +275,6 @@ fn point_of(
                 out.rms = rms(lf);
                 let lv = out.rms[0].max(out.rms[1]);
                 if lf.residual_rms > POOR_FIT * lv {
-                    let fallback = s.fallback_reason.as_deref().map_or(String::new(), |f| {
-                        format!("RK line-fit fallback (torus HB: {f}); ")
-                    });
                     p.reason = Some(format!(
                         "{fallback}the line fit leaves an RMS residual of {:.3e} beside an RMS level of {lv:.3e} \
                          (more than {POOR_FIT}×): the response is not quasi-periodic on the model's line set",
@@ -455,15 +452,10 @@ pub fn sweep(
     }
     if let [(Pass::Up, up), (Pass::Down, down)] = &levels[..] {
         summary.hysteresis = hysteresis(up, down);
-        let at = |v: &[(f64, f64)], rpm: f64| {
-            v.iter()
-                .find(|d| (d.0 - rpm).abs() <= 1e-9 * rpm)
-                .map_or(f64::NAN, |d| d.1)
-        };
         for j in candidates {
             if [j.from_rpm, j.to_rpm]
                 .iter()
-                .any(|&x| passes_differ(at(up, x), at(down, x)))
+                .any(|&x| passes_differ(level_at(up, x), level_at(down, x)))
             {
                 summary.jumps.push(j);
             }
@@ -496,15 +488,10 @@ fn resonances(pl: &PassLines, lin: &[LinearEstimate]) -> Vec<LineResonance> {
     let mut out = Vec::new();
     for &i in &pl.top {
         // The points whose line set has line i, in ascending speed.
-        let pts: Vec<usize> = idx
+        let (pts, series): (Vec<usize>, Vec<(f64, usize, f64)>) = idx
             .iter()
-            .copied()
-            .filter(|&p| pl.amp[p].get(i).copied().flatten().is_some())
-            .collect();
-        let series: Vec<(f64, usize, f64)> = pts
-            .iter()
-            .filter_map(|&p| pl.amp[p].get(i).copied().flatten())
-            .collect();
+            .filter_map(|&p| pl.amp[p].get(i).copied().flatten().map(|a| (p, a)))
+            .unzip();
         if series.len() < 3 {
             continue;
         }
@@ -542,14 +529,18 @@ fn resonances(pl: &PassLines, lin: &[LinearEstimate]) -> Vec<LineResonance> {
     out
 }
 
+/// The level of a pass's `(speed, level)` list at `rpm` (NaN where the pass has no such speed).
+fn level_at(pass: &[(f64, f64)], rpm: f64) -> f64 {
+    pass.iter()
+        .find(|d| (d.0 - rpm).abs() <= 1e-9 * rpm)
+        .map_or(f64::NAN, |d| d.1)
+}
+
 fn hysteresis(up: &[(f64, f64)], down: &[(f64, f64)]) -> Vec<Hysteresis> {
     let mut out: Vec<Hysteresis> = Vec::new();
     let mut open: Option<Hysteresis> = None;
     for &(rpm, a) in up {
-        let b = down
-            .iter()
-            .find(|d| (d.0 - rpm).abs() <= 1e-9 * rpm)
-            .map_or(f64::NAN, |d| d.1);
+        let b = level_at(down, rpm);
         let d = (a - b).abs();
         if !passes_differ(a, b) {
             out.extend(open.take());
