@@ -6,7 +6,9 @@
 
 use bearing::engine::excitation::bases;
 use bearing::engine::kinematics::Frequencies;
-use bearing::engine::linefit::{default_orders, rk_fit, RkFitOptions, SOLVE_FIT_MAX_PERIODS};
+use bearing::engine::linefit::{
+    default_orders, rk_fit, RkFitOptions, SETTLE_COLD, SOLVE_FIT_MAX_PERIODS,
+};
 use bearing::engine::model::{Defect, Model, Nondim, Race};
 use bearing::engine::rk::RkOptions;
 use bearing::engine::solve::static_equilibrium;
@@ -39,6 +41,7 @@ fn rk_route(m: &Model, rpm: f64) -> usize {
         tol: 1e-5,
         max_periods: SOLVE_FIT_MAX_PERIODS,
         rk: RkOptions::default(),
+        settle: SETTLE_COLD,
     };
     rk_fit(&nd, &b, [st.z[0], st.z[1], 0.0, 0.0], 0, &o)
         .expect("rk")

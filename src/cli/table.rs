@@ -7,10 +7,20 @@ use crate::api::{FrequenciesJson, SolveResponse};
 
 /// A sweep's summary: folds, jumps, the resonance peaks beside the linearised estimates.
 pub(crate) fn print_summary(s: &SweepSummaryJson) {
+    print!("{}", summary_text(s));
+}
+
+/// The text of [`print_summary`]: for a multi-base sweep (`multi_base`), its line resonances
+/// (a line's amplitude peaking against speed, beside the nearer natural frequency) and the
+/// speed intervals where the passes differ, in place of the d = 1 harmonic peaks it has none of.
+pub(crate) fn summary_text(s: &SweepSummaryJson) -> String {
+    use std::fmt::Write;
+    let mut o = String::new();
     if !s.period_switches.is_empty() {
-        println!("\nperiod switches:");
+        o.push_str("\nperiod switches:\n");
         for p in &s.period_switches {
-            println!(
+            let _ = writeln!(
+                o,
                 "  {:<4} {:>8.1} rpm: period {} -> {}: {}",
                 p.direction, p.speed_rpm, p.from_period, p.to_period, p.reason
             );
@@ -22,38 +32,91 @@ pub(crate) fn print_summary(s: &SweepSummaryJson) {
             .iter()
             .map(|f| format!("{:.1} ({})", f.speed_rpm, f.direction))
             .collect();
-        println!("\nfolds: {}", f.join(", "));
+        let _ = writeln!(o, "\nfolds: {}", f.join(", "));
     }
     if !s.jumps.is_empty() {
-        println!("\njumps:");
+        o.push_str("\njumps:\n");
         for j in &s.jumps {
-            println!("  {:<4} {:>8.1} -> {:>8.1} rpm, largest amplitude {:.3} -> {:.3} ({} periods integrated)",
+            let _ = writeln!(o, "  {:<4} {:>8.1} -> {:>8.1} rpm, largest amplitude {:.3} -> {:.3} ({} periods integrated)",
                 j.direction, j.from_rpm, j.to_rpm, j.amplitude_before, j.amplitude_after, j.periods_integrated);
         }
     }
-    println!(
-        "\nresonance peaks (nonlinear, on the stable branch) beside the linearised estimate (E20):"
-    );
-    println!(
-        "  {:<4} {:>9} {:>4} {:>3} {:<14} {:>9} {:>10} {:>8}",
-        "pass", "rpm", "dir", "k", "kind", "|amp|", "linear", "at fold"
-    );
-    for r in &s.resonances {
-        println!(
-            "  {:<4} {:>9.1} {:>4} {:>3} {:<14} {:>9.4} {:>10.1} {:>8}",
-            r.pass,
-            r.speed_rpm,
-            r.direction,
-            r.harmonic,
-            r.kind,
-            r.amplitude,
-            r.linear_rpm,
-            r.at_fold
+    if let Some(m) = &s.multi_base {
+        if !m.hysteresis.is_empty() {
+            o.push_str("\nhysteresis (the up and down passes differ):\n");
+            for h in &m.hysteresis {
+                let _ = writeln!(
+                    o,
+                    "  {:>8.1} .. {:>8.1} rpm, largest RMS difference {:.4}",
+                    h.from_rpm, h.to_rpm, h.max_difference
+                );
+            }
+        }
+        let _ = writeln!(
+            o,
+            "\nline resonances (a line's amplitude peaking against speed) beside the nearer linearised mode (E18):"
         );
+        if m.resonances.is_empty() {
+            o.push_str("  none (no line peaks at 3× its median over a pass and at least 1e-3)\n");
+        } else {
+            let _ = writeln!(
+                o,
+                "  {:<4} {:>9} {:<18} {:>9} {:>4} {:>9} {:>5} {:>10}",
+                "pass", "rpm", "line", "Hz", "dir", "|amp|", "mode", "natural Hz"
+            );
+            for r in &m.resonances {
+                let _ = writeln!(
+                    o,
+                    "  {:<4} {:>9.1} {:<18} {:>9.2} {:>4} {:>9.4} {:>5} {:>10.2}",
+                    r.pass,
+                    r.speed_rpm,
+                    r.label,
+                    r.line_hz,
+                    r.direction,
+                    r.amplitude,
+                    r.mode,
+                    r.natural_hz
+                );
+            }
+        }
+    } else {
+        let _ = writeln!(
+            o,
+            "\nresonance peaks (nonlinear, on the stable branch) beside the linearised estimate (E20):"
+        );
+        let _ = writeln!(
+            o,
+            "  {:<4} {:>9} {:>4} {:>3} {:<14} {:>9} {:>10} {:>8}",
+            "pass", "rpm", "dir", "k", "kind", "|amp|", "linear", "at fold"
+        );
+        for r in &s.resonances {
+            let _ = writeln!(
+                o,
+                "  {:<4} {:>9.1} {:>4} {:>3} {:<14} {:>9.4} {:>10.1} {:>8}",
+                r.pass,
+                r.speed_rpm,
+                r.direction,
+                r.harmonic,
+                r.kind,
+                r.amplitude,
+                r.linear_rpm,
+                r.at_fold
+            );
+        }
     }
     for l in &s.linear_estimates {
-        println!("linearised {}: k = {:.4e} N/m, f_n = {:.2} Hz, primary {:.1} rpm, 2x {:.1} rpm, 3x {:.1} rpm",
+        let _ = writeln!(o, "linearised {}: k = {:.4e} N/m, f_n = {:.2} Hz, primary {:.1} rpm, 2x {:.1} rpm, 3x {:.1} rpm",
             l.direction, l.mean_stiffness_n_per_m, l.natural_hz, l.primary_rpm, l.superharmonic_rpm[0], l.superharmonic_rpm[1]);
+    }
+    o
+}
+
+/// A table cell of `width` with `prec` decimals: `-` where the value is absent or not finite
+/// (a sweep point without a converged answer has no multiplier; a failed one no amplitudes).
+pub(crate) fn cell(v: Option<f64>, width: usize, prec: usize) -> String {
+    match v.filter(|x| x.is_finite()) {
+        Some(x) => format!("{x:>width$.prec$}"),
+        None => format!("{:>width$}", "-"),
     }
 }
 
@@ -219,5 +282,60 @@ fn print_frequency_table(f: &FrequenciesJson) {
         ("BSF", f.bsf_hz),
     ] {
         println!("{n:<6} {hz:>10.3} {:>8.4}", order(hz));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::api::ops::{HysteresisJson, LineResonanceJson, MultiBaseSummaryJson};
+
+    #[test]
+    fn a_missing_or_non_finite_cell_is_a_dash() {
+        assert_eq!(cell(Some(0.92491), 8, 4), "  0.9249");
+        assert_eq!(cell(None, 8, 4), "       -");
+        assert_eq!(cell(Some(f64::NAN), 8, 4), "       -");
+    }
+
+    #[test]
+    fn a_multi_base_summary_lists_its_line_resonances_and_hysteresis() {
+        let mut s = SweepSummaryJson {
+            multi_base: Some(MultiBaseSummaryJson {
+                resonances: vec![LineResonanceJson {
+                    pass: "up".into(),
+                    speed_rpm: 3520.0,
+                    label: "BPFI−1X".into(),
+                    k: vec![-1, 8],
+                    line_hz: 181.25,
+                    direction: "x".into(),
+                    amplitude: 0.0123,
+                    mode: "x".into(),
+                    natural_hz: 179.99,
+                }],
+                hysteresis: vec![HysteresisJson {
+                    from_rpm: 1200.0,
+                    to_rpm: 1250.0,
+                    max_difference: 0.31,
+                }],
+            }),
+            ..Default::default()
+        };
+        let t = summary_text(&s);
+        let row = t
+            .lines()
+            .find(|l| l.contains("BPFI−1X"))
+            .unwrap_or_else(|| panic!("no line-resonance row in:\n{t}"));
+        for w in ["up", "3520.0", "181.25", "0.0123", "179.99"] {
+            assert!(row.contains(w), "{w} missing from {row:?}");
+        }
+        assert!(
+            t.contains("1200.0 ..   1250.0 rpm, largest RMS difference 0.3100"),
+            "{t}"
+        );
+        // No d = 1 harmonic-peak header for a multi-base sweep.
+        assert!(!t.contains("at fold"), "{t}");
+        // Without resonances, the section says so instead of an empty table.
+        s.multi_base.as_mut().unwrap().resonances.clear();
+        assert!(summary_text(&s).contains("  none ("));
     }
 }

@@ -268,7 +268,21 @@ pub struct RkFitOptions {
     pub max_periods: usize,
     /// Integrator tolerances.
     pub rk: RkOptions,
+    /// No stationarity test before the homogeneous solution has decayed by this factor at the
+    /// linear damping rate: [`SETTLE_COLD`] from the static equilibrium, [`SETTLE_WARM`] from
+    /// the end state of a nearby speed's RK answer.
+    pub settle: f64,
 }
+
+/// [`RkFitOptions::settle`] from a start far from the attractor (the static equilibrium, or
+/// the state a torus answer's lines give): the start's error, up to the response's level, decays
+/// to 1e-4 of it.
+pub const SETTLE_COLD: f64 = 1e-4;
+/// [`RkFitOptions::settle`] from the end state of the RK answer at the previous speed of a
+/// sweep, a state on its attractor: the attractor moves by ~1 % of its level over a 10 rpm step
+/// (the forcing scales with the speed squared, 2·10/1000 at 1000 rpm), so a decay by 1e-2
+/// leaves 1e-4 of the level, as [`SETTLE_COLD`] does from a cold start.
+pub const SETTLE_WARM: f64 = 1e-2;
 
 /// The steady state of `nd` (a general excitation) with the line set of `bases`: from `start`
 /// at period `start_period`, blocks of `o.block` periods until a block's fit predicts the next
@@ -279,6 +293,22 @@ pub fn rk_fit(
     start: [f64; 4],
     start_period: u64,
     o: &RkFitOptions,
+) -> Option<RkFit> {
+    rk_fit_predicted(nd, bases, start, start_period, o, None)
+}
+
+/// [`rk_fit`] whose first block is tested against `predictor`'s lines, continued in time, as a
+/// later block is against its predecessor's fit: a sweep's fallback from the previous speed's
+/// end state passes the predictor of the previous speed's last block (the lines' frequencies
+/// in VC units are the same at every speed), so a record that is stationary at the fit's
+/// accuracy needs one block instead of two.
+pub fn rk_fit_predicted(
+    nd: &Nondim,
+    bases: &[Base],
+    start: [f64; 4],
+    start_period: u64,
+    o: &RkFitOptions,
+    predictor: Option<&LineFit>,
 ) -> Option<RkFit> {
     let vc = bases
         .iter()
@@ -328,14 +358,15 @@ pub fn rk_fit(
         }
         Some(out)
     };
-    // No stationarity test before the homogeneous solution has decayed by 1e-4 at the linear
-    // damping rate (e^{−πζ} per VC period): a poor fit's 4×RMS limit must not pass a transient.
+    // No stationarity test before the homogeneous solution has decayed by `settle` at the
+    // linear damping rate (e^{−πζ} per VC period): a poor fit's 4×RMS limit must not pass a
+    // transient.
     let min_periods = if nd.zeta > 0.0 {
-        ((1e4f64.ln() / (PI * nd.zeta)).ceil() as usize).min(o.max_periods / 2)
+        (((1.0 / o.settle).ln() / (PI * nd.zeta)).ceil() as usize).min(o.max_periods / 2)
     } else {
         o.max_periods / 2
     };
-    let mut prev: Option<LineFit> = None;
+    let mut prev: Option<LineFit> = predictor.cloned();
     let mut periods = 0usize;
     let mut change = f64::INFINITY;
     loop {
@@ -364,7 +395,8 @@ pub fn rk_fit(
                 periods,
                 section_change: change,
                 converged: change <= limit,
-                end_state: ([y[0], y[1], y[2], y[3]], it.time().div_euclid(TAU) as u64),
+                // The period index counted, not `time / 2π` rounded down (which can lose one).
+                end_state: ([y[0], y[1], y[2], y[3]], start_period + periods as u64),
             });
         }
         prev = Some(f);
@@ -386,6 +418,58 @@ pub fn solve_general(
     spec: &SolveSpec,
     prev: Option<&Solution>,
 ) -> Result<(Solution, Vec<Base>, LineFit)> {
+    let g = solve_general_with(spec, prev, &Retry::default())?;
+    Ok((g.solution, g.bases, g.lines))
+}
+
+/// Where a sweep's RK fallback starts (torus_sweep.rs): the end state `[X, Y, X', Y']` of the
+/// RK answer at the previous speed, a state on its attractor, at the start of VC period
+/// `period`. The bases' phases at `s = 2π·period` are the same at every speed (their ratios to
+/// VC are constants of the geometry), so the integration goes on at that period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RkStart {
+    /// The state.
+    pub state: [f64; 4],
+    /// The VC period index it is at.
+    pub period: u64,
+    /// The speed it was reached at [rpm].
+    pub from_rpm: f64,
+}
+
+/// How a sweep solves a speed (torus_sweep.rs): the torus route's effort and the RK fallback's
+/// start (`None`: from `prev`'s lines at `t = 0`, or the static equilibrium).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Retry {
+    /// The torus route's effort.
+    pub effort: super::torus::Effort,
+    /// The RK fallback's start.
+    pub rk_start: Option<RkStart>,
+    /// The torus Newton does not start from `prev`'s lines when they are an RK fit that does
+    /// not follow its response ([`LineFit::follows_response`]), but from the d = 1 answer
+    /// (measured at 1050 rpm after a fallback at 1040: from the fit's lines the Newton did not
+    /// converge in 6000 GMRES iterations; from the d = 1 answer it converged in 1006).
+    pub skip_poor_start: bool,
+}
+
+/// The answer of [`solve_general_with`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct General {
+    /// The answer.
+    pub solution: Solution,
+    /// Its bases.
+    pub bases: Vec<Base>,
+    /// Its lines.
+    pub lines: LineFit,
+    /// An RK answer's end state (the next speed's [`Retry::rk_start`]).
+    pub end_state: Option<RkStart>,
+}
+
+/// [`solve_general`] with a sweep's [`Retry`].
+pub fn solve_general_with(
+    spec: &SolveSpec,
+    prev: Option<&Solution>,
+    retry: &Retry,
+) -> Result<General> {
     let o = &spec.options;
     let topts = super::torus::TorusOptions {
         harmonics: o.harmonics,
@@ -393,9 +477,27 @@ pub fn solve_general(
         cutoff_vc: o.line_cutoff_vc,
         band: false,
     };
-    let prev_lines = prev.and_then(|p| p.fit.as_deref()).map(|f| &f.1);
-    let reason = match super::torus::solve(&spec.model, spec.speed_rpm, &topts, prev_lines) {
-        Ok(ts) if ts.converged => return Ok(torus_answer(spec, ts)),
+    let prev_lines = prev
+        .and_then(|p| p.fit.as_deref())
+        .map(|f| &f.1)
+        .filter(|f| !retry.skip_poor_start || f.follows_response());
+    let tr = super::torus::solve_with(
+        &spec.model,
+        spec.speed_rpm,
+        &topts,
+        prev_lines,
+        retry.effort,
+    );
+    let reason = match tr {
+        Ok(ts) if ts.converged => {
+            let (solution, bases, lines) = torus_answer(spec, ts);
+            return Ok(General {
+                solution,
+                bases,
+                lines,
+                end_state: None,
+            });
+        }
         Ok(ts) => ts
             .reason
             .unwrap_or_else(|| "torus Newton did not converge".into()),
@@ -404,9 +506,9 @@ pub fn solve_general(
         }
         Err(e) => return Err(e),
     };
-    let (mut sol, b, lf) = rk_fit_general(spec, prev)?;
-    sol.fallback_reason = Some(reason);
-    Ok((sol, b, lf))
+    let mut g = rk_fit_from(spec, prev, retry.rk_start.as_ref())?;
+    g.solution.fallback_reason = Some(reason);
+    Ok(g)
 }
 
 /// The mean and the pure VC harmonics (`h·VC`, `h = 1..K`) of `lines` in the HB layout.
@@ -478,6 +580,17 @@ pub fn rk_fit_general(
     spec: &SolveSpec,
     prev: Option<&Solution>,
 ) -> Result<(Solution, Vec<Base>, LineFit)> {
+    let g = rk_fit_from(spec, prev, None)?;
+    Ok((g.solution, g.bases, g.lines))
+}
+
+/// [`rk_fit_general`], from `start` when given (a sweep's previous RK end state, with the
+/// shorter settling [`SETTLE_WARM`]), else from `prev`'s lines or the static equilibrium.
+fn rk_fit_from(
+    spec: &SolveSpec,
+    prev: Option<&Solution>,
+    warm: Option<&RkStart>,
+) -> Result<General> {
     let nd = Nondim::new(&spec.model, spec.speed_rpm);
     let kin = super::kinematics::Frequencies::new(&spec.model.bearing, spec.speed_rpm);
     let bases = super::excitation::bases(&spec.model, &kin);
@@ -492,15 +605,28 @@ pub fn rk_fit_general(
         tol: SOLVE_FIT_TOL,
         max_periods: SOLVE_FIT_MAX_PERIODS,
         rk: RkOptions::default(),
+        settle: if warm.is_some() {
+            SETTLE_WARM
+        } else {
+            SETTLE_COLD
+        },
     };
-    let start = match prev.and_then(|p| p.fit.as_deref()) {
-        Some((_, lf)) => {
+    let (start, period) = match (warm, prev.and_then(|p| p.fit.as_deref())) {
+        (Some(w), _) => (w.state, w.period),
+        (None, Some((_, lf))) => {
             let (x, v) = (lf.eval(0.0), lf.eval_rate(0.0));
-            [x[0], x[1], v[0], v[1]]
+            ([x[0], x[1], v[0], v[1]], 0)
         }
-        None => [st.z[0], st.z[1], 0.0, 0.0],
+        (None, None) => ([st.z[0], st.z[1], 0.0, 0.0], 0),
     };
-    let r = rk_fit(&nd, &bases, start, 0, &opts).ok_or_else(|| {
+    // From the previous fallback's end state, its last block's lines predict the first block.
+    let predictor = warm
+        .and(prev)
+        .filter(|p| p.method == Method::RkFit)
+        .and_then(|p| p.fit.as_deref())
+        .map(|f| &f.1);
+    let r = rk_fit_predicted(&nd, &bases, start, period, &opts, predictor);
+    let r = r.ok_or_else(|| {
         super::cancel::check().err().unwrap_or_else(|| {
             EngineError::Numerical(
                 "time integration or line fit failed (state not finite or lines unresolved)".into(),
@@ -531,5 +657,14 @@ pub fn rk_fit_general(
         fit: Some(Box::new((bases.clone(), r.fit.clone()))),
         fallback_reason: None,
     };
-    Ok((sol, bases, r.fit))
+    Ok(General {
+        solution: sol,
+        bases,
+        lines: r.fit,
+        end_state: Some(RkStart {
+            state: r.end_state.0,
+            period: r.end_state.1,
+            from_rpm: spec.speed_rpm,
+        }),
+    })
 }

@@ -9,6 +9,17 @@
 //!   its stability, or the failure with its reason (the next speed then starts from the last
 //!   answer that has lines). The cancellation flag is checked between speeds and inside the
 //!   integrator (a request's deadline).
+//! - Retries (cost of the fallback points): a speed after a torus answer runs the torus route
+//!   with the stagnation test ([`AFTER_TORUS`]: a Newton run whose `‖R‖₂` has not halved over 3
+//!   iterations stops, and the route has half a solve's GMRES budget); a speed after an RK
+//!   fallback gets a quarter of the budget ([`AFTER_FALLBACK`]) and its torus Newton starts
+//!   from the d = 1 answer rather than from a previous fit that does not follow its response
+//!   ([`linefit::Retry::skip_poor_start`]); its own fallback goes on from the previous
+//!   fallback's end state at its VC period index (the bases' phases there are the same at
+//!   every speed), with the shorter settling of [`linefit::SETTLE_WARM`], and the previous
+//!   fit predicts its first block ([`linefit::rk_fit_predicted`]); the point's reason says so.
+//!   The fallback is still `converged` only by its stationarity and
+//!   [`linefit::FIT_RESIDUAL_REL`].
 //! - Amplitude of a point per direction: the RMS of `X − mean` over the whole signal,
 //!   `√(Σ_lines (c² + s²)/2)` of its fitted lines ([`rms`]).
 //! - Jumps: neighbours of a pass whose RMS (the larger of x and y) differ by more than
@@ -26,16 +37,19 @@
 //!   folds are (`Fold`); the growth per VC period there (E29) is on the wire.
 //! - Hysteresis (up_down): maximal runs of grid speeds where the up and down RMS differ by more
 //!   than [`HYSTERESIS_REL`] of the larger and [`JUMP_ABS`].
-//! - Resonances: interior local maxima over a pass of a line's amplitude (the larger of x and y)
-//!   that are at least [`PEAK_OVER_MEDIAN`]× the line's median over the pass and at least
+//! - Resonances: over the converged points of a pass (a fit that does not follow its response
+//!   has no line spectrum to scan), interior local maxima of a line's amplitude (the larger of
+//!   x and y) that are at least [`PEAK_OVER_MEDIAN`]× the line's median over the pass and at least
 //!   [`PEAK_MIN`] (units of `L`), for the lines among the largest of some point, named by the
 //!   line's label (excitation::label) and matched to the nearer linearised natural frequency
 //!   (E18, [`super::sweep::linear_estimates`]).
 
 use super::error::{EngineError, Result};
 use super::excitation::{label, Base};
-use super::solve::{self, Method, Route, Solution, SolveSpec};
+use super::linefit::{self, Retry, RkStart};
+use super::solve::{self, Method, Route, Solution, SolveSpec, Stability};
 use super::sweep::{self, Direction, Fold, Jump, LinearEstimate, Pass, SweepPoint, SweepSpec};
+use super::torus::{Effort, MAX_GMRES, MAX_ROUTE_GMRES};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Most speeds of a multi-base sweep (over all passes). Each costs an RK line fit (~0.3–1 s on
@@ -62,6 +76,25 @@ pub const PEAK_MIN: f64 = 1e-3;
 pub const POOR_FIT: f64 = super::linefit::FIT_RESIDUAL_REL;
 /// Most resonances reported per pass (the largest).
 pub const MAX_RESONANCES: usize = 32;
+/// The torus route of a speed whose previous speed answered by the torus: half a solve's GMRES
+/// budget, with the stagnation test (module doc). Measured on the inner-race defect with
+/// unbalance at 1050–1090 rpm: a torus point from its neighbour's answer takes 230–360 GMRES
+/// iterations; the failing route at 1100 rpm spent all 6000 (~5 s of CPU), most of them in the
+/// strength continuation after both Newton runs had stalled.
+pub const AFTER_TORUS: Effort = Effort {
+    route_gmres: MAX_ROUTE_GMRES / 2,
+    solve_gmres: MAX_GMRES,
+    stall_window: 3,
+};
+/// The torus route of a speed whose previous speed was an RK fallback: a quarter of a solve's
+/// GMRES budget, with the stagnation test (module doc). Measured there: the torus at 1050 rpm,
+/// after a fallback at 1040 rpm, converges from the d = 1 start in 1006 GMRES iterations; a
+/// failing route spent all 6000.
+pub const AFTER_FALLBACK: Effort = Effort {
+    route_gmres: MAX_ROUTE_GMRES / 4,
+    solve_gmres: MAX_GMRES,
+    stall_window: 3,
+};
 
 /// One line of a point.
 #[derive(Debug, Clone, PartialEq)]
@@ -198,6 +231,7 @@ fn point_of(
     branch: usize,
     r: &std::result::Result<Solution, EngineError>,
     lines: usize,
+    warm_from: Option<f64>,
 ) -> TorusPoint {
     let k = spec.options.harmonics;
     let mut p = SweepPoint {
@@ -236,7 +270,13 @@ fn point_of(
             p.iterations = s.iterations;
             p.residual_norm = s.residual_norm;
             let fallback = s.fallback_reason.as_deref().map_or(String::new(), |f| {
-                format!("RK line-fit fallback (torus HB: {f}); ")
+                let from = warm_from.map_or(String::new(), |r| {
+                    format!(
+                        " from the end state of the RK answer at {r} rpm (where responses \
+                         coexist, it can reach another than a start from rest)"
+                    )
+                });
+                format!("RK line-fit fallback{from} (torus HB: {f}); ")
             });
             if !s.converged {
                 p.reason = Some(format!(
@@ -345,6 +385,8 @@ pub fn sweep(
         Direction::UpDown => vec![Pass::Up, Pass::Down],
     };
     let mut prev: Option<Solution> = None;
+    // The end state of `prev` when it is an RK answer (the next fallback's start).
+    let mut prev_end: Option<RkStart> = None;
     // Candidate jumps not confirmed in their pass (module doc), checked after both passes.
     let mut candidates: Vec<Jump> = Vec::new();
     let mut levels: Vec<(Pass, Vec<(f64, f64)>)> = Vec::new();
@@ -372,14 +414,30 @@ pub fn sweep(
             let mut ss = SolveSpec::new(spec.model.clone(), rpm);
             ss.options = spec.options.clone();
             ss.stability = true;
-            let r = solve::solve_from(&ss, prev.as_ref());
+            let retry = Retry {
+                effort: match &prev {
+                    Some(p) if p.method == Method::RkFit => AFTER_FALLBACK,
+                    Some(_) => AFTER_TORUS,
+                    None => Effort::default(),
+                },
+                rk_start: prev_end,
+                skip_poor_start: true,
+            };
+            let (r, end) = match solve_point(&ss, prev.as_ref(), &retry) {
+                Ok((s, e)) => (Ok(s), e),
+                Err(e) => (Err(e), None),
+            };
+            let warm_from = match &r {
+                Ok(s) if s.method == Method::RkFit => prev_end.map(|w| w.from_rpm),
+                _ => None,
+            };
             if matches!(r, Err(EngineError::Cancelled)) || cancel.load(Ordering::Relaxed) {
                 return Err(EngineError::Cancelled);
             }
             if let Err(e @ EngineError::InvalidInput { .. }) = &r {
                 return Err(e.clone());
             }
-            let mut tp = point_of(spec, rpm, pass, branch, &r, lines);
+            let mut tp = point_of(spec, rpm, pass, branch, &r, lines, warm_from);
             if let (Some(l), true) = (&last, tp.rms[0].is_finite()) {
                 let (a, b) = (level(l), level(&tp));
                 if l.rms[0].is_finite()
@@ -409,7 +467,9 @@ pub fn sweep(
                 summary.failed_points += 1;
             }
             if let Ok(s) = &r {
-                if let Some((bases, lf)) = s.fit.as_deref() {
+                // Only an answer's lines enter the resonance scan: the lines of a fit that does
+                // not follow its response (not converged) are not the response's spectrum.
+                if let Some((bases, lf)) = s.fit.as_deref().filter(|_| s.converged) {
                     // The line set can differ between points (the torus set and an RK-fit
                     // fallback's): amplitudes are kept by line vector.
                     let vc = s.nondim.omega / std::f64::consts::TAU;
@@ -436,6 +496,7 @@ pub fn sweep(
                 }
                 if s.fit.is_some() {
                     prev = Some(s.clone());
+                    prev_end = end;
                 }
             }
             lv.push((rpm, level(&tp)));
@@ -479,6 +540,39 @@ pub fn sweep(
         })
         .collect();
     Ok(summary)
+}
+
+/// One speed of the sweep: [`solve::solve_multi_base`] with the sweep's [`Retry`], and the RK
+/// answer's end state.
+fn solve_point(
+    ss: &SolveSpec,
+    prev: Option<&Solution>,
+    retry: &Retry,
+) -> Result<(Solution, Option<RkStart>)> {
+    if ss.model.is_study_form() {
+        return Ok((solve::solve_from(ss, prev)?, None));
+    }
+    ss.validate()?;
+    let g = linefit::solve_general_with(ss, prev, retry)?;
+    let mut sol = g.solution;
+    if ss.stability && sol.converged {
+        let q = super::quasi_stability::of_solution(
+            &sol,
+            &super::quasi_stability::QuasiOptions::default(),
+        )?;
+        sol.stability = Some(Stability {
+            stable: q.verdict == super::quasi_stability::Verdict::Stable,
+            max_floquet_multiplier: q.growth_per_vc_period,
+            multipliers: Vec::new(),
+            lyapunov: Some(Box::new(q)),
+        });
+    }
+    let end = if sol.method == Method::RkFit {
+        g.end_state
+    } else {
+        None
+    };
+    Ok((sol, end))
 }
 
 fn resonances(pl: &PassLines, lin: &[LinearEstimate]) -> Vec<LineResonance> {

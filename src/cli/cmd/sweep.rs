@@ -9,7 +9,7 @@ use crate::api::{SolveRequest, SolveResponse};
 use crate::cli::args::{SweepArgs, TargetArgs};
 use crate::cli::csv::write_sweep_csv;
 use crate::cli::progress::{on_interrupt_cancel, progress_bar, INTERRUPTED};
-use crate::cli::table::print_summary;
+use crate::cli::table::{cell, print_summary};
 use crate::cli::target::{Remote, Target};
 use crate::service::ops;
 use anyhow::bail;
@@ -74,10 +74,11 @@ pub(crate) fn run(args: SweepArgs) -> anyhow::Result<()> {
             if json {
                 let _ = writeln!(out, "{}", serde_json::to_string(&p).unwrap_or_default());
             } else {
-                let a = |v: &Vec<f64>, i: usize| v.get(i).copied().unwrap_or(f64::NAN);
+                // A missing value (no converged answer: no multiplier) is a `-`, not NaN.
+                let a = |v: &Vec<f64>, i: usize| cell(v.get(i).copied(), 8, 4);
                 let _ = writeln!(
                     out,
-                    "{:>9.1} {:>4} {:>5} {:>6} {:>8.4} {:>8.4} {:>8.4} {:>8.4} {:>8.4}{}",
+                    "{:>9.1} {:>4} {:>5} {:>6} {} {} {} {} {}{}",
                     p.speed_rpm,
                     p.direction,
                     p.converged,
@@ -86,7 +87,7 @@ pub(crate) fn run(args: SweepArgs) -> anyhow::Result<()> {
                     a(&p.amplitude.y, 0),
                     a(&p.amplitude.x, 1),
                     a(&p.amplitude.y, 1),
-                    p.max_floquet_multiplier.unwrap_or(f64::NAN),
+                    cell(p.max_floquet_multiplier, 8, 4),
                     match (&p.instability, &p.reason) {
                         (Some(i), _) => format!("  unstable: {i}"),
                         (None, Some(r)) => format!("  {r}"),

@@ -31,6 +31,10 @@
 //! - Start: the study-form HB solution (hb.rs) of the model with its non-VC sources removed
 //!   (its VC lines; zeros elsewhere), or `prev`'s lines matched by `k`; if Newton fails there,
 //!   continuation in the strength of the new sources (pit depths and unbalance scaled 0 → 1).
+//! - Effort ([`Effort`]): a solve's route has [`MAX_ROUTE_GMRES`] GMRES iterations; a sweep's
+//!   retry after a fallback point gets a tenth of that, and a sweep's Newton runs stop once
+//!   `‖R‖₂` has not halved over a few iterations (torus_sweep.rs), rather than spending the
+//!   whole budget on a speed where no torus is near.
 //! - Truncation estimate: the amplitude the lines just outside 𝒦 (orders up to 2·K_i, cut-off
 //!   doubled) would carry under the force the AFT sees there, each through its linear response
 //!   `1/|k̄_d − ω² + iζω|` with the mean stiffness; the sum over those lines (a bound on their
@@ -58,12 +62,36 @@ pub const MAX_NEWTON: usize = 30;
 /// GMRES restart length.
 const RESTART: usize = 60;
 /// GMRES iterations per linear solve.
-const MAX_GMRES: usize = 600;
+pub const MAX_GMRES: usize = 600;
 /// Relative tolerance of each linear solve (inexact Newton).
 const ETA: f64 = 1e-4;
 /// GMRES iterations over a whole solve (start, continuation and final runs): bounds a
 /// request's cost; beyond it the solve falls back to the RK fit.
 pub const MAX_ROUTE_GMRES: usize = 6000;
+
+/// How hard one torus route tries: its GMRES budget, the GMRES cap of one linear solve, and
+/// the stagnation test of a Newton run. The default is a solve's ([`MAX_ROUTE_GMRES`], 600 per
+/// linear solve, no stagnation test); a sweep's retries use less (torus_sweep.rs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Effort {
+    /// GMRES iterations over the whole route (start, continuation and final runs).
+    pub route_gmres: usize,
+    /// GMRES iterations per linear solve.
+    pub solve_gmres: usize,
+    /// A Newton run stops as stalled when `‖R‖₂` has not halved over this many iterations
+    /// (0: no such test).
+    pub stall_window: usize,
+}
+
+impl Default for Effort {
+    fn default() -> Effort {
+        Effort {
+            route_gmres: MAX_ROUTE_GMRES,
+            solve_gmres: MAX_GMRES,
+            stall_window: 0,
+        }
+    }
+}
 
 /// The torus problem of one model at one speed.
 pub struct Torus {
@@ -82,8 +110,9 @@ pub struct Torus {
     kmean: [f64; 3],
     pre: Vec<Matrix4<f64>>,
     pre0: Matrix2<f64>,
-    /// GMRES iterations left ([`MAX_ROUTE_GMRES`] at the start).
+    /// GMRES iterations left ([`Effort::route_gmres`] at the start).
     pub budget: usize,
+    effort: Effort,
 }
 
 /// The roles and rates (VC units) of `bases`.
@@ -145,7 +174,15 @@ impl Torus {
             pre: vec![Matrix4::identity(); l],
             pre0: Matrix2::identity(),
             budget: MAX_ROUTE_GMRES,
+            effort: Effort::default(),
         }
+    }
+
+    /// Sets the effort of the next runs ([`Effort`]); the budget left becomes
+    /// `effort.route_gmres − used`.
+    pub fn set_effort(&mut self, effort: Effort, used: usize) {
+        self.effort = effort;
+        self.budget = effort.route_gmres.saturating_sub(used);
     }
 
     /// Unknowns: `2 + 4·lines`.
@@ -314,7 +351,7 @@ impl Torus {
             if beta <= target {
                 return (its, true);
             }
-            if its >= MAX_GMRES.min(self.budget) {
+            if its >= self.effort.solve_gmres.min(self.budget) {
                 return (its, false);
             }
             let m = RESTART;
@@ -356,7 +393,10 @@ impl Torus {
                 g[j + 1] = -sn[j] * g[j];
                 g[j] *= cs[j];
                 used = j + 1;
-                if g[j + 1].abs() <= target || its >= MAX_GMRES.min(self.budget) || wn == 0.0 {
+                if g[j + 1].abs() <= target
+                    || its >= self.effort.solve_gmres.min(self.budget)
+                    || wn == 0.0
+                {
                     break;
                 }
                 v.push(w.iter().map(|a| a / wn).collect());
@@ -407,6 +447,8 @@ impl Torus {
         let mut rn = norm(&r);
         let mut it = 0;
         let bound = 1e6;
+        // ‖R‖₂ after each iteration (the stagnation test of `Effort::stall_window`).
+        let mut history = vec![rn];
         loop {
             if !rn.is_finite() {
                 return Outcome::fail(z, it, gm, rn, "the residual is not finite".into());
@@ -420,6 +462,19 @@ impl Torus {
                     residual_norm: rn,
                     reason: None,
                 };
+            }
+            let w = self.effort.stall_window;
+            if w > 0 && it >= w && rn > 0.5 * history[it - w] {
+                return Outcome::fail(
+                    z,
+                    it,
+                    gm,
+                    rn,
+                    format!(
+                        "torus Newton stalled: ‖R‖ went from {:.3e} to {rn:.3e} over {w} iterations (tolerance {tol:.1e})",
+                        history[it - w]
+                    ),
+                );
             }
             if it >= max_iterations {
                 return Outcome::fail(
@@ -442,7 +497,8 @@ impl Torus {
                     gm,
                     rn,
                     format!(
-                        "torus Newton used its {MAX_ROUTE_GMRES} GMRES iterations at ‖R‖ = {rn:.3e} (tolerance {tol:.1e})"
+                        "torus Newton used its {} GMRES iterations at ‖R‖ = {rn:.3e} (tolerance {tol:.1e})",
+                        self.effort.route_gmres
                     ),
                 );
             }
@@ -485,6 +541,7 @@ impl Torus {
             std::mem::swap(&mut z, &mut zt);
             self.residual(&z, &mut r, true);
             rn = norm(&r);
+            history.push(rn);
         }
     }
 
@@ -796,10 +853,23 @@ pub fn solve(
     o: &TorusOptions,
     prev: Option<&LineFit>,
 ) -> Result<TorusSolution> {
+    solve_with(model, rpm, o, prev, Effort::default())
+}
+
+/// [`solve`] with the route's [`Effort`] (a sweep's retry: a smaller GMRES budget and the
+/// stagnation test).
+pub fn solve_with(
+    model: &Model,
+    rpm: f64,
+    o: &TorusOptions,
+    prev: Option<&LineFit>,
+    effort: Effort,
+) -> Result<TorusSolution> {
     let kin = Frequencies::new(&model.bearing, rpm);
     let nd = Nondim::new(model, rpm);
     let (orders, k, freq, rates, roles, dims, b) = layout(model, &kin, &nd, o)?;
     let mut t = Torus::new(&nd, &nd.excitation, &roles, k, freq, &dims);
+    t.set_effort(effort, 0);
     let mut total = 0;
     let mut gmres = 0;
     let mut continued = false;
@@ -847,7 +917,7 @@ pub fn solve(
                 t.freq.clone(),
                 &dims,
             );
-            tm.budget = MAX_ROUTE_GMRES.saturating_sub(gmres);
+            tm.set_effort(effort, gmres);
             if tm.budget == 0 {
                 ok = false;
                 break;
@@ -864,7 +934,7 @@ pub fn solve(
             }
         }
         continued = true;
-        t.budget = MAX_ROUTE_GMRES.saturating_sub(gmres);
+        t.set_effort(effort, gmres);
         r = if ok {
             let rr = t.newton(&z, MAX_NEWTON);
             total += rr.iterations;
