@@ -269,14 +269,16 @@ fn point_of(
             p.harmonics = s.harmonics;
             p.iterations = s.iterations;
             p.residual_norm = s.residual_norm;
+            // The torus part first (`RK line-fit fallback (torus HB: …)`), then where the RK
+            // started when it went on from the previous fallback's end state.
             let fallback = s.fallback_reason.as_deref().map_or(String::new(), |f| {
                 let from = warm_from.map_or(String::new(), |r| {
                     format!(
-                        " from the end state of the RK answer at {r} rpm (where responses \
-                         coexist, it can reach another than a start from rest)"
+                        "RK from the end state of the RK answer at {r} rpm (where responses \
+                         coexist, it can reach another than a start from rest); "
                     )
                 });
-                format!("RK line-fit fallback{from} (torus HB: {f}); ")
+                format!("RK line-fit fallback (torus HB: {f}); {from}")
             });
             if !s.converged {
                 p.reason = Some(format!(
