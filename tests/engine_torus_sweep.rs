@@ -206,7 +206,7 @@ fn torus_failure_falls_back_with_its_reason() {
         direction: Direction::Up,
     };
     let mut pts: Vec<TorusPoint> = Vec::new();
-    torus_sweep::sweep(
+    let sum = torus_sweep::sweep(
         &spec,
         DEFAULT_LINES,
         &mut |p| pts.push(p.clone()),
@@ -214,6 +214,17 @@ fn torus_failure_falls_back_with_its_reason() {
     )
     .unwrap();
     assert_eq!(pts.len(), 2);
+    // Two answers that are not steady responses (fits that do not follow their records) are
+    // no jump, whatever their RMS (measured 0.34 and 1.02 δ0 here): a jump needs a converged
+    // side.
+    for j in &sum.jumps {
+        let conv = |rpm: f64| {
+            pts.iter()
+                .any(|p| p.point.speed_rpm == rpm && p.point.converged)
+        };
+        assert!(conv(j.from_rpm) || conv(j.to_rpm), "{j:?}");
+    }
+    assert_eq!(sum.folds.len(), sum.jumps.len());
     for p in &pts {
         let s = p.solution.as_deref().unwrap();
         assert_eq!(s.method, solve::Method::RkFit, "{}", p.point.speed_rpm);

@@ -23,7 +23,9 @@
 //! - Amplitude of a point per direction: the RMS of `X − mean` over the whole signal,
 //!   `√(Σ_lines (c² + s²)/2)` of its fitted lines ([`rms`]).
 //! - Jumps: neighbours of a pass whose RMS (the larger of x and y) differ by more than
-//!   [`JUMP_RATIO`]× and by more than [`JUMP_ABS`] (units of `L`) are a candidate; a steep but
+//!   [`JUMP_RATIO`]× and by more than [`JUMP_ABS`] (units of `L`), at least one of them a
+//!   converged answer (two fallback fits that do not follow their records describe one record
+//!   each, not a steady response), are a candidate; a steep but
 //!   continuous flank of a coarse grid is one too, so a candidate is a jump only when
 //!   (a) the solve of its second point lost the previous branch ([`lost_branch`]: the torus
 //!   Newton from the previous answer failed and a restart or the depth continuation or the RK
@@ -35,8 +37,8 @@
 //!   branch as a jump: the branch it followed ends between the jump's two speeds. Each jump is
 //!   reported with a fold at its `from_rpm` (the last speed of the ended branch), as d = 1
 //!   folds are (`Fold`); the growth per VC period there (E29) is on the wire.
-//! - Hysteresis (up_down): maximal runs of grid speeds where the up and down RMS differ by more
-//!   than [`HYSTERESIS_REL`] of the larger and [`JUMP_ABS`].
+//! - Hysteresis (up_down): maximal runs of grid speeds where the up and down RMS of converged
+//!   answers differ by more than [`HYSTERESIS_REL`] of the larger and [`JUMP_ABS`].
 //! - Resonances: over the converged points of a pass (a fit that does not follow its response
 //!   has no line spectrum to scan), interior local maxima of a line's amplitude (the larger of
 //!   x and y) that are at least [`PEAK_OVER_MEDIAN`]× the line's median over the pass and at least
@@ -442,7 +444,11 @@ pub fn sweep(
             let mut tp = point_of(spec, rpm, pass, branch, &r, lines, warm_from);
             if let (Some(l), true) = (&last, tp.rms[0].is_finite()) {
                 let (a, b) = (level(l), level(&tp));
-                if l.rms[0].is_finite()
+                // Between two answers neither of which is a steady response (fallback fits that
+                // do not follow their records: not quasi-periodic on the line set), the RMS
+                // describes one record each, and a step between them is not a jump.
+                if (l.point.converged || tp.point.converged)
+                    && l.rms[0].is_finite()
                     && (a - b).abs() > JUMP_ABS
                     && a.max(b) > JUMP_RATIO * a.min(b)
                 {
@@ -501,7 +507,16 @@ pub fn sweep(
                     prev_end = end;
                 }
             }
-            lv.push((rpm, level(&tp)));
+            // The hysteresis rule compares steady responses only: a point that is not one
+            // (a fallback fit that does not follow its record) has no level to compare.
+            lv.push((
+                rpm,
+                if tp.point.converged {
+                    level(&tp)
+                } else {
+                    f64::NAN
+                },
+            ));
             observer(&tp);
             last = Some(tp);
         }
