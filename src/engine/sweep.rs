@@ -443,7 +443,12 @@ struct Cont<'a> {
     tol: f64,
     opts: NewtonOptions,
     steps: usize,
+    /// The last two path points' tangents (the requested speeds' Hermite starts).
+    tangents: Option<continuation::Tangents>,
 }
+
+#[path = "continuation.rs"]
+mod continuation;
 
 /// One doubled level of the cascade: its HB problem and its last orbit (the next speed's
 /// Newton start).
@@ -598,42 +603,7 @@ impl<'a> Cont<'a> {
     /// The unit tangent at a converged (z, p), oriented along `prev` (or with dp > 0).
     fn tangent(&mut self, z: &[f64], p: f64, prev: Option<&[f64]>) -> Option<Vec<f64>> {
         let (_, j, rp) = self.linearise(z, p);
-        self.tangent_from(&j, &rp, prev)
-    }
-
-    /// [`Cont::tangent`] from the Jacobian `j` and `∂R/∂(p/ρ)` `rp` already evaluated at the
-    /// point (the corrector's last linearisation is the converged point's).
-    fn tangent_from(&self, j: &DMatrix<f64>, rp: &[f64], prev: Option<&[f64]>) -> Option<Vec<f64>> {
-        let n = self.dim;
-        let mut a = DMatrix::zeros(n + 1, n + 1);
-        a.view_mut((0, 0), (n, n)).copy_from(j);
-        for i in 0..n {
-            a[(i, n)] = rp[i];
-        }
-        match prev {
-            Some(t) => {
-                for i in 0..=n {
-                    a[(n, i)] = t[i];
-                }
-            }
-            None => a[(n, n)] = 1.0,
-        }
-        let mut b = DVector::zeros(n + 1);
-        b[n] = 1.0;
-        let x = a.lu().solve(&b)?;
-        let nx = x.norm();
-        if !nx.is_finite() || nx == 0.0 {
-            return None;
-        }
-        let mut t: Vec<f64> = x.iter().map(|v| v / nx).collect();
-        let dot = match prev {
-            Some(pt) => pt.iter().zip(&t).map(|(a, b)| a * b).sum::<f64>(),
-            None => t[n],
-        };
-        if dot < 0.0 {
-            t.iter_mut().for_each(|v| *v = -*v);
-        }
-        Some(t)
+        self.tangent_from(&j, &rp, p, prev)
     }
 
     /// Corrector on the extended system from the predictor `(zp, pp)` with tangent `t`: the
@@ -863,6 +833,7 @@ pub fn sweep(
             max_iterations: o.max_iterations,
         },
         steps: 0,
+        tangents: None,
     };
     let passes: Vec<Pass> = match spec.direction {
         Direction::Up => vec![Pass::Up],
@@ -1054,7 +1025,7 @@ fn run_pass(
         while *next < speeds.len() && passed(b.1, speeds[*next]) && !cancel.load(Ordering::Relaxed)
         {
             let p = speeds[*next];
-            let o = c.fixed(p, &interpolate(a.0, a.1, b.0, b.1, p));
+            let o = c.between(p, a, b);
             if o.converged() {
                 emit(
                     c,
@@ -1187,7 +1158,7 @@ fn run_pass(
             ds *= 0.5;
             continue;
         };
-        let Some(t_new) = c.tangent_from(&j_new, &rp_new, Some(&t)) else {
+        let Some(t_new) = c.tangent_from(&j_new, &rp_new, p_new, Some(&t)) else {
             ds *= 0.5;
             continue;
         };
@@ -1580,14 +1551,32 @@ fn refine_peak(
 ) -> Option<(f64, f64)> {
     let k = c.k;
     let (mut lo, mut hi) = (q0.p.min(q2.p), q0.p.max(q2.p));
-    let eval = |c: &mut Cont<'_>, p: f64| -> Option<f64> {
-        let guess = if (p - q1.p) * (q2.p - q1.p) >= 0.0 {
+    // Each probe's Newton starts from the path interpolated there, shifted by the last
+    // probe's own correction to it where that probe is nearer than the middle point.
+    let path_at = |p: f64| {
+        if (p - q1.p) * (q2.p - q1.p) >= 0.0 {
             interpolate(&q1.z, q1.p, &q2.z, q2.p, p)
         } else {
             interpolate(&q0.z, q0.p, &q1.z, q1.p, p)
-        };
+        }
+    };
+    // The last probe: its speed and its correction to the interpolated path.
+    let mut near: Option<(f64, Vec<f64>)> = None;
+    let mut eval = |c: &mut Cont<'_>, p: f64| -> Option<f64> {
+        let mut guess = path_at(p);
+        if let Some((_, dz)) = near
+            .as_ref()
+            .filter(|(pn, _)| (pn - p).abs() <= (q1.p - p).abs())
+        {
+            guess.iter_mut().zip(dz).for_each(|(g, d)| *g += d);
+        }
         let o = c.fixed(p, &guess);
-        o.converged().then(|| amplitude(&o.z, k, d, h))
+        if !o.converged() {
+            return None;
+        }
+        let base = path_at(p);
+        near = Some((p, o.z.iter().zip(&base).map(|(a, b)| a - b).collect()));
+        Some(amplitude(&o.z, k, d, h))
     };
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let mut x1 = hi - g * (hi - lo);
