@@ -571,7 +571,31 @@ pub fn characterise(
     }
     let nd = Nondim::new(model, speed_rpm);
     let z0 = start.unwrap_or_else(|| static_start(&nd));
-    let out = run(&nd, model, speed_rpm, z0, opts);
+    let out = run(&nd, model, speed_rpm, z0, opts, false);
+    cancel::check()?;
+    out
+}
+
+/// [`characterise`] from `start` (a Poincaré section point) of an integration the caller has
+/// already seen settle: its Poincaré section repeating at some lag `p ≤ max_period` over at
+/// least one window within a distance at most `opts.tolerance` (the sweep's jump:
+/// [`super::sweep`]'s `SETTLED_SECTION`, 1e-6 δ0, 100× under [`DEFAULT_TOLERANCE`]). The
+/// transient criterion's first test is then already passed — a block periodic within `tol`
+/// ends the transient — so the minimum transient and the transient blocks are skipped and the
+/// window (with λ1's warm-up) starts at `start`: the same classification, `window_periods`
+/// periods of integration fewer. `transient_periods` counts only the warm-up.
+pub fn characterise_settled(
+    model: &Model,
+    speed_rpm: f64,
+    start: [f64; 4],
+    opts: &AttractorOptions,
+) -> Result<Attractor> {
+    model.validate()?;
+    validate_speed("speed_rpm", speed_rpm)?;
+    opts.validate()?;
+    validate_start("start", &start)?;
+    let nd = Nondim::new(model, speed_rpm);
+    let out = run(&nd, model, speed_rpm, start, opts, true);
     cancel::check()?;
     out
 }
@@ -590,6 +614,7 @@ fn run(
     speed_rpm: f64,
     z0: [f64; 4],
     opts: &AttractorOptions,
+    settled_start: bool,
 ) -> Result<Attractor> {
     let tol = opts.tolerance;
     let w = opts.window_periods;
@@ -632,21 +657,27 @@ fn run(
             format!("the time integration failed after {periods} periods (state left every bound or the step size collapsed)"),
         ))
     };
-    // Transient.
+    // Transient (none when the caller saw the start settle: [`characterise_settled`]).
     let mut periods = 0usize;
-    for _ in 0..opts.transient_periods_min {
+    let transient_min = if settled_start {
+        0
+    } else {
+        opts.transient_periods_min
+    };
+    for _ in 0..transient_min {
         if flow.advance(&mut state, None).is_none() {
             return fail(&flow, base, &state, periods);
         }
         periods += 1;
     }
     let mut prev: Option<([f64; 4], f64, f64)> = None;
-    let mut settled = false;
+    let mut settled = settled_start;
     let mut block = Vec::with_capacity(w);
-    while periods
-        < opts
-            .transient_periods_max
-            .max(opts.transient_periods_min + 1)
+    while !settled_start
+        && periods
+            < opts
+                .transient_periods_max
+                .max(opts.transient_periods_min + 1)
     {
         block.clear();
         for _ in 0..w {

@@ -112,6 +112,56 @@ pub const DOUBLING_PERIODS: usize = 400;
 /// parent (merged, [`is_merged`]).
 pub fn solve_doubled(hb: &mut Hb, guess: &[f64], opts: &NewtonOptions) -> Option<Doubled> {
     let o = hb.newton(guess, opts);
+    finish_doubled(hb, o)
+}
+
+/// Newton iterations a trial of [`double_from_parent`] gets before it must show progress.
+/// Newton from a transient's projection that lands converges in 5–8 iterations at every level
+/// (ν = 2…16, K = 16…128, the defective sweep's 1070–1100 rpm cascade); the failing tries there
+/// ran 23–50 iterations (stagnating or at the cap) with their residual only 25× lower, each
+/// iteration an LU of up to 514×514. A trial that has not converged after 12 goes on only if
+/// it has cut its residual by [`TRIAL_PROGRESS`]; otherwise the integration goes on and the
+/// next trial starts from a state 20 periods further along.
+pub const TRIAL_ITERATIONS: usize = 12;
+
+/// The residual reduction (final / start) after [`TRIAL_ITERATIONS`] that lets a trial run to
+/// the full iteration cap: three orders, where a converging Newton is in its fast phase and a
+/// failing one in its slow globalised descent.
+pub const TRIAL_PROGRESS: f64 = 1e-3;
+
+/// [`solve_doubled`] as a trial of the start from the parent: at most [`TRIAL_ITERATIONS`]
+/// Newton iterations, then the rest of `opts.max_iterations` only when the residual fell by
+/// [`TRIAL_PROGRESS`].
+pub fn try_doubled(hb: &mut Hb, guess: &[f64], opts: &NewtonOptions) -> Option<Doubled> {
+    if opts.max_iterations <= TRIAL_ITERATIONS {
+        return solve_doubled(hb, guess, opts);
+    }
+    let r0 = hb.residual_norm(guess);
+    let first = NewtonOptions {
+        tolerance: opts.tolerance,
+        max_iterations: TRIAL_ITERATIONS,
+    };
+    let o = hb.newton(guess, &first);
+    if o.converged() {
+        return finish_doubled(hb, o);
+    }
+    // False for a non-finite residual too.
+    let progressed = o.residual_norm <= TRIAL_PROGRESS * r0;
+    if o.termination != super::hb::Termination::MaxIterations || !progressed {
+        return None;
+    }
+    let rest = NewtonOptions {
+        tolerance: opts.tolerance,
+        max_iterations: opts.max_iterations - o.iterations,
+    };
+    let mut o2 = hb.newton(&o.z, &rest);
+    o2.iterations += o.iterations;
+    finish_doubled(hb, o2)
+}
+
+/// The doubled orbit of a Newton outcome on the period-2ν problem `hb`, with its stability;
+/// `None` when Newton failed or the orbit is the parent embedded.
+fn finish_doubled(hb: &mut Hb, o: super::hb::NewtonOutcome) -> Option<Doubled> {
     if !o.converged() || is_merged(&o.z, hb.harmonics()) {
         return None;
     }
@@ -130,7 +180,7 @@ pub fn solve_doubled(hb: &mut Hb, guess: &[f64], opts: &NewtonOptions) -> Option
 /// The period-2ν orbit born where the period-ν orbit `z` (`k` harmonics, system `nd`) lost
 /// stability through −1 (`lambda`, the real multiplier below −1, of monodromy `m`): the
 /// start along the eigenvector, up to [`DOUBLING_PERIODS`] periods of the doubled map, then
-/// [`solve_doubled`] on `hb` (the period-2ν problem, `2k` harmonics). Tried every 20 periods
+/// [`try_doubled`] on `hb` (the period-2ν problem, `2k` harmonics). Tried every 20 periods
 /// from the last period's projection; accepted once Newton converges on a non-merged orbit.
 pub fn double_from_parent(
     nd: &Nondim,
@@ -187,7 +237,7 @@ pub fn double_from_parent(
         let ys: Vec<f64> = samples.iter().map(|q| q[1]).collect();
         let mut proj = super::hb::project(&xs, k2);
         proj.extend(super::hb::project(&ys, k2));
-        if let Some(mut d) = solve_doubled(hb, &proj, opts) {
+        if let Some(mut d) = try_doubled(hb, &proj, opts) {
             d.periods_integrated = periods;
             return Some(d);
         }

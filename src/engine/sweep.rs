@@ -185,24 +185,21 @@ fn sweep_attractor_options() -> AttractorOptions {
 /// `settled`: the periods of the sweep's own integration that ended in `start` with its
 /// Poincaré section already periodic within [`SETTLED_SECTION`] (a jump that stopped early,
 /// [`NoLanding::settled`]); that integration was the transient, so the characterisation's
-/// minimum transient is skipped (its own criterion still has to see the window periodic within
-/// the classification tolerance, 100× looser) and those periods count in `transient_periods`.
+/// transient is skipped ([`attractor::characterise_settled`]: its first transient block would
+/// only re-test the section periodic within the classification tolerance, 100× looser; the
+/// window is still classified by itself) and those periods count in `transient_periods`.
 fn characterise_at(
     c: &Cont<'_>,
     p: f64,
     start: [f64; 4],
     settled: Option<usize>,
 ) -> Option<SweepAttractor> {
-    let mut opts = sweep_attractor_options();
-    if settled.is_some() {
-        opts.transient_periods_min = 0;
+    let opts = sweep_attractor_options();
+    let section = attractor::section_from_state(start);
+    let a = match settled {
+        Some(_) => attractor::characterise_settled(c.model, p, section, &opts),
+        None => attractor::characterise(c.model, p, Some(section), &opts),
     }
-    let a = attractor::characterise(
-        c.model,
-        p,
-        Some(attractor::section_from_state(start)),
-        &opts,
-    )
     .ok()?;
     Some(SweepAttractor {
         class: a.class,
@@ -1392,11 +1389,24 @@ struct NoLanding {
     settled: Option<usize>,
 }
 
+/// Periods between the tests of whether a jump's last [`JUMP_CHUNK`] section points have
+/// settled ([`SETTLED_SECTION`]): the test is cheap (a lag search over 100 points), so it runs
+/// more often than once a chunk and the integration stops within 10 periods of settling.
+const JUMP_SETTLE_STRIDE: usize = 10;
+
 /// Integrates E12 at `p` from the orbit `z` (the state at the fold) until the period map
 /// settles, then polishes the landing orbit by HB Newton. Returns it and the periods used, or
 /// why there is none: the state the integration reached (`None` if it failed) when it found no
 /// stable orbit within [`JUMP_PERIODS`] periods, or as soon as its section settled on a period-p
 /// cycle ([`SETTLED_SECTION`]) that Newton does not turn into one.
+///
+/// Newton is tried from the projection of the transient's last period every [`JUMP_CHUNK`]
+/// periods, and whenever the section is found settled (tested every [`JUMP_SETTLE_STRIDE`]
+/// periods over the last [`JUMP_CHUNK`] points; when that Newton does not land either, the
+/// jump ends there). Tried earlier within a chunk with the same acceptance test, Newton can
+/// land on a stable orbit the transient is only passing: just past the defective run-up's
+/// 1808 rpm fold it lands on the stable period-1 orbit after 70 periods, while the full
+/// integration goes on to the period-4 section the points up to 1820 rpm show.
 fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, usize), NoLanding> {
     let nd = c.nd(p);
     let k = c.k;
@@ -1410,26 +1420,34 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
     );
     let mut y = [0.0; 20];
     y[..4].copy_from_slice(&state_at_zero(z, k));
-    let mut periods = 0;
     let failed = |periods| NoLanding {
         state: None,
         periods,
         settled: None,
     };
-    // Integrate in chunks; after each, try to polish the transient's last period into an
-    // HB orbit. Accept it when Newton converges close to where the transient is and the orbit
-    // is stable — the transient is then inside its basin and would only creep closer.
+    // Every section point of the transient (at most JUMP_PERIODS of 4 numbers).
     let mut section: Vec<[f64; 4]> = Vec::with_capacity(JUMP_CHUNK);
-    while periods < JUMP_PERIODS {
-        let mut change = f64::INFINITY;
-        section.clear();
-        for _ in 0..JUMP_CHUNK {
-            let prev = y;
-            it.period(&mut y, 4, None).ok_or(failed(periods))?;
-            change = (0..4).fold(0.0f64, |m, i| m.max((y[i] - prev[i]).abs()));
-            section.push([y[0], y[1], y[2], y[3]]);
+    for periods in 1..=JUMP_PERIODS {
+        let prev = y;
+        it.period(&mut y, 4, None).ok_or(failed(periods - 1))?;
+        let change = (0..4).fold(0.0f64, |m, i| m.max((y[i] - prev[i]).abs()));
+        section.push([y[0], y[1], y[2], y[3]]);
+        let settled = if periods >= JUMP_CHUNK && periods.is_multiple_of(JUMP_SETTLE_STRIDE) {
+            attractor::period_defect(
+                &section[periods - JUMP_CHUNK..],
+                JUMP_SECTION_MAX_PERIOD,
+                SETTLED_SECTION,
+            )
+            .0
+        } else {
+            None
+        };
+        if !(periods.is_multiple_of(JUMP_CHUNK) || settled.is_some()) {
+            continue;
         }
-        periods += JUMP_CHUNK;
+        // Try to polish the transient's last period into an HB orbit. Accept it when Newton
+        // converges close to where the transient is and the orbit is stable — the transient
+        // is then inside its basin and would only creep closer.
         let mut probe = y;
         let samples = it
             .period(&mut probe, 4, Some(n_out))
@@ -1449,8 +1467,6 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
                 return Ok((o.z, periods));
             }
         }
-        let (settled, _) =
-            attractor::period_defect(&section, JUMP_SECTION_MAX_PERIOD, SETTLED_SECTION);
         if settled.is_some() {
             return Err(NoLanding {
                 state: Some([y[0], y[1], y[2], y[3]]),
@@ -1464,7 +1480,7 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
     // state reached is where the attractor characterisation goes on from.
     Err(NoLanding {
         state: Some([y[0], y[1], y[2], y[3]]),
-        periods,
+        periods: JUMP_PERIODS,
         settled: None,
     })
 }
