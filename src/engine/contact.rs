@@ -41,6 +41,8 @@ pub struct Trig {
     pub cos: Vec<f64>,
     /// `sin θ_j(s_n)` at `j·n + n`.
     pub sin: Vec<f64>,
+    /// Per ball, `[min cos, max cos, min sin, max sin]` over its row (the arc it covers).
+    pub range: Vec<[f64; 4]>,
 }
 
 impl Trig {
@@ -60,7 +62,21 @@ impl Trig {
                 sin[m] = sn;
             }
         }
-        Trig { n, nb, cos, sin }
+        let range = (0..nb)
+            .map(|j| {
+                let (c, s) = (&cos[j * n..(j + 1) * n], &sin[j * n..(j + 1) * n]);
+                let lo = |v: &[f64]| v.iter().fold(f64::INFINITY, |m, &a| m.min(a));
+                let hi = |v: &[f64]| v.iter().fold(f64::NEG_INFINITY, |m, &a| m.max(a));
+                [lo(c), hi(c), lo(s), hi(s)]
+            })
+            .collect();
+        Trig {
+            n,
+            nb,
+            cos,
+            sin,
+            range,
+        }
     }
 
     /// The shared table for `nb` balls and `n` samples (built once per process and size; the
@@ -245,17 +261,41 @@ impl Grid {
         let kappa = self.kappa;
         let k15 = 1.5 * kappa;
         let mut first = true;
+        // The orbit's bounding box: with each ball's range of cos and sin it bounds the ball's
+        // `X cos θ + Y sin θ` over the period, so most balls need no test pass (below).
+        // (NaN samples are ignored, as the test pass ignores them; without a finite box every
+        // ball takes the test pass.)
+        let (xlo, xhi) = range(x);
+        let (ylo, yhi) = range(y);
+        let boxed = xlo.is_finite() && xhi.is_finite() && ylo.is_finite() && yhi.is_finite();
         for j in 0..t.nb {
             let cs = &t.cos[j * n..(j + 1) * n];
             let sn = &t.sin[j * n..(j + 1) * n];
-            // A ball that touches nowhere in the period costs one cheap pass, no roots. (An OR
-            // of comparisons, which vectorises; a running f64::max does not, NaN rules.)
-            let mut touches = false;
-            for i in 0..n {
-                touches |= x[i] * cs[i] + y[i] * sn[i] > gap;
-            }
-            if !touches {
+            // `x·c` over the box and the ball's cos range is extreme at a corner; so is `y·s`.
+            let [clo, chi, slo, shi] = t.range[j];
+            let xc = [xlo * clo, xlo * chi, xhi * clo, xhi * chi];
+            let ys = [ylo * slo, ylo * shi, yhi * slo, yhi * shi];
+            let hi = xc.iter().fold(f64::NEG_INFINITY, |m, &a| m.max(a))
+                + ys.iter().fold(f64::NEG_INFINITY, |m, &a| m.max(a));
+            let lo = xc.iter().fold(f64::INFINITY, |m, &a| m.min(a))
+                + ys.iter().fold(f64::INFINITY, |m, &a| m.min(a));
+            // A margin far above the bound's round-off (a few ulps of its terms).
+            let margin = 1e-9 * (1.0 + hi.abs().max(lo.abs()) + gap.abs());
+            if boxed && hi < gap - margin {
+                // Out of contact over the whole period: no pass at all.
                 continue;
+            }
+            if !(boxed && lo > gap + margin) {
+                // Possibly in contact somewhere: one cheap test pass, no roots. (An OR of
+                // comparisons, which vectorises; a running f64::max does not, NaN rules.) A
+                // ball surely in contact skips it; the ball pass below is exact either way.
+                let mut touches = false;
+                for i in 0..n {
+                    touches |= x[i] * cs[i] + y[i] * sn[i] > gap;
+                }
+                if !touches {
+                    continue;
+                }
             }
             let (fx, fy) = (&mut out.fx[..n], &mut out.fy[..n]);
             let (kxx, kxy, kyy) = (&mut out.kxx[..n], &mut out.kxy[..n], &mut out.kyy[..n]);
@@ -320,6 +360,29 @@ impl Grid {
             }
         }
     }
+}
+
+/// `(min, max)` of `v` ignoring NaN (`(∞, −∞)` when there is no other value), in four lanes
+/// of compare-and-select, which compile to vector min/max.
+#[inline(always)]
+fn range(v: &[f64]) -> (f64, f64) {
+    let mut lo = [f64::INFINITY; 4];
+    let mut hi = [f64::NEG_INFINITY; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for l in 0..4 {
+            lo[l] = if c[l] < lo[l] { c[l] } else { lo[l] };
+            hi[l] = if c[l] > hi[l] { c[l] } else { hi[l] };
+        }
+    }
+    for &a in chunks.remainder() {
+        lo[0] = if a < lo[0] { a } else { lo[0] };
+        hi[0] = if a > hi[0] { a } else { hi[0] };
+    }
+    (
+        lo.iter().fold(f64::INFINITY, |m, &a| m.min(a)),
+        hi.iter().fold(f64::NEG_INFINITY, |m, &a| m.max(a)),
+    )
 }
 
 /// The contact force at an arbitrary time, for the time integrator.

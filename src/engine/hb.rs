@@ -12,9 +12,16 @@
 //! `φ_p` and `φ_q` is `P_p[g φ_q]`, and products of cosines and sines reduce to harmonics `k ± l`
 //! of `g` — so three FFTs of the stiffness (E19) up to harmonic `2K` assemble it in `O(K²)`.
 
+mod lu;
+mod monodromy;
+mod pool;
+
 use super::contact::{Grid, Samples};
 use super::model::Nondim;
-use nalgebra::{DMatrix, DVector};
+use lu::Lu;
+use monodromy::monodromy_product;
+use nalgebra::DMatrix;
+use pool::take_buffers;
 use rustfft::num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 use std::collections::HashMap;
@@ -100,6 +107,13 @@ fn plans(n: usize) -> (Arc<dyn Fft<f64>>, Arc<dyn Fft<f64>>) {
     p
 }
 
+/// The largest full-grid residual, relative to the residual scale, from which
+/// [`Hb::newton_warm`] runs plain Newton instead of the two-grid one. Set from the study's
+/// defective case at 4055 rpm (`examples/solve_profile.rs residual`): the solution 10 rpm
+/// below starts at 1.7e-3 (3 plain Newton steps from there), 50 rpm below at 8.4e-3,
+/// 200 rpm below at 3.3e-2 and the static equilibrium at O(1) (the two-grid start pays there).
+pub const WARM_RESIDUAL: f64 = 1e-2;
+
 /// The HB-AFT problem at one speed: `2·(2K+1)` unknowns, `N` samples.
 pub struct Hb {
     nd: Nondim,
@@ -131,6 +145,7 @@ impl Hb {
         let scratch_len = fwd
             .get_inplace_scratch_len()
             .max(inv.get_inplace_scratch_len());
+        let b = take_buffers(samples, scratch_len);
         Hb {
             nd: *nd,
             k: harmonics,
@@ -138,12 +153,12 @@ impl Hb {
             grid: Grid::new(nd, samples),
             fwd,
             inv,
-            buf: vec![C64::default(); samples],
-            buf2: vec![C64::default(); samples],
-            scratch: vec![C64::default(); scratch_len],
-            x: vec![0.0; samples],
-            y: vec![0.0; samples],
-            out: Samples::new(samples),
+            buf: b.buf,
+            buf2: b.buf2,
+            scratch: b.scratch,
+            x: b.x,
+            y: b.y,
+            out: b.out,
             fresh: false,
             evaluated: Vec::new(),
         }
@@ -439,7 +454,7 @@ impl Hb {
     /// Safeguarded Newton–Raphson from `z0` (E16): exact Jacobian, backtracking line search on
     /// `‖R‖₂` (Armijo, halving down to 2⁻²⁰), explicit termination reasons.
     pub fn newton(&mut self, z0: &[f64], opts: &NewtonOptions) -> NewtonOutcome {
-        self.newton_seeded(z0, opts, None)
+        self.newton_seeded(z0, opts, None, None)
     }
 
     /// The coarse grid of [`Hb::newton_two_grid`]: `N/4` samples when that still exceeds
@@ -466,41 +481,81 @@ impl Hb {
             tolerance: opts.tolerance.max(1e-10),
             max_iterations: opts.max_iterations,
         };
-        let c = coarse.newton(z0, &copts);
+        let (c, last) = coarse.newton_core(z0, &copts, None, None);
         if !c.converged() || c.iterations >= opts.max_iterations || !coarse.fresh {
             return self.newton(z0, opts);
         }
-        let dim = self.dim();
-        let mut jac = DMatrix::<f64>::zeros(dim, dim);
-        coarse.assemble_jacobian(&mut jac);
-        let lu = jac.lu();
-        if !lu.is_invertible() {
-            return self.newton(z0, opts);
-        }
+        // The seed: the coarse run's last factorisation (at an iterate within its quadratic
+        // convergence of `c.z`, a far smaller error than the grids' 1e-3), else one at `c.z`.
+        let lu = match last {
+            Some(lu) => lu,
+            None => {
+                let dim = self.dim();
+                let mut jac = DMatrix::<f64>::zeros(dim, dim);
+                coarse.assemble_jacobian(&mut jac);
+                let mut lu = Lu::default();
+                lu.factor(&jac);
+                if !lu.is_invertible() {
+                    return self.newton(z0, opts);
+                }
+                lu
+            }
+        };
         let fine = NewtonOptions {
             tolerance: opts.tolerance,
             max_iterations: opts.max_iterations - c.iterations,
         };
-        let mut o = self.newton_seeded(&c.z, &fine, Some(lu));
+        let mut o = self.newton_seeded(&c.z, &fine, Some(lu), None);
         o.iterations += c.iterations;
         o
     }
 
+    /// [`Hb::newton`] from a start that may already be near the solution (a warm start from a
+    /// neighbouring speed): when the full grid's residual there is at most
+    /// [`WARM_RESIDUAL`]·scale, plain Newton from it, reusing that evaluation (a handful of
+    /// quadratically converging steps, where the coarse stage would only add its own);
+    /// otherwise [`Hb::newton_two_grid`].
+    pub fn newton_warm(&mut self, z0: &[f64], opts: &NewtonOptions) -> NewtonOutcome {
+        if z0.len() != self.dim() || z0.iter().any(|v| !v.is_finite()) {
+            return self.newton_two_grid(z0, opts);
+        }
+        let mut r = vec![0.0; self.dim()];
+        self.residual(z0, &mut r, true);
+        if norm(&r) <= WARM_RESIDUAL * self.nd.residual_scale() {
+            return self.newton_seeded(z0, opts, None, Some(r));
+        }
+        self.newton_two_grid(z0, opts)
+    }
+
     /// [`Hb::newton`], optionally starting with `seed`, a factorised approximation of the
-    /// Jacobian near `z0` (chord steps while each cuts the residual tenfold).
+    /// Jacobian near `z0` (chord steps while each cuts the residual tenfold), and with `r0`,
+    /// the residual at `z0` when the buffers hold its evaluation with stiffness.
     fn newton_seeded(
         &mut self,
         z0: &[f64],
         opts: &NewtonOptions,
-        seed: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+        seed: Option<Lu>,
+        r0: Option<Vec<f64>>,
     ) -> NewtonOutcome {
+        self.newton_core(z0, opts, seed, r0).0
+    }
+
+    /// [`Hb::newton_seeded`], with the factorisation it held at the end (an invertible one of
+    /// the Jacobian at one of its iterates; `None` if it factorised none).
+    fn newton_core(
+        &mut self,
+        z0: &[f64],
+        opts: &NewtonOptions,
+        seed: Option<Lu>,
+        r0: Option<Vec<f64>>,
+    ) -> (NewtonOutcome, Option<Lu>) {
         let dim = self.dim();
         let scale = self.nd.residual_scale();
         let tol = opts.tolerance * scale;
         let mut z = z0.to_vec();
-        let mut r = vec![0.0; dim];
         let mut r_try = vec![0.0; dim];
         let mut z_try = vec![0.0; dim];
+        let mut step = vec![0.0; dim];
         let mut jac = DMatrix::<f64>::zeros(dim, dim);
         let done = |z: Vec<f64>, t, it, rn| NewtonOutcome {
             z,
@@ -510,9 +565,16 @@ impl Hb {
             truncation_estimate: None,
         };
         if z.iter().any(|v| !v.is_finite()) {
-            return done(z, Termination::Diverged, 0, f64::INFINITY);
+            return (done(z, Termination::Diverged, 0, f64::INFINITY), None);
         }
-        self.residual(&z, &mut r, true);
+        let mut r = match r0 {
+            Some(r) if r.len() == dim && self.fresh => r,
+            _ => {
+                let mut r = vec![0.0; dim];
+                self.residual(&z, &mut r, true);
+                r
+            }
+        };
         let mut rn = norm(&r);
         let seeded = seed.is_some();
         if rn > tol && !seeded {
@@ -522,36 +584,37 @@ impl Hb {
         // Shamanskii-style reuse: after a step that cut the residual a thousandfold the
         // factorised Jacobian is kept for the next step (a back-substitution instead of an
         // assembly and an LU); a reused step that fails the line search refreshes it.
-        let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = seed;
+        let mut have_lu = seeded;
+        let mut lu = seed.unwrap_or_default();
         let mut reused = seeded;
         // A seed (a coarse grid's Jacobian) is kept while it cuts the residual tenfold.
         let keep = if seeded { 0.1 } else { 1e-3 };
         let mut it = 0;
         loop {
             if !rn.is_finite() {
-                return done(z, Termination::Diverged, it, rn);
+                return (done(z, Termination::Diverged, it, rn), None);
             }
             if rn <= tol {
                 let te = self.fresh.then(|| self.truncation_from_buffers());
                 let mut o = done(z, Termination::Converged, it, rn);
                 o.truncation_estimate = te;
-                return o;
+                return (o, have_lu.then(|| std::mem::take(&mut lu)));
             }
             if it == opts.max_iterations || super::cancel::requested() {
-                return done(z, Termination::MaxIterations, it, rn);
+                return (done(z, Termination::MaxIterations, it, rn), None);
             }
-            if lu.is_none() {
-                let f = jac.clone().lu();
-                if !f.is_invertible() {
-                    return done(z, Termination::Singular, it, rn);
+            if !have_lu {
+                lu.factor(&jac);
+                if !lu.is_invertible() {
+                    return (done(z, Termination::Singular, it, rn), None);
                 }
-                lu = Some(f);
+                have_lu = true;
                 reused = false;
             }
-            let mut step = DVector::from_column_slice(&r);
-            let solved = lu.as_ref().is_some_and(|f| f.solve_mut(&mut step));
+            step.copy_from_slice(&r);
+            let solved = lu.solve_mut(&mut step);
             if !solved || step.iter().any(|v| !v.is_finite()) {
-                return done(z, Termination::Singular, it, rn);
+                return (done(z, Termination::Singular, it, rn), None);
             }
             let znorm = z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let snorm = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -580,7 +643,7 @@ impl Hb {
                 // The kept factorisation is stale: refresh it at z and retry.
                 self.residual(&z, &mut r, true);
                 self.assemble_jacobian(&mut jac);
-                lu = None;
+                have_lu = false;
                 continue;
             }
             it += 1;
@@ -591,80 +654,25 @@ impl Hb {
                 } else {
                     Termination::Stagnated
                 };
-                return done(z, t, it, rn);
+                return (done(z, t, it, rn), None);
             }
             std::mem::swap(&mut z, &mut z_try);
             std::mem::swap(&mut r, &mut r_try);
             let old = rn;
             rn = norm(&r);
             if z.iter().any(|v| v.abs() > bound) {
-                return done(z, Termination::Diverged, it, rn);
+                return (done(z, Termination::Diverged, it, rn), None);
             }
             if rn > tol && it < opts.max_iterations {
                 if rn <= keep * old {
                     reused = true;
                 } else {
                     self.assemble_jacobian(&mut jac);
-                    lu = None;
+                    have_lu = false;
                 }
             }
         }
     }
-}
-
-/// The product of the per-sample Taylor exponentials of [`Hb::monodromy`], rows of 4.
-fn monodromy_product(out: &Samples, n: usize, h: f64, zeta: f64, kb: f64) -> [[f64; 4]; 4] {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-            // SAFETY: the CPU supports the features the function is compiled for.
-            return unsafe { monodromy_product_avx2(out, n, h, zeta, kb) };
-        }
-    }
-    monodromy_product_generic(out, n, h, zeta, kb)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn monodromy_product_avx2(
-    out: &Samples,
-    n: usize,
-    h: f64,
-    zeta: f64,
-    kb: f64,
-) -> [[f64; 4]; 4] {
-    monodromy_product_generic(out, n, h, zeta, kb)
-}
-
-#[inline(always)]
-fn monodromy_product_generic(out: &Samples, n: usize, h: f64, zeta: f64, kb: f64) -> [[f64; 4]; 4] {
-    // Φ ← exp(hA)Φ by Horner applied to Φ itself, Φ + B(Φ + B/2(Φ + B/3(Φ + B/4·Φ))),
-    // with B = hA's structure (rows 0–1 are h·rows 2–3 of the operand): 4 cheap products
-    // per sample instead of 4×4 matrix exponentials. Each row is one 4-wide vector (the
-    // columns of Φ), so every line below is one vector operation.
-    let mut phi = [
-        [1.0, 0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-    ];
-    let (kxx_s, kxy_s, kyy_s) = (&out.kxx[..n], &out.kxy[..n], &out.kyy[..n]);
-    for i in 0..n {
-        let (kxx, kxy, kyy) = (kxx_s[i] + kb, kxy_s[i], kyy_s[i]);
-        let mut acc = phi;
-        for q in [4.0, 3.0, 2.0, 1.0] {
-            let hf = h * (1.0 / q);
-            let [m0, m1, m2, m3] = acc;
-            for j in 0..4 {
-                acc[0][j] = phi[0][j] + hf * m2[j];
-                acc[1][j] = phi[1][j] + hf * m3[j];
-                acc[2][j] = phi[2][j] + -hf * (kxx * m0[j] + kxy * m1[j] + zeta * m2[j]);
-                acc[3][j] = phi[3][j] + -hf * (kxy * m0[j] + kyy * m1[j] + zeta * m3[j]);
-            }
-        }
-        phi = acc;
-    }
-    phi
 }
 
 /// Euclidean norm.

@@ -574,7 +574,7 @@ fn solve_hb(nd: &Nondim, o: &SolverOptions, guess: Option<Guess<'_>>) -> Run {
         if g.coefficients.len() == 2 * per && g.coefficients.iter().all(|v| v.is_finite()) {
             let z0 = resize_coefficients(g.coefficients, g.harmonics, k);
             let mut hb = Hb::new(nd, k, n);
-            let out = hb.newton_two_grid(&z0, &newton_opts(o));
+            let out = hb.newton_warm(&z0, &newton_opts(o));
             if out.converged() {
                 let total = out.iterations;
                 return Run {
