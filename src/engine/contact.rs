@@ -543,6 +543,76 @@ mod tests {
         assert!((inside - PI / 8.0).abs() < 1e-12, "{inside}");
     }
 
+    /// The orbit's bounding box only decides which balls skip work: the forces and stiffness
+    /// equal a plain sum over every ball and sample of the ball law (E9, E19) with the defect's
+    /// fractional coverage (E11), for orbits that leave balls out of contact, surely in
+    /// contact and in between (a centred rotor, the loaded orbit, one grazing the clearance
+    /// and one touching every ball). 1e-12 relative: the same operations summed in another
+    /// order.
+    #[test]
+    fn ball_skipping_matches_the_plain_sum() {
+        let nd = Nondim::new(&Model::study_defective(), 3000.0);
+        let n = 256;
+        let g = Grid::new(&nd, n);
+        let t = &*g.trig;
+        let wave =
+            |a: f64, f: f64| -> Vec<f64> { (0..n).map(|i| a * (f * i as f64).sin()).collect() };
+        let shift = |v: Vec<f64>, c: f64| -> Vec<f64> { v.into_iter().map(|e| e + c).collect() };
+        let orbits = [
+            (vec![0.0; n], vec![0.0; n]),
+            (wave(0.3, 0.1), shift(wave(0.5, 0.07), -7.0)),
+            (shift(wave(0.2, 0.05), 0.9), wave(0.15, 0.09)),
+            (
+                wave(3.0, TAU / n as f64),
+                shift(wave(3.0, 2.0 * TAU / n as f64), 0.5),
+            ),
+        ];
+        for (x, y) in orbits {
+            let mut out = Samples::new(n);
+            g.eval(&x, &y, &mut out, true);
+            let mut plain = Samples::new(n);
+            for s in 0..n {
+                for j in 0..t.nb {
+                    let (c, si) = (t.cos[j * n + s], t.sin[j * n + s]);
+                    let (q, k) = ball(x[s] * c + y[s] * si - nd.gap);
+                    plain.fx[s] += nd.kappa * q * c;
+                    plain.fy[s] += nd.kappa * q * si;
+                    plain.kxx[s] += nd.kappa * k * c * c;
+                    plain.kxy[s] += nd.kappa * k * c * si;
+                    plain.kyy[s] += nd.kappa * k * si * si;
+                }
+            }
+            let depth = nd.defect.map_or(0.0, |d| d.depth);
+            for &(s, j, f) in &g.coverage.entries {
+                let (c, si) = (t.cos[j * n + s], t.sin[j * n + s]);
+                let d = x[s] * c + y[s] * si - nd.gap;
+                let ((q1, k1), (q2, k2)) = (ball(d), ball(d - depth));
+                plain.fx[s] += nd.kappa * f * (q2 - q1) * c;
+                plain.fy[s] += nd.kappa * f * (q2 - q1) * si;
+                plain.kxx[s] += nd.kappa * f * (k2 - k1) * c * c;
+                plain.kxy[s] += nd.kappa * f * (k2 - k1) * c * si;
+                plain.kyy[s] += nd.kappa * f * (k2 - k1) * si * si;
+            }
+            for (a, b) in [
+                (&out.fx, &plain.fx),
+                (&out.fy, &plain.fy),
+                (&out.kxx, &plain.kxx),
+                (&out.kxy, &plain.kxy),
+                (&out.kyy, &plain.kyy),
+            ] {
+                let scale = b.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                for s in 0..n {
+                    assert!(
+                        (a[s] - b[s]).abs() <= 1e-12 * scale,
+                        "sample {s}: {} vs {}",
+                        a[s],
+                        b[s]
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn the_kernel_overwrites_its_outputs() {
         // The first ball in contact writes the outputs instead of adding to zeroed buffers:
