@@ -481,26 +481,22 @@ impl Hb {
             tolerance: opts.tolerance.max(1e-10),
             max_iterations: opts.max_iterations,
         };
-        let (c, last) = coarse.newton_core(z0, &copts, None, None);
+        let (c, _) = coarse.newton_core(z0, &copts, None, None);
         if !c.converged() || c.iterations >= opts.max_iterations || !coarse.fresh {
             return self.newton(z0, opts);
         }
-        // The seed: the coarse run's last factorisation (at an iterate within its quadratic
-        // convergence of `c.z`, a far smaller error than the grids' 1e-3), else one at `c.z`.
-        let lu = match last {
-            Some(lu) => lu,
-            None => {
-                let dim = self.dim();
-                let mut jac = DMatrix::<f64>::zeros(dim, dim);
-                coarse.assemble_jacobian(&mut jac);
-                let mut lu = Lu::default();
-                lu.factor(&jac);
-                if !lu.is_invertible() {
-                    return self.newton(z0, opts);
-                }
-                lu
-            }
-        };
+        // The seed: the coarse Jacobian at `c.z`. (The coarse run's last factorisation, at
+        // the iterate before `c.z`, would save an assembly and an LU, but moves the fine
+        // iterate by ~1e-11 and with it the ill-conditioned shooting reference of
+        // engine_robustness's 10 rpm, 50 µm, 1 mm case.)
+        let dim = self.dim();
+        let mut jac = DMatrix::<f64>::zeros(dim, dim);
+        coarse.assemble_jacobian(&mut jac);
+        let mut lu = Lu::default();
+        lu.factor(&jac);
+        if !lu.is_invertible() {
+            return self.newton(z0, opts);
+        }
         let fine = NewtonOptions {
             tolerance: opts.tolerance,
             max_iterations: opts.max_iterations - c.iterations,
