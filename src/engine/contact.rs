@@ -41,6 +41,8 @@ pub struct Trig {
     pub cos: Vec<f64>,
     /// `sin θ_j(s_n)` at `j·n + n`.
     pub sin: Vec<f64>,
+    /// Per ball, `[min cos, max cos, min sin, max sin]` over its row (the arc it covers).
+    pub range: Vec<[f64; 4]>,
 }
 
 impl Trig {
@@ -60,7 +62,21 @@ impl Trig {
                 sin[m] = sn;
             }
         }
-        Trig { n, nb, cos, sin }
+        let range = (0..nb)
+            .map(|j| {
+                let (c, s) = (&cos[j * n..(j + 1) * n], &sin[j * n..(j + 1) * n]);
+                let lo = |v: &[f64]| v.iter().fold(f64::INFINITY, |m, &a| m.min(a));
+                let hi = |v: &[f64]| v.iter().fold(f64::NEG_INFINITY, |m, &a| m.max(a));
+                [lo(c), hi(c), lo(s), hi(s)]
+            })
+            .collect();
+        Trig {
+            n,
+            nb,
+            cos,
+            sin,
+            range,
+        }
     }
 
     /// The shared table for `nb` balls and `n` samples (built once per process and size; the
@@ -245,17 +261,41 @@ impl Grid {
         let kappa = self.kappa;
         let k15 = 1.5 * kappa;
         let mut first = true;
+        // The orbit's bounding box: with each ball's range of cos and sin it bounds the ball's
+        // `X cos θ + Y sin θ` over the period, so most balls need no test pass (below).
+        // (NaN samples are ignored, as the test pass ignores them; without a finite box every
+        // ball takes the test pass.)
+        let (xlo, xhi) = range(x);
+        let (ylo, yhi) = range(y);
+        let boxed = xlo.is_finite() && xhi.is_finite() && ylo.is_finite() && yhi.is_finite();
         for j in 0..t.nb {
             let cs = &t.cos[j * n..(j + 1) * n];
             let sn = &t.sin[j * n..(j + 1) * n];
-            // A ball that touches nowhere in the period costs one cheap pass, no roots. (An OR
-            // of comparisons, which vectorises; a running f64::max does not, NaN rules.)
-            let mut touches = false;
-            for i in 0..n {
-                touches |= x[i] * cs[i] + y[i] * sn[i] > gap;
-            }
-            if !touches {
+            // `x·c` over the box and the ball's cos range is extreme at a corner; so is `y·s`.
+            let [clo, chi, slo, shi] = t.range[j];
+            let xc = [xlo * clo, xlo * chi, xhi * clo, xhi * chi];
+            let ys = [ylo * slo, ylo * shi, yhi * slo, yhi * shi];
+            let hi = xc.iter().fold(f64::NEG_INFINITY, |m, &a| m.max(a))
+                + ys.iter().fold(f64::NEG_INFINITY, |m, &a| m.max(a));
+            let lo = xc.iter().fold(f64::INFINITY, |m, &a| m.min(a))
+                + ys.iter().fold(f64::INFINITY, |m, &a| m.min(a));
+            // A margin far above the bound's round-off (a few ulps of its terms).
+            let margin = 1e-9 * (1.0 + hi.abs().max(lo.abs()) + gap.abs());
+            if boxed && hi < gap - margin {
+                // Out of contact over the whole period: no pass at all.
                 continue;
+            }
+            if !(boxed && lo > gap + margin) {
+                // Possibly in contact somewhere: one cheap test pass, no roots. (An OR of
+                // comparisons, which vectorises; a running f64::max does not, NaN rules.) A
+                // ball surely in contact skips it; the ball pass below is exact either way.
+                let mut touches = false;
+                for i in 0..n {
+                    touches |= x[i] * cs[i] + y[i] * sn[i] > gap;
+                }
+                if !touches {
+                    continue;
+                }
             }
             let (fx, fy) = (&mut out.fx[..n], &mut out.fy[..n]);
             let (kxx, kxy, kyy) = (&mut out.kxx[..n], &mut out.kxy[..n], &mut out.kyy[..n]);
@@ -320,6 +360,29 @@ impl Grid {
             }
         }
     }
+}
+
+/// `(min, max)` of `v` ignoring NaN (`(∞, −∞)` when there is no other value), in four lanes
+/// of compare-and-select, which compile to vector min/max.
+#[inline(always)]
+fn range(v: &[f64]) -> (f64, f64) {
+    let mut lo = [f64::INFINITY; 4];
+    let mut hi = [f64::NEG_INFINITY; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for l in 0..4 {
+            lo[l] = if c[l] < lo[l] { c[l] } else { lo[l] };
+            hi[l] = if c[l] > hi[l] { c[l] } else { hi[l] };
+        }
+    }
+    for &a in chunks.remainder() {
+        lo[0] = if a < lo[0] { a } else { lo[0] };
+        hi[0] = if a > hi[0] { a } else { hi[0] };
+    }
+    (
+        lo.iter().fold(f64::INFINITY, |m, &a| m.min(a)),
+        hi.iter().fold(f64::NEG_INFINITY, |m, &a| m.max(a)),
+    )
 }
 
 /// The contact force at an arbitrary time, for the time integrator.
@@ -478,6 +541,76 @@ mod tests {
             .map(|(w, &mk)| (w[1] - w[0]) * mk.count_ones() as f64)
             .sum();
         assert!((inside - PI / 8.0).abs() < 1e-12, "{inside}");
+    }
+
+    /// The orbit's bounding box only decides which balls skip work: the forces and stiffness
+    /// equal a plain sum over every ball and sample of the ball law (E9, E19) with the defect's
+    /// fractional coverage (E11), for orbits that leave balls out of contact, surely in
+    /// contact and in between (a centred rotor, the loaded orbit, one grazing the clearance
+    /// and one touching every ball). 1e-12 relative: the same operations summed in another
+    /// order.
+    #[test]
+    fn ball_skipping_matches_the_plain_sum() {
+        let nd = Nondim::new(&Model::study_defective(), 3000.0);
+        let n = 256;
+        let g = Grid::new(&nd, n);
+        let t = &*g.trig;
+        let wave =
+            |a: f64, f: f64| -> Vec<f64> { (0..n).map(|i| a * (f * i as f64).sin()).collect() };
+        let shift = |v: Vec<f64>, c: f64| -> Vec<f64> { v.into_iter().map(|e| e + c).collect() };
+        let orbits = [
+            (vec![0.0; n], vec![0.0; n]),
+            (wave(0.3, 0.1), shift(wave(0.5, 0.07), -7.0)),
+            (shift(wave(0.2, 0.05), 0.9), wave(0.15, 0.09)),
+            (
+                wave(3.0, TAU / n as f64),
+                shift(wave(3.0, 2.0 * TAU / n as f64), 0.5),
+            ),
+        ];
+        for (x, y) in orbits {
+            let mut out = Samples::new(n);
+            g.eval(&x, &y, &mut out, true);
+            let mut plain = Samples::new(n);
+            for s in 0..n {
+                for j in 0..t.nb {
+                    let (c, si) = (t.cos[j * n + s], t.sin[j * n + s]);
+                    let (q, k) = ball(x[s] * c + y[s] * si - nd.gap);
+                    plain.fx[s] += nd.kappa * q * c;
+                    plain.fy[s] += nd.kappa * q * si;
+                    plain.kxx[s] += nd.kappa * k * c * c;
+                    plain.kxy[s] += nd.kappa * k * c * si;
+                    plain.kyy[s] += nd.kappa * k * si * si;
+                }
+            }
+            let depth = nd.defect.map_or(0.0, |d| d.depth);
+            for &(s, j, f) in &g.coverage.entries {
+                let (c, si) = (t.cos[j * n + s], t.sin[j * n + s]);
+                let d = x[s] * c + y[s] * si - nd.gap;
+                let ((q1, k1), (q2, k2)) = (ball(d), ball(d - depth));
+                plain.fx[s] += nd.kappa * f * (q2 - q1) * c;
+                plain.fy[s] += nd.kappa * f * (q2 - q1) * si;
+                plain.kxx[s] += nd.kappa * f * (k2 - k1) * c * c;
+                plain.kxy[s] += nd.kappa * f * (k2 - k1) * c * si;
+                plain.kyy[s] += nd.kappa * f * (k2 - k1) * si * si;
+            }
+            for (a, b) in [
+                (&out.fx, &plain.fx),
+                (&out.fy, &plain.fy),
+                (&out.kxx, &plain.kxx),
+                (&out.kxy, &plain.kxy),
+                (&out.kyy, &plain.kyy),
+            ] {
+                let scale = b.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                for s in 0..n {
+                    assert!(
+                        (a[s] - b[s]).abs() <= 1e-12 * scale,
+                        "sample {s}: {} vs {}",
+                        a[s],
+                        b[s]
+                    );
+                }
+            }
+        }
     }
 
     #[test]
