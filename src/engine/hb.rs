@@ -109,7 +109,7 @@ fn plans(n: usize) -> (Arc<dyn Fft<f64>>, Arc<dyn Fft<f64>>) {
 
 /// The largest full-grid residual, relative to the residual scale, from which
 /// [`Hb::newton_warm`] runs plain Newton instead of the two-grid one. Set from the study's
-/// defective case at 4055 rpm (`examples/solve_profile.rs residual`): the solution 10 rpm
+/// defective case at 4055 rpm (`benches/solve_profile.rs`, mode `residual`): the solution 10 rpm
 /// below starts at 1.7e-3 (3 plain Newton steps from there), 50 rpm below at 8.4e-3,
 /// 200 rpm below at 3.3e-2 and the static equilibrium at O(1) (the two-grid start pays there).
 pub const WARM_RESIDUAL: f64 = 1e-2;

@@ -3,10 +3,12 @@
 //! sweep step), with the Newton iterations of the last solve on stderr. Instruction counts per
 //! solve: the difference of two callgrind runs with different `REPEAT`, e.g.
 //!
-//!     valgrind --tool=callgrind target/release/examples/solve_profile warm 30
-//!     valgrind --tool=callgrind target/release/examples/solve_profile warm 10
+//!     cargo bench --locked --bench solve_profile --no-run   # prints the binary's path
+//!     valgrind --tool=callgrind target/release/deps/solve_profile-<hash> warm 30
+//!     valgrind --tool=callgrind target/release/deps/solve_profile-<hash> warm 10
 //!
-//! (their totals' difference ÷ 20). Timings belong to `benches/engine.rs`.
+//! (their totals' difference ÷ 20). `cargo bench --bench solve_profile -- warm 30` runs it
+//! (cargo appends `--bench`, which is ignored). Timings belong to `benches/engine.rs`.
 
 use bearing::engine::solve::{solve, Guess, SolveSpec};
 use bearing::engine::Model;
