@@ -5,10 +5,9 @@
 //! full 2500 periods of the same integration from the same state, then the same
 //! characterisation with its own 200-period minimum transient.
 
+mod common;
+
 use bearing::engine::attractor::{self, AttractorClass, AttractorOptions};
-use bearing::engine::model::Nondim;
-use bearing::engine::rk::{Integrator, RkOptions};
-use bearing::engine::solve::state_at_zero;
 use bearing::engine::sweep::{self, Direction, SweepPoint, SweepSpec};
 use bearing::engine::{Model, SolverOptions};
 use std::sync::atomic::AtomicBool;
@@ -45,16 +44,7 @@ fn stalled_jump_stops_once_settled_and_agrees_with_the_long_run() {
 
     // The long run: the jump's integration (rtol 1e-8, from the state at s = 0 of the last
     // converged orbit, whose coefficients the failed point carries) for the full 2500 periods.
-    let nd = Nondim::new(&model, 1070.0);
-    let mut it = Integrator::new(
-        &nd,
-        RkOptions {
-            rtol: 1e-8,
-            atol: 1e-10,
-        },
-    );
-    let mut y = [0.0; 20];
-    y[..4].copy_from_slice(&state_at_zero(&p.coefficients, p.harmonics));
+    let (mut it, mut y) = common::jump_integration(&model, 1070.0, &p.coefficients, p.harmonics);
     for _ in 0..2500 {
         it.period(&mut y, 4, None).unwrap();
     }

@@ -4,12 +4,12 @@
 //! an integration already seen settled ([`attractor::characterise_settled`] against
 //! [`attractor::characterise`] with its own transient).
 
+mod common;
 use bearing::engine::attractor::{self, AttractorClass, AttractorOptions};
 use bearing::engine::hb::{Hb, NewtonOptions};
 use bearing::engine::model::Nondim;
 use bearing::engine::period;
-use bearing::engine::rk::{Integrator, RkOptions};
-use bearing::engine::solve::{self, solve, stability_from_monodromy, SolveSpec};
+use bearing::engine::solve::{solve, stability_from_monodromy, SolveSpec};
 use bearing::engine::{Model, SolverOptions};
 
 /// Period-doubled speed of the study's defective bearing (engine_period.rs: multiplier ≈ −1.24).
@@ -104,16 +104,7 @@ fn settled_characterisation_agrees_with_the_full_one() {
     let s = SolveSpec::new(model.clone(), rpm);
     let sol = solve(&s, None).unwrap();
     assert!(sol.converged);
-    let nd = Nondim::new(&model, rpm);
-    let mut it = Integrator::new(
-        &nd,
-        RkOptions {
-            rtol: 1e-8,
-            atol: 1e-10,
-        },
-    );
-    let mut y = [0.0; 20];
-    y[..4].copy_from_slice(&solve::state_at_zero(&sol.coefficients, sol.harmonics));
+    let (mut it, mut y) = common::jump_integration(&model, rpm, &sol.coefficients, sol.harmonics);
     let mut worst = 0.0f64;
     for n in 0..400 {
         let prev = y;

@@ -619,17 +619,25 @@ pub fn stability_from_monodromy(m: &nalgebra::Matrix4<f64>) -> Option<Stability>
 /// `prev`, with the stability of E29 ([`super::quasi_stability`]) when asked and converged.
 pub fn solve_multi_base(spec: &SolveSpec, prev: Option<&Solution>) -> Result<Solution> {
     let mut sol = super::linefit::solve_general(spec, prev)?.0;
-    if spec.stability && sol.converged {
-        let q = super::quasi_stability::of_solution(
-            &sol,
-            &super::quasi_stability::QuasiOptions::default(),
-        )?;
-        sol.stability = Some(Stability {
-            stable: q.verdict == super::quasi_stability::Verdict::Stable,
-            max_floquet_multiplier: q.growth_per_vc_period,
-            multipliers: Vec::new(),
-            lyapunov: Some(Box::new(q)),
-        });
+    if spec.stability {
+        attach_lyapunov(&mut sol)?;
     }
     Ok(sol)
+}
+
+/// A multi-base answer's stability (E29, [`super::quasi_stability`]), when it converged: a
+/// fit that does not follow its record has no signal to linearise about.
+pub(crate) fn attach_lyapunov(sol: &mut Solution) -> Result<()> {
+    if !sol.converged {
+        return Ok(());
+    }
+    let q =
+        super::quasi_stability::of_solution(sol, &super::quasi_stability::QuasiOptions::default())?;
+    sol.stability = Some(Stability {
+        stable: q.verdict == super::quasi_stability::Verdict::Stable,
+        max_floquet_multiplier: q.growth_per_vc_period,
+        multipliers: Vec::new(),
+        lyapunov: Some(Box::new(q)),
+    });
+    Ok(())
 }

@@ -49,7 +49,7 @@
 use super::error::{EngineError, Result};
 use super::excitation::{label, Base};
 use super::linefit::{self, Retry, RkStart};
-use super::solve::{self, Method, Route, Solution, SolveSpec, Stability};
+use super::solve::{self, Method, Route, Solution, SolveSpec};
 use super::sweep::{self, Direction, Fold, Jump, LinearEstimate, Pass, SweepPoint, SweepSpec};
 use super::torus::{Effort, MAX_GMRES, MAX_ROUTE_GMRES};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -572,17 +572,8 @@ fn solve_point(
     ss.validate()?;
     let g = linefit::solve_general_with(ss, prev, retry)?;
     let mut sol = g.solution;
-    if ss.stability && sol.converged {
-        let q = super::quasi_stability::of_solution(
-            &sol,
-            &super::quasi_stability::QuasiOptions::default(),
-        )?;
-        sol.stability = Some(Stability {
-            stable: q.verdict == super::quasi_stability::Verdict::Stable,
-            max_floquet_multiplier: q.growth_per_vc_period,
-            multipliers: Vec::new(),
-            lyapunov: Some(Box::new(q)),
-        });
+    if ss.stability {
+        solve::attach_lyapunov(&mut sol)?;
     }
     let end = if sol.method == Method::RkFit {
         g.end_state

@@ -4,7 +4,9 @@
 //! Each test crate uses what it needs of them.
 #![allow(dead_code)]
 
-use bearing::engine::model::{Defect, Model, Race};
+use bearing::engine::model::{Defect, Model, Nondim, Race};
+use bearing::engine::rk::{Integrator, RkOptions};
+use bearing::engine::solve::state_at_zero;
 use std::f64::consts::PI;
 
 /// ISO G2.5 for this rotor (issue 11) [kg·m].
@@ -41,4 +43,21 @@ pub fn model(defects: Vec<Defect>, unbalance: f64) -> Model {
 /// The inner-race pit with the ISO G2.5 unbalance (the multi-base sweep's case).
 pub fn inner_unbalance() -> Model {
     model(vec![inner()], UNBALANCE)
+}
+
+/// A sweep jump's integration (rtol 1e-8, atol 1e-10, as `sweep.rs` runs it) of `model` at
+/// `rpm`, started at s = 0 of the orbit with coefficients `z` of `k` harmonics: the integrator
+/// and its state (the orbit's 4 states, then the variational part, zero).
+pub fn jump_integration(model: &Model, rpm: f64, z: &[f64], k: usize) -> (Integrator, [f64; 20]) {
+    let nd = Nondim::new(model, rpm);
+    let it = Integrator::new(
+        &nd,
+        RkOptions {
+            rtol: 1e-8,
+            atol: 1e-10,
+        },
+    );
+    let mut y = [0.0; 20];
+    y[..4].copy_from_slice(&state_at_zero(z, k));
+    (it, y)
 }
