@@ -9,15 +9,18 @@
 //!   its stability, or the failure with its reason (the next speed then starts from the last
 //!   answer that has lines). The cancellation flag is checked between speeds and inside the
 //!   integrator (a request's deadline).
-//! - Retries (cost of the fallback points): a speed after a torus answer runs the torus route
-//!   with the stagnation test ([`AFTER_TORUS`]: a Newton run whose `‖R‖₂` has not halved over 3
-//!   iterations stops, and the route has half a solve's GMRES budget); a speed after an RK
-//!   fallback gets a quarter of the budget ([`AFTER_FALLBACK`]) and its torus Newton starts
-//!   from the d = 1 answer rather than from a previous fit that does not follow its response
-//!   ([`linefit::Retry::skip_poor_start`]); its own fallback goes on from the previous
-//!   fallback's end state at its VC period index (the bases' phases there are the same at
-//!   every speed), with the shorter settling of [`linefit::SETTLE_WARM`], and the previous
-//!   fit predicts its first block ([`linefit::rk_fit_predicted`]); the point's reason says so.
+//! - Retries (cost of the fallback points): the torus route of every speed runs with a solve's
+//!   whole budget, from the previous answer's lines ([`Effort::default`], as a single solve).
+//!   Cheaper routes were measured and not kept: half the GMRES budget after a torus point, a
+//!   quarter after a fallback, a Newton run stopped once `‖R‖₂` has not halved over 3
+//!   iterations, and the d = 1 start after a fallback made the 1000→1100 rpm up pass cost half
+//!   the CPU, but over 735 points of the whole 10 rpm grid they turned 30 torus points into
+//!   fallbacks (29 of them after a fallback, 17 of those at 4640–4930 rpm up, each Newton
+//!   stopped while `‖R‖₂` still fell) and 7 fallbacks into torus points. A fallback goes on
+//!   from the previous fallback's end state at its VC period index (the bases' phases there are
+//!   the same at every speed), with the shorter settling of [`linefit::SETTLE_WARM`], and the
+//!   previous fit predicts its first block ([`linefit::rk_fit_predicted`]); the point's reason
+//!   says so.
 //!   The fallback is still `converged` only by its stationarity and
 //!   [`linefit::FIT_RESIDUAL_REL`].
 //! - Amplitude of a point per direction: the RMS of `X − mean` over the whole signal,
@@ -51,7 +54,7 @@ use super::excitation::{label, Base};
 use super::linefit::{self, Retry, RkStart};
 use super::solve::{self, Method, Route, Solution, SolveSpec};
 use super::sweep::{self, Direction, Fold, Jump, LinearEstimate, Pass, SweepPoint, SweepSpec};
-use super::torus::{Effort, MAX_GMRES, MAX_ROUTE_GMRES};
+use super::torus::Effort;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Most speeds of a multi-base sweep (over all passes). Each costs an RK line fit (~0.3–1 s on
@@ -78,26 +81,6 @@ pub const PEAK_MIN: f64 = 1e-3;
 pub const POOR_FIT: f64 = super::linefit::FIT_RESIDUAL_REL;
 /// Most resonances reported per pass (the largest).
 pub const MAX_RESONANCES: usize = 32;
-/// The torus route of a speed whose previous speed answered by the torus: half a solve's GMRES
-/// budget, with the stagnation test (module doc). Measured on the inner-race defect with
-/// unbalance at 1050–1090 rpm: a torus point from its neighbour's answer takes 230–360 GMRES
-/// iterations; the failing route at 1100 rpm spent all 6000 (~5 s of CPU), most of them in the
-/// strength continuation after both Newton runs had stalled.
-pub const AFTER_TORUS: Effort = Effort {
-    route_gmres: MAX_ROUTE_GMRES / 2,
-    solve_gmres: MAX_GMRES,
-    stall_window: 3,
-};
-/// The torus route of a speed whose previous speed was an RK fallback: a quarter of a solve's
-/// GMRES budget, with the stagnation test (module doc). Measured there: the torus at 1050 rpm,
-/// after a fallback at 1040 rpm, converges from the d = 1 start in 1006 GMRES iterations; a
-/// failing route spent all 6000.
-pub const AFTER_FALLBACK: Effort = Effort {
-    route_gmres: MAX_ROUTE_GMRES / 4,
-    solve_gmres: MAX_GMRES,
-    stall_window: 3,
-};
-
 /// One line of a point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PointLine {
@@ -419,13 +402,9 @@ pub fn sweep(
             ss.options = spec.options.clone();
             ss.stability = true;
             let retry = Retry {
-                effort: match &prev {
-                    Some(p) if p.method == Method::RkFit => AFTER_FALLBACK,
-                    Some(_) => AFTER_TORUS,
-                    None => Effort::default(),
-                },
+                effort: Effort::default(),
                 rk_start: prev_end,
-                skip_poor_start: true,
+                skip_poor_start: false,
             };
             let (r, end) = match solve_point(&ss, prev.as_ref(), &retry) {
                 Ok((s, e)) => (Ok(s), e),
