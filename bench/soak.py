@@ -929,8 +929,10 @@ def sigterm_phase(srv, cat, judge):
         ts.append(t)
         time.sleep(0.02)
     time.sleep(0.2)
-    at_term = dict(progress)
     m = metrics(srv.port)
+    # The points read when the signal goes: taken after the metrics call, right before it (the
+    # call took long enough for a fast sweep to stream a few more points in between).
+    at_term = dict(progress)
     rc, took = srv.terminate()
     for t in ts:
         t.join(timeout=GRACE_S + 10)
@@ -968,11 +970,15 @@ def sigterm_phase(srv, cat, judge):
             last = res.lines[-1] if res.lines else b""
             if res.status == 200 and b'"summary"' not in last and b'"unavailable"' not in last:
                 viol.append(f"SIGTERM {name}: the stream did not end with `unavailable` or its summary")
-            # It stops after the point in progress: at most the points already buffered
-            # (4, ops::SWEEP_BUFFER) and the one being solved arrive after the signal.
+            # It stops after the point in progress: what arrives after the signal is at most
+            # the points already buffered (4, ops::SWEEP_BUFFER), the one being solved, and the
+            # lines already written to the socket that the reader thread had not yet counted
+            # (the defective sweep's points above 2000 rpm take ~2 ms: a reader a few ms behind
+            # holds 2–3; measured 8 in all once). 10 still tells a sweep that stops from one
+            # that does not (hundreds of points left at the signal).
             after = len(res.lines) - 1 - at_term.get(name, 0)
             report[name] += f" ({after} points after SIGTERM)"
-            if res.status == 200 and b'"unavailable"' in last and after > 6:
+            if res.status == 200 and b'"unavailable"' in last and after > 10:
                 viol.append(f"SIGTERM {name}: {after} points after SIGTERM (not stopped promptly)")
         if name in cat.term_unary and res.status != 200:
             viol.append(f"SIGTERM {name}: the request in flight got {res.status}, not its answer")
