@@ -154,6 +154,36 @@ fn split_sweep_over_two_servers_equals_one_sweep() {
     }
 }
 
+/// A multi-base model's sweep does not split: its line resonances (against each line's median
+/// over the pass) and RMS jumps belong to the whole pass, so chunks merged would lose or invent
+/// them. Refused before any server is called (the URL here serves nothing).
+#[test]
+fn split_sweep_of_a_multi_base_model_is_refused() {
+    let o = bearing(&[
+        "sweep",
+        "--server",
+        "http://127.0.0.1:9,http://127.0.0.1:9",
+        "--split",
+        "2",
+        "--defect",
+        "inner",
+        "--unbalance",
+        "2.6e-4",
+        "--from",
+        "1000",
+        "--to",
+        "1100",
+        "--step",
+        "10",
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("multi-base model") && err.contains("drop --split"),
+        "{err}"
+    );
+}
+
 fn same_sweep(one: &[serde_json::Value], two: &[serde_json::Value]) {
     assert_eq!(two.len(), one.len());
     for (p, q) in one.iter().zip(two).take(13) {

@@ -244,6 +244,15 @@ fn split_sweep(
     if !(step > 0.0 && to > from && from > 0.0) {
         bail!("--split: needs 0 < from < to and step > 0");
     }
+    // A multi-base sweep's summary (its line resonances against each line's median over the
+    // pass, its RMS jumps between neighbours) is a property of the whole pass, and its seams
+    // cannot be re-solved from the previous chunk (`initial_guess` is a d = 1 orbit): merged
+    // chunks would lose or invent resonances, so it runs in one piece.
+    if let Some(m) = req.model.as_ref() {
+        if !m.to_engine()?.is_study_form() {
+            bail!("--split: a multi-base model (unbalance, inner-race or ball pits, several pits) sweeps in one piece: its line resonances and RMS jumps are taken over the whole pass; drop --split");
+        }
+    }
     let n = ((to - from) / step + 1e-9).floor() as usize + 1;
     let split = split.min(n.div_ceil(2)).max(1);
     // Chunk k: grid indices [k·n/split, (k+1)·n/split), in the pass's own order.
@@ -346,6 +355,7 @@ fn split_sweep(
         summary.resonances.extend(s.resonances);
         summary.jumps.extend(s.jumps);
         summary.folds.extend(s.folds);
+        summary.period_switches.extend(s.period_switches);
         summary.continuation_steps += s.continuation_steps;
         summary.failed_points += s.failed_points;
     }
