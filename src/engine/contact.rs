@@ -291,7 +291,7 @@ impl Grid {
                 // ball surely in contact skips it; the ball pass below is exact either way.
                 let mut touches = false;
                 for i in 0..n {
-                    touches |= x[i] * cs[i] + y[i] * sn[i] > gap;
+                    touches |= x[i].mul_add(cs[i], y[i] * sn[i]) > gap;
                 }
                 if !touches {
                     continue;
@@ -305,24 +305,26 @@ impl Grid {
                 ($acc:tt) => {
                     for i in 0..n {
                         let (c, s) = (cs[i], sn[i]);
-                        let d = (x[i] * c + y[i] * s - gap).max(0.0);
+                        let d = (x[i].mul_add(c, y[i] * s) - gap).max(0.0);
                         let r = d.sqrt();
                         let q = kappa * (d * r);
-                        ball_pass!(@w $acc, fx[i], q * c);
-                        ball_pass!(@w $acc, fy[i], q * s);
+                        ball_pass!(@w $acc, fx[i], q, c);
+                        ball_pass!(@w $acc, fy[i], q, s);
                         if STIFF {
                             let k = k15 * r;
-                            ball_pass!(@w $acc, kxx[i], k * c * c);
-                            ball_pass!(@w $acc, kxy[i], k * c * s);
-                            ball_pass!(@w $acc, kyy[i], k * s * s);
+                            let (kc, ks) = (k * c, k * s);
+                            ball_pass!(@w $acc, kxx[i], kc, c);
+                            ball_pass!(@w $acc, kxy[i], kc, s);
+                            ball_pass!(@w $acc, kyy[i], ks, s);
                         }
                     }
                 };
-                (@w set, $o:expr, $v:expr) => {
-                    $o = $v
+                (@w set, $o:expr, $a:expr, $b:expr) => {
+                    $o = $a * $b
                 };
-                (@w add, $o:expr, $v:expr) => {
-                    $o += $v
+                // Fused multiply-adds (one rounding, one instruction in the AVX2/FMA build).
+                (@w add, $o:expr, $a:expr, $b:expr) => {
+                    $o = $a.mul_add($b, $o)
                 };
             }
             if first {
@@ -346,7 +348,7 @@ impl Grid {
         for &(s, j, f) in &self.coverage.entries {
             let idx = j * n + s;
             let (c, si) = (t.cos[idx], t.sin[idx]);
-            let d = x[s] * c + y[s] * si - gap;
+            let d = x[s].mul_add(c, y[s] * si) - gap;
             let (q1, k1) = ball(d);
             let (q2, k2) = ball(d - self.depth);
             let dq = kappa * (f * (q2 - q1));

@@ -12,12 +12,14 @@
 //! `φ_p` and `φ_q` is `P_p[g φ_q]`, and products of cosines and sines reduce to harmonics `k ± l`
 //! of `g` — so three FFTs of the stiffness (E19) up to harmonic `2K` assemble it in `O(K²)`.
 
+mod dft;
 mod lu;
 mod monodromy;
 mod pool;
 
 use super::contact::{Grid, Samples};
 use super::model::Nondim;
+use dft::{Pruned, R};
 use lu::Lu;
 use monodromy::monodromy_product;
 use nalgebra::DMatrix;
@@ -122,6 +124,10 @@ pub struct Hb {
     grid: Grid,
     fwd: Arc<dyn Fft<f64>>,
     inv: Arc<dyn Fft<f64>>,
+    /// The pruned transforms ([`dft`]) when `N` admits them; else the full ones.
+    pruned: Option<Arc<Pruned>>,
+    /// The synthesis' input harmonics `Z[0..=K]` and `Z[N−1..=N−K]` (for the pruned inverse).
+    spec: Vec<C64>,
     buf: Vec<C64>,
     buf2: Vec<C64>,
     scratch: Vec<C64>,
@@ -142,9 +148,11 @@ impl Hb {
     pub fn new(nd: &Nondim, harmonics: usize, samples: usize) -> Hb {
         assert!(samples > 4 * harmonics + 1, "samples must exceed 4K+1");
         let (fwd, inv) = plans(samples);
+        let pruned = Pruned::shared(samples, harmonics);
         let scratch_len = fwd
             .get_inplace_scratch_len()
-            .max(inv.get_inplace_scratch_len());
+            .max(inv.get_inplace_scratch_len())
+            .max(pruned.as_ref().map_or(0, |p| p.scratch_len()));
         let b = take_buffers(samples, scratch_len);
         Hb {
             nd: *nd,
@@ -153,6 +161,8 @@ impl Hb {
             grid: Grid::new(nd, samples),
             fwd,
             inv,
+            pruned,
+            spec: Vec::new(),
             buf: b.buf,
             buf2: b.buf2,
             scratch: b.scratch,
@@ -230,8 +240,8 @@ impl Hb {
     fn truncation_from_buffers(&self) -> f64 {
         let (k, n) = (self.k, self.n);
         let nf = n as f64;
-        let kx = self.out.kxx.iter().sum::<f64>() / nf + self.nd.kbar;
-        let ky = self.out.kyy.iter().sum::<f64>() / nf;
+        let kx = sum4(&self.out.kxx[..n]) / nf + self.nd.kbar;
+        let ky = sum4(&self.out.kyy[..n]) / nf;
         // self.buf holds the FFT of fx + i fy from the residual evaluation.
         let mut worst = 0.0f64;
         for h in (k + 1)..=(2 * k).min(n / 2 - 1) {
@@ -278,6 +288,34 @@ impl Hb {
         let (k, n, per) = (self.k, self.n, 2 * self.k + 1);
         // The buffers stop holding the last residual's evaluation.
         self.evaluated.clear();
+        if let Some(p) = &self.pruned {
+            // Z = X + iY: Z[h] = ((ax + by) + i(ay − bx))/2, Z[N − h] = ((ax − by) + i(ay + bx))/2.
+            self.spec.clear();
+            self.spec.push(C64::new(z[0], z[per]));
+            for h in 1..=k {
+                let (ax, bx) = (z[2 * h - 1], z[2 * h]);
+                let (ay, by) = (z[per + 2 * h - 1], z[per + 2 * h]);
+                self.spec.push(C64::new(0.5 * (ax + by), 0.5 * (ay - bx)));
+            }
+            for h in 1..=k {
+                let (ax, bx) = (z[2 * h - 1], z[2 * h]);
+                let (ay, by) = (z[per + 2 * h - 1], z[per + 2 * h]);
+                self.spec.push(C64::new(0.5 * (ax - by), 0.5 * (ay + bx)));
+            }
+            let (pos, neg) = self.spec.split_at(k + 1);
+            p.inverse(&mut self.buf, &mut self.scratch, pos, neg);
+            // Decimated order: buf[r·M + j] is sample R·j + r.
+            let m = p.m;
+            let (x, y) = (&mut self.x[..n], &mut self.y[..n]);
+            for (j, (cx, cy)) in x.chunks_exact_mut(R).zip(y.chunks_exact_mut(R)).enumerate() {
+                for r in 0..R {
+                    let c = self.buf[r * m + j];
+                    cx[r] = c.re;
+                    cy[r] = c.im;
+                }
+            }
+            return (&self.x, &self.y);
+        }
         // Every bin but the 2K + 1 written below is zero.
         self.buf[k + 1..n - k]
             .iter_mut()
@@ -319,12 +357,25 @@ impl Hb {
         if stiffness {
             self.evaluated.extend_from_slice(z);
         }
-        // Forces: FFT of fx + i fy.
-        for i in 0..n {
-            self.buf[i] = C64::new(self.out.fx[i], self.out.fy[i]);
+        // Forces: FFT of fx + i fy (with the stiffness, up to harmonic 2K for the truncation
+        // estimate).
+        if let Some(p) = &self.pruned {
+            let m = p.m;
+            let (fx, fy) = (&self.out.fx[..n], &self.out.fy[..n]);
+            for (j, (cx, cy)) in fx.chunks_exact(R).zip(fy.chunks_exact(R)).enumerate() {
+                for r in 0..R {
+                    self.buf[r * m + j] = C64::new(cx[r], cy[r]);
+                }
+            }
+            let h = if stiffness { 2 * k } else { k };
+            p.forward(&mut self.buf, &mut self.scratch, h, true, &mut self.spec);
+        } else {
+            for i in 0..n {
+                self.buf[i] = C64::new(self.out.fx[i], self.out.fy[i]);
+            }
+            self.fwd
+                .process_with_scratch(&mut self.buf, &mut self.scratch);
         }
-        self.fwd
-            .process_with_scratch(&mut self.buf, &mut self.scratch);
         let (zeta, kbar) = (self.nd.zeta, self.nd.kbar);
         for h in 0..=k {
             let g = self.buf[h];
@@ -357,14 +408,43 @@ impl Hb {
         let nf = n as f64;
         let (zeta, kbar) = (self.nd.zeta, self.nd.kbar);
         // Stiffness harmonics C_m = mean(g cos ms), S_m = mean(g sin ms), m = 0..=2K.
-        for i in 0..n {
-            self.buf[i] = C64::new(self.out.kxx[i], self.out.kyy[i]);
-            self.buf2[i] = C64::new(self.out.kxy[i], 0.0);
+        if let Some(p) = &self.pruned {
+            let m = p.m;
+            let (kxx, kyy, kxy) = (&self.out.kxx[..n], &self.out.kyy[..n], &self.out.kxy[..n]);
+            let rows = kxx
+                .chunks_exact(R)
+                .zip(kyy.chunks_exact(R))
+                .zip(kxy.chunks_exact(R));
+            for (j, ((a, b), c)) in rows.enumerate() {
+                for r in 0..R {
+                    self.buf[r * m + j] = C64::new(a[r], b[r]);
+                    self.buf2[r * m + j] = C64::new(c[r], 0.0);
+                }
+            }
+            p.forward(
+                &mut self.buf,
+                &mut self.scratch,
+                2 * k,
+                true,
+                &mut self.spec,
+            );
+            p.forward(
+                &mut self.buf2,
+                &mut self.scratch,
+                2 * k,
+                false,
+                &mut self.spec,
+            );
+        } else {
+            for i in 0..n {
+                self.buf[i] = C64::new(self.out.kxx[i], self.out.kyy[i]);
+                self.buf2[i] = C64::new(self.out.kxy[i], 0.0);
+            }
+            self.fwd
+                .process_with_scratch(&mut self.buf, &mut self.scratch);
+            self.fwd
+                .process_with_scratch(&mut self.buf2, &mut self.scratch);
         }
-        self.fwd
-            .process_with_scratch(&mut self.buf, &mut self.scratch);
-        self.fwd
-            .process_with_scratch(&mut self.buf2, &mut self.scratch);
         let m_max = 2 * k;
         let mut cxx = vec![0.0; m_max + 1];
         let mut sxx = vec![0.0; m_max + 1];
@@ -669,6 +749,20 @@ impl Hb {
             }
         }
     }
+}
+
+/// `Σ v` in four interleaved partial sums (which vectorise; a single running sum is a chain
+/// of dependent additions), added pairwise at the end.
+fn sum4(v: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for l in 0..4 {
+            acc[l] += c[l];
+        }
+    }
+    let tail: f64 = chunks.remainder().iter().sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Euclidean norm.
