@@ -38,6 +38,26 @@
 //! estimate over the last half of the window. The tangent is aligned over
 //! `lyapunov_warmup_periods` periods before the window (those periods count as transient).
 //!
+//! # λ1 of a periodic attractor
+//! With [`AttractorOptions::periodic_lyapunov_from_monodromy`] (the sweep's setting), a
+//! window after a transient that ended on a periodic block is first integrated without the
+//! tangent; when it is period-p within `tol`, λ1 is not estimated but computed: the Lyapunov
+//! exponents of a periodic orbit are the logarithms of its Floquet multipliers per unit time,
+//! so `λ1 = ln|μ_max| / (p·T)` of the period-p map's monodromy, from `p + 1` periods of the
+//! 4×4 variational equations at the window's last point ([`monodromy_lyapunov`]). Its spread
+//! is the difference between the values from two section points' monodromies (conjugate on an
+//! exact orbit, so what differs is the integration error and the orbit's distance from exact
+//! periodicity). No warm-up: `transient_periods` no longer counts one. A window that is not
+//! periodic after all is thrown away and the integration goes on from the state before it as
+//! without the option (Benettin, bit-identical). Cost: `w` periods of 4 states and `p + 1` of
+//! 20, against `warmup + w` periods of 8 (2.3× a period of 4, measured on the defective sweep).
+//! A closed form to check it by: E12's damping is scalar and its stiffness symmetric, so with
+//! `x = e^{−ζs/2} u` the variational equations are `u'' + (K(s) − ζ²/4) u = 0`, a linear
+//! Hamiltonian system whose monodromy is symplectic; Liouville gives `Π|μ_i| = e^{−2ζ·2πp}`,
+//! hence `λ1 ≥ −ζΩ/2 = −c/(2m)` with equality when the orbit is elliptic (all four moduli
+//! equal), which every periodic attractor of the study's defective sweep is (λ1 = −4.545 1/s;
+//! Benettin's 128 periods scatter by ±0.4 about it).
+//!
 //! # Tolerance against the integrator's error
 //! Where the rotor loses all contact and strikes again (1060–1100 rpm with the study's defect,
 //! on the chaotic attractor of the run-down) one Dormand–Prince period map at rtol 1e-10
@@ -46,7 +66,12 @@
 //! The classification tolerance [`DEFAULT_TOLERANCE`] = 1e-4 δ0 sits ≥ 75× above the larger:
 //! we keep the tolerance loose rather than tighten the integrator, and the bifurcation
 //! diagram runs at rtol 1e-8 ([`super::bifurcation::BifurcationSpec::new`]). The second
-//! frequency of a torus is resolved to about `VC / window_periods`.
+//! frequency of a torus is resolved to about `VC / window_periods`. The transient keeps the
+//! window's tolerances too: at rtol 1e-8 (~2.5× fewer steps; its block statistics are tested
+//! against `tol`, 75× above that error) the defective sweep 1000→2000 rpm up and down changed
+//! class at three of its 24 attractor points, all near the chaotic run-down (1800 rpm up
+//! unknown → period-1, 1040 down chaotic → period-1, 1030 down unknown → chaotic): there the
+//! attractor reached depends on the trajectory itself, not only on the error budget.
 
 use super::cancel;
 use super::error::{EngineError, Result};
@@ -100,8 +125,11 @@ pub struct AttractorOptions {
     pub samples_per_period: usize,
     /// Periods of `(X, Y)` trajectory kept for the phase portrait (≤ window).
     pub trajectory_periods: usize,
-    /// Integrator tolerances.
+    /// Integrator tolerances (the window, λ1 and the monodromy).
     pub rk: RkOptions,
+    /// λ1 of a periodic window from the monodromy of its period-p map instead of Benettin's
+    /// run (module doc, "λ1 of a periodic attractor").
+    pub periodic_lyapunov_from_monodromy: bool,
 }
 
 impl Default for AttractorOptions {
@@ -120,6 +148,7 @@ impl Default for AttractorOptions {
             samples_per_period: 32,
             trajectory_periods: 8,
             rk: RkOptions::default(),
+            periodic_lyapunov_from_monodromy: false,
         }
     }
 }
@@ -260,7 +289,9 @@ pub struct Attractor {
     pub reason: Option<String>,
     /// λ1 [1/s], if computed.
     pub lyapunov_per_s: Option<f64>,
-    /// Spread of λ1's running estimate over the last half of the window [1/s].
+    /// Spread of λ1 [1/s]: of Benettin's running estimate over the last half of the window,
+    /// or, for λ1 from the monodromy, the difference between the values at two section points
+    /// (module doc).
     pub lyapunov_spread: Option<f64>,
     /// The second frequency of a torus [Hz].
     pub second_frequency_hz: Option<f64>,
@@ -409,6 +440,79 @@ impl TangentFlow for BearingFlow<'_> {
         self.advance(state, Some(tangent))?;
         Some(self.period_s)
     }
+}
+
+/// The window of `w` periods from `state` without the tangent; when it is periodic (lag
+/// `p ≤ max_p` within `tol`), λ1 from the monodromy of its period-p map
+/// ([`monodromy_lyapunov`]) at its last point. `None` when it is not periodic or an
+/// integration fails (the caller then restores the integrator and runs Benettin).
+fn periodic_window(
+    flow: &mut BearingFlow,
+    state: &mut [f64; 4],
+    w: usize,
+    max_p: usize,
+    tol: f64,
+) -> Option<(Vec<[f64; 4]>, LyapunovEstimate)> {
+    let mut pts = Vec::with_capacity(w);
+    for _ in 0..w {
+        flow.advance(state, None)?;
+        pts.push(section_from_state(*state));
+    }
+    let p = period_defect(&pts, max_p, tol).0?;
+    // The monodromy on a copy: the window's end state and the samples stay the window's.
+    let mut it = flow.it.clone();
+    let (exponent, spread) = monodromy_lyapunov(&mut it, *state, p, flow.period_s)?;
+    flow.it.evaluations = it.evaluations;
+    Some((
+        pts,
+        LyapunovEstimate {
+            exponent,
+            spread,
+            running: Vec::new(),
+        },
+    ))
+}
+
+/// λ1 [1/s] of a period-`p` orbit through `z` (`[X, Y, X', Y']` at a section point) from its
+/// period-p map's monodromy `M_a`: `ln |μ_max(M_a)| / (p·T)`, `T = period_s` (E32 for a
+/// periodic attractor: the Lyapunov exponents of a periodic orbit are the logarithms of its
+/// Floquet multipliers per unit time). One integration of `p + 1` periods with the 4×4
+/// variational equations gives `Φ_1` and `Φ_{p+1}`, so also the monodromy at the next section
+/// point, `M_b = Φ_{p+1} Φ_1⁻¹`, conjugate to `M_a` on an exact periodic orbit: the second
+/// value is `|λ(M_a) − λ(M_b)|`, the effect of the integration error and of the orbit's
+/// distance from exact periodicity. Returns `(λ1, spread)`.
+pub fn monodromy_lyapunov(
+    it: &mut Integrator,
+    z: [f64; 4],
+    p: usize,
+    period_s: f64,
+) -> Option<(f64, f64)> {
+    let mut y = [0.0; 20];
+    y[..4].copy_from_slice(&z);
+    for c in 0..4 {
+        y[4 + 5 * c] = 1.0;
+    }
+    let phi = |y: &[f64; 20]| nalgebra::Matrix4::from_column_slice(&y[4..20]);
+    let (mut phi1, mut ma) = (None, None);
+    for i in 0..=p {
+        it.period(&mut y, 20, None)?;
+        if cancel::requested() {
+            return None;
+        }
+        if i == 0 {
+            phi1 = Some(phi(&y));
+        }
+        if i + 1 == p {
+            ma = Some(phi(&y));
+        }
+    }
+    let mb = phi(&y) * phi1?.try_inverse()?;
+    let lam = |m: &nalgebra::Matrix4<f64>| -> Option<f64> {
+        let mu = super::rk::floquet_multipliers(m)?.first()?.norm();
+        (mu.is_finite() && mu > 0.0).then(|| mu.ln() / (p as f64 * period_s))
+    };
+    let (la, lb) = (lam(&ma?)?, lam(&mb)?);
+    Some((la, (la - lb).abs()))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -672,6 +776,8 @@ fn run(
     }
     let mut prev: Option<([f64; 4], f64, f64)> = None;
     let mut settled = settled_start;
+    // Whether the transient ended on a block periodic within `tol` (or the caller saw it so).
+    let mut periodic_end = settled_start;
     let mut block = Vec::with_capacity(w);
     while !settled_start
         && periods
@@ -690,6 +796,7 @@ fn run(
         let (c, r, e) = block_stats(&block, opts.max_period, tol);
         if e <= tol {
             settled = true;
+            periodic_end = true;
             break;
         }
         if let Some((pc, pr, pe)) = prev {
@@ -711,7 +818,27 @@ fn run(
         .collect();
     let mut pts: Vec<[f64; 4]> = Vec::with_capacity(w);
     let mut lyap = None;
-    if opts.lyapunov {
+    // λ1 of a periodic window from its monodromy: the window without the tangent, then, when
+    // it is periodic, p + 1 periods of the variational equations; otherwise everything as if
+    // this had not been tried (the integrator restored, Benettin's warm-up and window).
+    let mut monodromy_window = None;
+    if opts.lyapunov
+        && opts.periodic_lyapunov_from_monodromy
+        && periodic_end
+        && !nd.excitation.general
+    {
+        let saved = (flow.it.clone(), state, flow.samples.len());
+        monodromy_window = periodic_window(&mut flow, &mut state, w, opts.max_period, tol);
+        if monodromy_window.is_none() {
+            *flow.it = saved.0;
+            state = saved.1;
+            flow.samples.truncate(saved.2);
+        }
+    }
+    if let Some((window, est)) = monodromy_window {
+        pts = window;
+        lyap = Some(est);
+    } else if opts.lyapunov {
         let mut tangent = [1.0, 1.0, 1.0, 1.0];
         let mut st = state;
         let mut warm_samples = 0usize;

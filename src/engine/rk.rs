@@ -44,7 +44,9 @@ impl Default for RkOptions {
     }
 }
 
-/// The ODE E12 (with optional variational equations) on the defect-split grid.
+/// The ODE E12 (with optional variational equations) on the defect-split grid. `Clone` keeps
+/// everything, the step size too, so a clone continues bit-identically to the original.
+#[derive(Clone)]
 pub struct Integrator {
     nd: Nondim,
     pf: PointForce,

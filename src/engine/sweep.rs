@@ -170,12 +170,14 @@ pub struct SweepAttractor {
 }
 
 /// The characterisation's options in a sweep: the defaults (transient criterion, 128-point
-/// window, λ1 by Benettin) without the response spectrum and the trajectory the point does
-/// not carry.
+/// window at rtol 1e-10, λ1 by Benettin where the window is not periodic) without the
+/// response spectrum and the trajectory the point does not carry; a periodic window's λ1
+/// exact, from its monodromy ([`attractor::monodromy_lyapunov`]), not estimated.
 fn sweep_attractor_options() -> AttractorOptions {
     AttractorOptions {
         spectrum: false,
         trajectory_periods: 0,
+        periodic_lyapunov_from_monodromy: true,
         ..Default::default()
     }
 }
