@@ -41,9 +41,27 @@ fn period_two_lyapunov_from_the_monodromy_agrees_with_benettin_and_the_closed_fo
     let m = characterise(&model, rpm, None, &options(true)).unwrap();
     assert_eq!(b.class, AttractorClass::Periodic { period: 2 }, "{b:?}");
     assert_eq!(m.class, b.class);
-    // The same transient; Benettin's warm-up is no longer counted.
-    let warmup = AttractorOptions::default().lyapunov_warmup_periods;
-    assert_eq!(m.transient_periods + warmup, b.transient_periods);
+    // The same transient; Benettin's warm-up is no longer counted, nor the periodic block
+    // that ended the transient (it is the window: no spectrum and no trajectory asked for).
+    let d = AttractorOptions::default();
+    let (warmup, w) = (d.lyapunov_warmup_periods, d.window_periods);
+    assert_eq!(m.transient_periods + w + warmup, b.transient_periods);
+    assert_eq!(m.poincare.len(), w);
+    // With the spectrum asked for, the window is integrated after the block (samples).
+    let ms = characterise(
+        &model,
+        rpm,
+        None,
+        &AttractorOptions {
+            spectrum: true,
+            ..options(true)
+        },
+    )
+    .unwrap();
+    assert_eq!(ms.class, b.class);
+    assert_eq!(ms.transient_periods + warmup, b.transient_periods);
+    assert!(ms.spectrum.is_some());
+    assert!((ms.lyapunov_per_s.unwrap() - m.lyapunov_per_s.unwrap()).abs() <= 1e-7 * 4.6);
     let (lb, sb) = (b.lyapunov_per_s.unwrap(), b.lyapunov_spread.unwrap());
     let (lm, sm) = (m.lyapunov_per_s.unwrap(), m.lyapunov_spread.unwrap());
     let exact = mean_exponent(&model);
@@ -55,8 +73,8 @@ fn period_two_lyapunov_from_the_monodromy_agrees_with_benettin_and_the_closed_fo
     assert!((lm - exact).abs() <= 1e-7 * exact.abs(), "{lm} vs {exact}");
     assert!(sm <= 1e-6, "spread {sm}");
     // The window's section points agree with Benettin's run to the classification tolerance
-    // (Benettin's starts 32 periods later, a multiple of p = 2; the integrations differ only in
-    // the step sizes the tangent's error control chose).
+    // (Benettin's starts 160 periods later, a multiple of p = 2; the integrations differ only
+    // in the step sizes the tangent's error control chose).
     for (p, q) in m.poincare.iter().zip(&b.poincare) {
         for i in 0..4 {
             assert!((p[i] - q[i]).abs() <= b.tolerance, "{p:?} vs {q:?}");

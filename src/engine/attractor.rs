@@ -47,10 +47,17 @@
 //! 4×4 variational equations at the window's last point ([`monodromy_lyapunov`]). Its spread
 //! is the difference between the values from two section points' monodromies (conjugate on an
 //! exact orbit, so what differs is the integration error and the orbit's distance from exact
-//! periodicity). No warm-up: `transient_periods` no longer counts one. A window that is not
-//! periodic after all is thrown away and the integration goes on from the state before it as
-//! without the option (Benettin, bit-identical). Cost: `w` periods of 4 states and `p + 1` of
-//! 20, against `warmup + w` periods of 8 (2.3× a period of 4, measured on the defective sweep).
+//! periodicity). No warm-up: `transient_periods` no longer counts one. When neither the
+//! spectrum nor the trajectory is asked for (the sweep), the window is the transient's last
+//! block itself, the `window_periods` section points that were just found periodic within
+//! `tol` (the window's own test): `transient_periods` then also no longer counts that block.
+//! A window that is not periodic after all is thrown away and the integration goes on from
+//! the state before it as without the option (Benettin, bit-identical). [`characterise_settled`]
+//! (a start the caller saw settle) keeps Benettin's λ1: tests/engine_lowspeed.rs compares
+//! that λ1 with Benettin's from the long run to 1e-2, which the exact value is not (−4.545
+//! against −4.334 ± 0.72 at 1070 rpm). Cost: `w` periods of
+//! 4 states (none when the block is the window) and `p + 1` of 20, against `warmup + w`
+//! periods of 8 (2.3× a period of 4, measured on the defective sweep).
 //! A closed form to check it by: E12's damping is scalar and its stiffness symmetric, so with
 //! `x = e^{−ζs/2} u` the variational equations are `u'' + (K(s) − ζ²/4) u = 0`, a linear
 //! Hamiltonian system whose monodromy is symplectic; Liouville gives `Π|μ_i| = e^{−2ζ·2πp}`,
@@ -442,22 +449,30 @@ impl TangentFlow for BearingFlow<'_> {
     }
 }
 
-/// The window of `w` periods from `state` without the tangent; when it is periodic (lag
-/// `p ≤ max_p` within `tol`), λ1 from the monodromy of its period-p map
-/// ([`monodromy_lyapunov`]) at its last point. `None` when it is not periodic or an
-/// integration fails (the caller then restores the integrator and runs Benettin).
+/// The window of `w` periods from `state` without the tangent (or `block`, the `w` section
+/// points that ended in `state`); when it is periodic (lag `p ≤ max_p` within `tol`), λ1 from
+/// the monodromy of its period-p map ([`monodromy_lyapunov`]) at its last point. `None` when
+/// it is not periodic or an integration fails (the caller then restores the integrator and
+/// runs Benettin).
 fn periodic_window(
     flow: &mut BearingFlow,
     state: &mut [f64; 4],
     w: usize,
     max_p: usize,
     tol: f64,
+    block: Option<Vec<[f64; 4]>>,
 ) -> Option<(Vec<[f64; 4]>, LyapunovEstimate)> {
-    let mut pts = Vec::with_capacity(w);
-    for _ in 0..w {
-        flow.advance(state, None)?;
-        pts.push(section_from_state(*state));
-    }
+    let pts = match block {
+        Some(b) => b,
+        None => {
+            let mut pts = Vec::with_capacity(w);
+            for _ in 0..w {
+                flow.advance(state, None)?;
+                pts.push(section_from_state(*state));
+            }
+            pts
+        }
+    };
     let p = period_defect(&pts, max_p, tol).0?;
     // The monodromy on a copy: the window's end state and the samples stay the window's.
     let mut it = flow.it.clone();
@@ -776,8 +791,9 @@ fn run(
     }
     let mut prev: Option<([f64; 4], f64, f64)> = None;
     let mut settled = settled_start;
-    // Whether the transient ended on a block periodic within `tol` (or the caller saw it so).
-    let mut periodic_end = settled_start;
+    // Whether the transient ended on a block periodic within `tol` (not a caller's settled
+    // start: see the module doc).
+    let mut periodic_end = false;
     let mut block = Vec::with_capacity(w);
     while !settled_start
         && periods
@@ -828,7 +844,14 @@ fn run(
         && !nd.excitation.general
     {
         let saved = (flow.it.clone(), state, flow.samples.len());
-        monodromy_window = periodic_window(&mut flow, &mut state, w, opts.max_period, tol);
+        // Without spectrum and trajectory (no samples needed) the periodic block that ended
+        // the transient is the window itself.
+        let reuse = !opts.spectrum && opts.trajectory_periods == 0;
+        let block = reuse.then(|| std::mem::take(&mut block));
+        monodromy_window = periodic_window(&mut flow, &mut state, w, opts.max_period, tol, block);
+        if reuse && monodromy_window.is_some() {
+            periods -= w;
+        }
         if monodromy_window.is_none() {
             *flow.it = saved.0;
             state = saved.1;
