@@ -194,9 +194,10 @@ impl Integrator {
                     }
                     tmp[i] = acc;
                 }
-                let mut out = [0.0; MAXD];
-                self.rhs(s + C[st] * h, &tmp, dim, mask, &mut out);
-                k[st] = out;
+                // Straight into the stage's row (no temporary and copy: rhs writes every
+                // component it computes, and only the first `dim` are read).
+                let (_, rest) = k.split_at_mut(st);
+                self.rhs(s + C[st] * h, &tmp, dim, mask, &mut rest[0]);
             }
             // tmp now holds the 5th-order solution (stage 7 is evaluated at it: FSAL).
             let mut err = 0.0;
@@ -225,7 +226,8 @@ impl Integrator {
             if err <= 1.0 {
                 s = if last { s1 } else { s + h };
                 y[..dim].copy_from_slice(&tmp[..dim]);
-                k[0] = k[6];
+                let (first, rest) = k.split_at_mut(1);
+                first[0][..dim].copy_from_slice(&rest[5][..dim]);
                 if !last || fac < 1.0 {
                     self.h = h * fac;
                 }
