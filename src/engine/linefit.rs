@@ -436,19 +436,12 @@ pub struct RkStart {
     pub from_rpm: f64,
 }
 
-/// How a sweep solves a speed (torus_sweep.rs): the torus route's effort and the RK fallback's
-/// start (`None`: from `prev`'s lines at `t = 0`, or the static equilibrium).
+/// How a sweep solves a speed (torus_sweep.rs): the RK fallback's start (`None`: from
+/// `prev`'s lines at `t = 0`, or the static equilibrium). The torus route is a single solve's.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Retry {
-    /// The torus route's effort.
-    pub effort: super::torus::Effort,
     /// The RK fallback's start.
     pub rk_start: Option<RkStart>,
-    /// The torus Newton does not start from `prev`'s lines when they are an RK fit that does
-    /// not follow its response ([`LineFit::follows_response`]), but from the d = 1 answer
-    /// (measured at 1050 rpm after a fallback at 1040: from the fit's lines the Newton did not
-    /// converge in 6000 GMRES iterations; from the d = 1 answer it converged in 1006).
-    pub skip_poor_start: bool,
 }
 
 /// The answer of [`solve_general_with`].
@@ -477,17 +470,8 @@ pub fn solve_general_with(
         cutoff_vc: o.line_cutoff_vc,
         band: false,
     };
-    let prev_lines = prev
-        .and_then(|p| p.fit.as_deref())
-        .map(|f| &f.1)
-        .filter(|f| !retry.skip_poor_start || f.follows_response());
-    let tr = super::torus::solve_with(
-        &spec.model,
-        spec.speed_rpm,
-        &topts,
-        prev_lines,
-        retry.effort,
-    );
+    let prev_lines = prev.and_then(|p| p.fit.as_deref()).map(|f| &f.1);
+    let tr = super::torus::solve(&spec.model, spec.speed_rpm, &topts, prev_lines);
     let reason = match tr {
         Ok(ts) if ts.converged => {
             let (solution, bases, lines) = torus_answer(spec, ts);

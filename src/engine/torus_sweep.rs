@@ -10,7 +10,7 @@
 //!   answer that has lines). The cancellation flag is checked between speeds and inside the
 //!   integrator (a request's deadline).
 //! - Retries (cost of the fallback points): the torus route of every speed runs with a solve's
-//!   whole budget, from the previous answer's lines ([`Effort::default`], as a single solve).
+//!   whole budget, from the previous answer's lines (as a single solve).
 //!   Cheaper routes were measured and not kept: half the GMRES budget after a torus point, a
 //!   quarter after a fallback, a Newton run stopped once `‖R‖₂` has not halved over 3
 //!   iterations, and the d = 1 start after a fallback made the 1000→1100 rpm up pass cost half
@@ -54,7 +54,6 @@ use super::excitation::{label, Base};
 use super::linefit::{self, Retry, RkStart};
 use super::solve::{self, Method, Route, Solution, SolveSpec};
 use super::sweep::{self, Direction, Fold, Jump, LinearEstimate, Pass, SweepPoint, SweepSpec};
-use super::torus::Effort;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Most speeds of a multi-base sweep (over all passes). Each costs an RK line fit (~0.3–1 s on
@@ -401,11 +400,7 @@ pub fn sweep(
             let mut ss = SolveSpec::new(spec.model.clone(), rpm);
             ss.options = spec.options.clone();
             ss.stability = true;
-            let retry = Retry {
-                effort: Effort::default(),
-                rk_start: prev_end,
-                skip_poor_start: false,
-            };
+            let retry = Retry { rk_start: prev_end };
             let (r, end) = match solve_point(&ss, prev.as_ref(), &retry) {
                 Ok((s, e)) => (Ok(s), e),
                 Err(e) => (Err(e), None),

@@ -26,15 +26,24 @@
 //!   (~1 δ0 here) modulates the stiffness along the shaft axis as strongly as the ball passage.
 //!   Nor did the forcing term of Eisenstat and Walker (η from 1e-2 down to 1e-4): 146 → 115
 //!   GMRES iterations for inner + unbalance, but 914 → 2749 for the ball pit.
-//! - Newton: inexact (GMRES to a relative 1e-4), backtracking line search on `‖R‖₂`, stop at
-//!   `‖R‖₂ ≤ TOL·max(1, w)`.
+//! - Newton: inexact (GMRES to a relative 1e-4, or looser where that would land below a tenth
+//!   of the tolerance: [`LAST_STEP`]), backtracking line search on `‖R‖₂`, stop at
+//!   `‖R‖₂ ≤ TOL·max(1, w)`. The accepted trial's evaluation keeps its stiffness, so a step
+//!   costs one residual, not two.
 //! - Start: the study-form HB solution (hb.rs) of the model with its non-VC sources removed
 //!   (its VC lines; zeros elsewhere), or `prev`'s lines matched by `k`; if Newton fails there,
 //!   continuation in the strength of the new sources (pit depths and unbalance scaled 0 → 1).
-//! - Effort ([`Effort`]): a solve's route has [`MAX_ROUTE_GMRES`] GMRES iterations; a sweep's
-//!   retry after a fallback point gets a tenth of that, and a sweep's Newton runs stop once
-//!   `‖R‖₂` has not halved over a few iterations (torus_sweep.rs), rather than spending the
-//!   whole budget on a speed where no torus is near.
+//!   A cold start (no `prev`, or Newton from it failed) first runs on the coarse grid (each
+//!   axis halved while the lines stay resolvable, a quarter of the points for d = 2): a few
+//!   preconditioned Richardson steps `z ← z − M⁻¹R(z)` (each kept only when it lowers `‖R‖₂`;
+//!   they carry the unbalance's nearly linear 1X response), then Newton to [`COARSE_TOL`];
+//!   Newton on the full grid goes on from that answer to [`TOL`], so the answer is the full
+//!   grid's. Measured (inner + unbalance, 4055 rpm, 2460 lines): 5 Newton steps and 146 GMRES
+//!   iterations on 128×512 became 5 Richardson steps (‖R‖₂ 1.0 → 3.8e-3), 2 Newton steps on
+//!   64×256 and 2 on 128×512, 98 GMRES iterations over both grids (about 45 on the coarse).
+//!   The answer's grid itself is not coarsened (set.rs: what smaller grids did).
+//! - Budget: a solve's route (start, coarse run, continuation and final runs) has
+//!   [`MAX_ROUTE_GMRES`] GMRES iterations; beyond it the solve falls back to the RK fit.
 //! - Truncation estimate: the amplitude the lines just outside 𝒦 (orders up to 2·K_i, cut-off
 //!   doubled) would carry under the force the AFT sees there, each through its linear response
 //!   `1/|k̄_d − ω² + iζω|` with the mean stiffness; the sum over those lines (a bound on their
@@ -65,33 +74,16 @@ const RESTART: usize = 60;
 pub const MAX_GMRES: usize = 600;
 /// Relative tolerance of each linear solve (inexact Newton).
 const ETA: f64 = 1e-4;
+/// A linear solve need not reduce `‖R‖₂` below this fraction of Newton's tolerance: the
+/// forcing term is `max(ETA, min(0.1, LAST_STEP·tol/‖R‖₂))`.
+const LAST_STEP: f64 = 0.1;
+/// Newton's tolerance on the coarse grid of a cold start (relative, as [`TOL`]).
+const COARSE_TOL: f64 = 1e-6;
+/// Preconditioned Richardson steps before the coarse Newton ([`Torus::relax`]).
+const RELAX_STEPS: usize = 5;
 /// GMRES iterations over a whole solve (start, continuation and final runs): bounds a
 /// request's cost; beyond it the solve falls back to the RK fit.
 pub const MAX_ROUTE_GMRES: usize = 6000;
-
-/// How hard one torus route tries: its GMRES budget, the GMRES cap of one linear solve, and
-/// the stagnation test of a Newton run. The default is a solve's ([`MAX_ROUTE_GMRES`], 600 per
-/// linear solve, no stagnation test); a sweep's retries use less (torus_sweep.rs).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Effort {
-    /// GMRES iterations over the whole route (start, continuation and final runs).
-    pub route_gmres: usize,
-    /// GMRES iterations per linear solve.
-    pub solve_gmres: usize,
-    /// A Newton run stops as stalled when `‖R‖₂` has not halved over this many iterations
-    /// (0: no such test).
-    pub stall_window: usize,
-}
-
-impl Default for Effort {
-    fn default() -> Effort {
-        Effort {
-            route_gmres: MAX_ROUTE_GMRES,
-            solve_gmres: MAX_GMRES,
-            stall_window: 0,
-        }
-    }
-}
 
 /// The torus problem of one model at one speed.
 pub struct Torus {
@@ -110,9 +102,8 @@ pub struct Torus {
     kmean: [f64; 3],
     pre: Vec<Matrix4<f64>>,
     pre0: Matrix2<f64>,
-    /// GMRES iterations left ([`Effort::route_gmres`] at the start).
+    /// GMRES iterations left ([`MAX_ROUTE_GMRES`] at the start).
     pub budget: usize,
-    effort: Effort,
 }
 
 /// The roles and rates (VC units) of `bases`.
@@ -174,15 +165,12 @@ impl Torus {
             pre: vec![Matrix4::identity(); l],
             pre0: Matrix2::identity(),
             budget: MAX_ROUTE_GMRES,
-            effort: Effort::default(),
         }
     }
 
-    /// Sets the effort of the next runs ([`Effort`]); the budget left becomes
-    /// `effort.route_gmres − used`.
-    pub fn set_effort(&mut self, effort: Effort, used: usize) {
-        self.effort = effort;
-        self.budget = effort.route_gmres.saturating_sub(used);
+    /// Sets the GMRES budget of the next runs to [`MAX_ROUTE_GMRES`]` − used`.
+    pub fn set_used(&mut self, used: usize) {
+        self.budget = MAX_ROUTE_GMRES.saturating_sub(used);
     }
 
     /// Unknowns: `2 + 4·lines`.
@@ -198,7 +186,10 @@ impl Torus {
     /// Writes `(X + iY)` of the coefficients `z` at every grid point into `out`.
     fn synth(&mut self, z: &[f64], which: bool) {
         let out = if which { &mut self.pos } else { &mut self.work };
-        out.fill(C64::default());
+        for v in out.iter_mut() {
+            v.re = 0.0;
+            v.im = 0.0;
+        }
         out[0] = C64::new(z[0], z[1]);
         for (l, (&i, &ni)) in self.idx.iter().zip(&self.nidx).enumerate() {
             let c = &z[2 + 4 * l..6 + 4 * l];
@@ -300,12 +291,13 @@ impl Torus {
     /// `J·v` at the point of the last `residual(.., true)`.
     pub fn jv(&mut self, v: &[f64], out: &mut [f64]) {
         self.synth(v, false);
-        for p in 0..self.aft.total {
-            let (dx, dy) = (self.work[p].re, self.work[p].im);
-            self.work[p] = C64::new(
-                self.aft.kxx[p] * dx + self.aft.kxy[p] * dy,
-                self.aft.kxy[p] * dx + self.aft.kyy[p] * dy,
-            );
+        for (w, ((&a, &b), &c)) in self
+            .work
+            .iter_mut()
+            .zip(self.aft.kxx.iter().zip(&self.aft.kxy).zip(&self.aft.kyy))
+        {
+            let (dx, dy) = (w.re, w.im);
+            *w = C64::new(a * dx + b * dy, b * dx + c * dy);
         }
         let mut w = std::mem::take(&mut self.work);
         self.aft.fft(&mut w, false);
@@ -351,7 +343,7 @@ impl Torus {
             if beta <= target {
                 return (its, true);
             }
-            if its >= self.effort.solve_gmres.min(self.budget) {
+            if its >= MAX_GMRES.min(self.budget) {
                 return (its, false);
             }
             let m = RESTART;
@@ -393,10 +385,7 @@ impl Torus {
                 g[j + 1] = -sn[j] * g[j];
                 g[j] *= cs[j];
                 used = j + 1;
-                if g[j + 1].abs() <= target
-                    || its >= self.effort.solve_gmres.min(self.budget)
-                    || wn == 0.0
-                {
+                if g[j + 1].abs() <= target || its >= MAX_GMRES.min(self.budget) || wn == 0.0 {
                     break;
                 }
                 v.push(w.iter().map(|a| a / wn).collect());
@@ -435,8 +424,14 @@ impl Torus {
 
     /// Safeguarded inexact Newton from `z0`.
     pub fn newton(&mut self, z0: &[f64], max_iterations: usize) -> Outcome {
+        self.newton_to(z0, max_iterations, TOL)
+    }
+
+    /// [`Torus::newton`] to `‖R‖₂ ≤ tol·max(1, w)`.
+    pub fn newton_to(&mut self, z0: &[f64], max_iterations: usize, tol: f64) -> Outcome {
         let dim = self.dim();
-        let tol = TOL * self.scale;
+        let tol = tol * self.scale;
+
         let mut z = z0.to_vec();
         let mut r = vec![0.0; dim];
         let mut rt = vec![0.0; dim];
@@ -447,8 +442,6 @@ impl Torus {
         let mut rn = norm(&r);
         let mut it = 0;
         let bound = 1e6;
-        // ‖R‖₂ after each iteration (the stagnation test of `Effort::stall_window`).
-        let mut history = vec![rn];
         loop {
             if !rn.is_finite() {
                 return Outcome::fail(z, it, gm, rn, "the residual is not finite".into());
@@ -462,19 +455,6 @@ impl Torus {
                     residual_norm: rn,
                     reason: None,
                 };
-            }
-            let w = self.effort.stall_window;
-            if w > 0 && it >= w && rn > 0.5 * history[it - w] {
-                return Outcome::fail(
-                    z,
-                    it,
-                    gm,
-                    rn,
-                    format!(
-                        "torus Newton stalled: ‖R‖ went from {:.3e} to {rn:.3e} over {w} iterations (tolerance {tol:.1e})",
-                        history[it - w]
-                    ),
-                );
             }
             if it >= max_iterations {
                 return Outcome::fail(
@@ -497,14 +477,17 @@ impl Torus {
                     gm,
                     rn,
                     format!(
-                        "torus Newton used its {} GMRES iterations at ‖R‖ = {rn:.3e} (tolerance {tol:.1e})",
-                        self.effort.route_gmres
+                        "torus Newton used its {MAX_ROUTE_GMRES} GMRES iterations at ‖R‖ = {rn:.3e} (tolerance {tol:.1e})"
                     ),
                 );
             }
             it += 1;
             let neg: Vec<f64> = r.iter().map(|v| -v).collect();
-            let (g, _) = self.gmres(&neg, &mut dz, ETA);
+            // A step from near the tolerance needs only land below it: ETA·‖R‖ would
+            // over-solve the last step (measured, inner + unbalance: its 41 GMRES iterations
+            // become 26 for a final ‖R‖ still below TOL/10).
+            let eta = ETA.max((LAST_STEP * tol / rn).min(0.1));
+            let (g, _) = self.gmres(&neg, &mut dz, eta);
             gm += g;
             self.budget = self.budget.saturating_sub(g);
             let mut alpha = 1.0;
@@ -517,7 +500,9 @@ impl Torus {
                     alpha *= 0.5;
                     continue;
                 }
-                self.residual(&zt, &mut rt, false);
+                // With the stiffness: the accepted trial is the last one evaluated, so its
+                // stiffness is the next step's without evaluating the point again.
+                self.residual(&zt, &mut rt, true);
                 let rtn = norm(&rt);
                 if rtn.is_finite() && rtn <= (1.0 - 1e-4 * alpha) * rn {
                     accepted = true;
@@ -539,9 +524,32 @@ impl Torus {
                 );
             }
             std::mem::swap(&mut z, &mut zt);
-            self.residual(&z, &mut r, true);
+            std::mem::swap(&mut r, &mut rt);
             rn = norm(&r);
-            history.push(rn);
+        }
+    }
+
+    /// Up to `steps` preconditioned Richardson steps `z ← z − M⁻¹R(z)`, each kept only when
+    /// it lowers `‖R‖₂`.
+    pub fn relax(&mut self, z: &mut [f64], steps: usize) {
+        let n = self.dim();
+        let mut r = vec![0.0; n];
+        let mut d = vec![0.0; n];
+        let mut zt = vec![0.0; n];
+        self.residual(z, &mut r, true);
+        let mut rn = norm(&r);
+        for _ in 0..steps {
+            self.precondition(&r, &mut d);
+            for ((a, b), c) in zt.iter_mut().zip(z.iter()).zip(&d) {
+                *a = b - c;
+            }
+            self.residual(&zt, &mut r, true);
+            let rt = norm(&r);
+            if rt.partial_cmp(&rn) != Some(std::cmp::Ordering::Less) {
+                break;
+            }
+            z.copy_from_slice(&zt);
+            rn = rt;
         }
     }
 
@@ -844,6 +852,57 @@ fn start_from_prev(prev: &LineFit, t: &Torus) -> Vec<f64> {
     z
 }
 
+/// The grid of a cold start's first Newton run: each axis of `dims` halved while the lines
+/// stay resolvable (`N > 2·max|k|`).
+fn coarse_dims(dims: &[usize], k: &[Vec<i64>]) -> Vec<usize> {
+    dims.iter()
+        .enumerate()
+        .map(|(a, &n)| {
+            let m = k.iter().map(|k| k[a].unsigned_abs()).max().unwrap_or(0) as usize;
+            if n / 2 > 2 * m {
+                n / 2
+            } else {
+                n
+            }
+        })
+        .collect()
+}
+
+/// A cold start's first run (module doc, Start): [`Torus::relax`] and Newton to
+/// [`COARSE_TOL`] on the coarse grid ([`coarse_dims`]) from `z0`; its answer when it
+/// converged, else `z0` (with the run's iterations either way).
+fn coarse_start(nd: &Nondim, roles: &[Role], t: &Torus, z0: &[f64]) -> (Vec<f64>, Outcome) {
+    let dims = coarse_dims(t.grid(), &t.k);
+    let none = Outcome {
+        z: z0.to_vec(),
+        converged: false,
+        iterations: 0,
+        gmres: 0,
+        residual_norm: f64::NAN,
+        reason: None,
+    };
+    if dims == t.grid() {
+        return (z0.to_vec(), none);
+    }
+    let mut tc = Torus::new(
+        nd,
+        &nd.excitation,
+        roles,
+        t.k.clone(),
+        t.freq.clone(),
+        &dims,
+    );
+    tc.budget = t.budget;
+    let mut z = z0.to_vec();
+    tc.relax(&mut z, RELAX_STEPS);
+    let r = tc.newton_to(&z, MAX_NEWTON, COARSE_TOL);
+    if r.converged {
+        (r.z.clone(), r)
+    } else {
+        (z0.to_vec(), r)
+    }
+}
+
 /// The torus HB of `model` (valid, not in the study's form) at `rpm`. `Err` only when the set
 /// exceeds the limits (422 naming the figure) or the run is cancelled; a Newton failure is an
 /// answer with `converged: false` and its `reason`.
@@ -853,23 +912,10 @@ pub fn solve(
     o: &TorusOptions,
     prev: Option<&LineFit>,
 ) -> Result<TorusSolution> {
-    solve_with(model, rpm, o, prev, Effort::default())
-}
-
-/// [`solve`] with the route's [`Effort`] (a sweep's retry: a smaller GMRES budget and the
-/// stagnation test).
-pub fn solve_with(
-    model: &Model,
-    rpm: f64,
-    o: &TorusOptions,
-    prev: Option<&LineFit>,
-    effort: Effort,
-) -> Result<TorusSolution> {
     let kin = Frequencies::new(&model.bearing, rpm);
     let nd = Nondim::new(model, rpm);
     let (orders, k, freq, rates, roles, dims, b) = layout(model, &kin, &nd, o)?;
     let mut t = Torus::new(&nd, &nd.excitation, &roles, k, freq, &dims);
-    t.set_effort(effort, 0);
     let mut total = 0;
     let mut gmres = 0;
     let mut continued = false;
@@ -885,7 +931,11 @@ pub fn solve_with(
     }
     let z_start = start_from_d1(model, rpm, o, &t, &b);
     if out.is_none() {
-        let r = t.newton(&z_start, MAX_NEWTON);
+        let (z0, c) = coarse_start(&nd, &roles, &t, &z_start);
+        total += c.iterations;
+        gmres += c.gmres;
+        t.set_used(gmres);
+        let r = t.newton(&z0, MAX_NEWTON);
         total += r.iterations;
         gmres += r.gmres;
         out = Some(r);
@@ -917,7 +967,7 @@ pub fn solve_with(
                 t.freq.clone(),
                 &dims,
             );
-            tm.set_effort(effort, gmres);
+            tm.set_used(gmres);
             if tm.budget == 0 {
                 ok = false;
                 break;
@@ -934,7 +984,7 @@ pub fn solve_with(
             }
         }
         continued = true;
-        t.set_effort(effort, gmres);
+        t.set_used(gmres);
         r = if ok {
             let rr = t.newton(&z, MAX_NEWTON);
             total += rr.iterations;

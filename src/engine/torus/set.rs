@@ -22,7 +22,14 @@
 //!   [`MAX_TORUS_LINES`]: the solve falls back to the RK fit and says so.
 //!
 //! The grid: per axis the next power of two at least 4× the largest order in the set, at least
-//! 8 (so products of two lines alias nowhere inside the set's own range).
+//! 8 (so products of two lines alias nowhere inside the set's own range). Smaller grids were
+//! measured and not kept: the smallest `2^a` or `3·2^a` ≥ 4× the order (96×512 for inner +
+//! unbalance at 4055 rpm, 25% fewer points; its answer moved by 1.3e-5 δ0 and RK still agreed
+//! to 7.4e-4 δ0) raised the error against RK of unbalance alone from 1.6e-5 to 5.6e-5 δ0
+//! (96×96) and of the outer pit with unbalance at 2345 rpm from 9.3e-4 to 1.8e-3 (192×64), and
+//! took the inner pit's truncation estimate at K = 6 (64×384) from 4.1e-3 to 0.20 (aliasing at
+//! the estimate's orders next to the Nyquist order); 80×432 (exactly 4×, 5-smooth) moved one
+//! line by 1.6e-3 δ0.
 
 use super::super::linefit::{line_set, LineOrders};
 
