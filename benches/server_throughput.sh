@@ -9,8 +9,10 @@
 #
 # Prints the engine's median and rate, the server's rate, p50 and p99, and the ratio.
 # Knobs (env): DURATION (10s), CONNS (4; wrk connections), PORT (18091), SERVER_CORE (1),
-# LOAD_CORE (0), BIN_DIR (target/release; built first when it is the default),
-# RUST_LOG (warn: the per-request log line is not what is measured here).
+# LOAD_CORE (0), IO_THREADS (1; the server's --io-threads), INLINE_SOLVES (0; 1 adds
+# --inline-solves: a solve runs on the I/O thread that received it, no hand-off to the solve
+# thread), BIN_DIR (target/release; built first when it is the default), RUST_LOG (warn: the
+# per-request log line is not what is measured here).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DURATION=${DURATION:-10s}
@@ -18,6 +20,8 @@ CONNS=${CONNS:-4}
 PORT=${PORT:-18091}
 SERVER_CORE=${SERVER_CORE:-1}
 LOAD_CORE=${LOAD_CORE:-0}
+IO_THREADS=${IO_THREADS:-1}
+INLINE_SOLVES=${INLINE_SOLVES:-0}
 BIN_DIR=${BIN_DIR:-target/release}
 export RUST_LOG=${RUST_LOG:-warn}
 command -v wrk >/dev/null || { echo "needs wrk (apt-get install -y wrk)" >&2; exit 1; }
@@ -42,8 +46,9 @@ SERVER_LOG=/tmp/bearing-throughput-server.log
 SERVER_PREFIX=(taskset -c "$SERVER_CORE")
 # shellcheck source=bench/server_lib.sh
 . bench/server_lib.sh
-# The server: one worker and one I/O thread, on its own core.
-SERVER_ARGS=(--workers 1 --io-threads 1)
+# The server: one worker and one I/O thread (by default), on its own core.
+SERVER_ARGS=(--workers 1 --io-threads "$IO_THREADS")
+if [ "$INLINE_SOLVES" = 1 ]; then SERVER_ARGS+=(--inline-solves); fi
 
 # run_wrk VARY CONNS -> "rps p50_us p99_us non200 n"
 run_wrk() {
@@ -65,7 +70,7 @@ read -r hit_rps hit_p50 hit_p99 hit_bad _ < <(run_wrk 0 1)
 stop_server
 
 echo "bearing-server throughput: POST /v1/solve, defective 6312 ~4055 rpm (HB K=8 N=1024)"
-echo "server on core $SERVER_CORE (--workers 1 --io-threads 1), wrk -t1 on core $LOAD_CORE, $DURATION; load average $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "server on core $SERVER_CORE (${SERVER_ARGS[*]}), wrk -t1 on core $LOAD_CORE, $DURATION; load average $(cut -d' ' -f1-3 /proc/loadavg)"
 python3 - "$engine" "$engine_wall" "$engine_cpu" "$server_cpu" "$off_rps" "$off_p50" "$off_p99" "$off_bad" \
     "$hit_rps" "$hit_p50" "$hit_p99" "$hit_bad" "$CONNS" <<'PY'
 import sys

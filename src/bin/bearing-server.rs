@@ -50,6 +50,13 @@ struct Args {
     /// the `--workers` threads. Default: a quarter of the cores, at least 1.
     #[arg(long, env = "BEARING_IO_THREADS")]
     io_threads: Option<usize>,
+    /// Run a unary job (a solve) on the I/O thread that received it when a solve place is free
+    /// and no job waits, instead of handing it to a solve thread: no thread hand-off (less CPU
+    /// per solve), but that I/O thread does nothing else until the solve returns, and a client
+    /// that disconnects does not stop it (its deadline does). Pays when `--io-threads` exceed
+    /// `--workers` or for a dedicated single-core server; see the README's "Performance".
+    #[arg(long, env = "BEARING_INLINE_SOLVES")]
+    inline_solves: bool,
     /// Deadline of a request that names none [ms].
     #[arg(long, env = "BEARING_DEFAULT_TIMEOUT_MS", default_value_t = 60_000)]
     default_timeout_ms: u64,
@@ -86,6 +93,7 @@ fn main() -> anyhow::Result<()> {
         workers,
         queue_depth: a.queue_depth.unwrap_or(4 * workers),
         default_timeout: Duration::from_millis(a.default_timeout_ms),
+        inline_solves: a.inline_solves,
     };
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let runtime = tokio::runtime::Builder::new_multi_thread()

@@ -95,6 +95,9 @@ pub struct Config {
     pub queue_depth: usize,
     /// Deadline of a request that names none.
     pub default_timeout: Duration,
+    /// Unary jobs run on the calling I/O thread when a solve place is free and no job waits
+    /// (see [`pool`]).
+    pub inline_solves: bool,
 }
 
 impl Default for Config {
@@ -107,6 +110,7 @@ impl Default for Config {
             workers,
             queue_depth: 4 * workers,
             default_timeout: Duration::from_secs(60),
+            inline_solves: false,
         }
     }
 }
@@ -130,9 +134,10 @@ impl AppState {
     /// Fresh state for `config` (starts the pool's worker threads).
     pub fn new(config: Config) -> std::io::Result<AppState> {
         let metrics = Arc::new(Metrics::new());
-        let pool = Pool::new(
+        let pool = Pool::with_inline(
             config.workers,
             config.queue_depth,
+            config.inline_solves,
             metrics.in_flight.clone(),
             metrics.queued.clone(),
         )?;

@@ -15,8 +15,36 @@
 //! A job that has not started when its caller gives up frees its queue place at once and is
 //! skipped. A running job keeps its worker until its closure returns (the engine checks the flag
 //! where it can): the bound on CPU use holds, and a shed answer tells the truth about the load.
+//!
+//! # Inline unary jobs (`--inline-solves`, [`Pool::with_inline`])
+//! Handing a job to a pool thread and its answer back costs two thread wake-ups per request,
+//! and on a busy core each is a context switch (with one core for the I/O thread and the
+//! worker, ~11 % of the server's CPU per cold solve). With `inline`, a unary job ([`Pool::run`])
+//! called from a multi-thread runtime runs on the caller's own thread when one of the
+//! `workers` running places is free and no admitted job waits for one; otherwise it is queued
+//! as usual. What holds, as for a job on a pool thread:
+//! - the bound: the running places (`slots`) are shared: a pool thread takes one before it
+//!   starts a job (so at most `workers` jobs run, inline or not), and an inline job also holds
+//!   one of the `workers + queue_depth` admission permits, so shedding is unchanged;
+//! - order: an inline job never overtakes a job already waiting (none may wait);
+//! - the deadline: a watchdog thread raises the job's flag at its deadline (no runtime timer
+//!   can be counted on: the thread that would fire it may be the one running the job), and an
+//!   answer after the deadline is `DeadlineExceeded`, as from the queue;
+//! - the flag is installed for the engine ([`crate::engine::cancel::with_flag`]), a panic is an
+//!   internal error, the gauges count the job.
+//!
+//! What does not: the caller's thread does nothing else until the job returns (the runtime's
+//! other threads take over its other tasks; with one I/O thread, nothing does), and a client
+//! that disconnects meanwhile cannot stop it, because the future that would be dropped is the
+//! one running it (the deadline still does). So it is off by default: it pays on a core given
+//! to the server alone, or with `--io-threads` above `--workers`. (`tokio::task::block_in_place`
+//! instead keeps the runtime going, but moves the runtime's core to another thread for every
+//! job: measured at 15-25 % more CPU per solve than the hand-off, so not offered.)
+mod inline;
+
 use super::error::ServerError;
 use crate::engine::EngineError;
+use inline::{Slots, Watchdog};
 use prometheus::IntGauge;
 use std::future::Future;
 use std::pin::Pin;
@@ -61,7 +89,8 @@ const QUEUED: u8 = 0;
 const RUNNING: u8 = 1;
 const ABANDONED: u8 = 2;
 
-type Task = Box<dyn FnOnce() + Send>;
+/// A queued job, run by a pool thread, which hands it the running places to take one from.
+type Task = Box<dyn FnOnce(&Slots) + Send>;
 
 /// The shared state of one job: started or abandoned, its queue place, its flag.
 struct JobState {
@@ -115,6 +144,10 @@ struct Inner {
     tx: crossbeam_channel::Sender<Task>,
     in_flight: IntGauge,
     queued: IntGauge,
+    /// `workers` running places, shared by the pool threads and the inline jobs.
+    slots: Arc<Slots>,
+    /// Raises an inline job's flag at its deadline; `None`: no job runs inline.
+    watchdog: Option<Watchdog>,
 }
 
 impl std::fmt::Debug for Pool {
@@ -175,22 +208,36 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
 
 impl Pool {
     /// A pool of `workers` (≥ 1) threads and `queue_depth` waiting places; `in_flight` and
-    /// `queued` are the gauges it keeps up to date.
+    /// `queued` are the gauges it keeps up to date. Every job runs on a pool thread.
     pub fn new(
         workers: usize,
         queue_depth: usize,
         in_flight: IntGauge,
         queued: IntGauge,
     ) -> std::io::Result<Pool> {
+        Pool::with_inline(workers, queue_depth, false, in_flight, queued)
+    }
+
+    /// [`Pool::new`], and with `inline` a unary job ([`Pool::run`]) called from a
+    /// multi-thread runtime runs on the caller's thread when a running place is free and no
+    /// job waits (see the module docs).
+    pub fn with_inline(
+        workers: usize,
+        queue_depth: usize,
+        inline: bool,
+        in_flight: IntGauge,
+        queued: IntGauge,
+    ) -> std::io::Result<Pool> {
         let workers = workers.max(1);
         let (tx, rx) = crossbeam_channel::unbounded::<Task>();
+        let slots = Arc::new(Slots::new(workers));
         for i in 0..workers {
-            let rx = rx.clone();
+            let (rx, slots) = (rx.clone(), slots.clone());
             std::thread::Builder::new()
                 .name(format!("bearing-solve-{i}"))
                 .spawn(move || {
                     while let Ok(task) = rx.recv() {
-                        task();
+                        task(&slots);
                     }
                 })?;
         }
@@ -202,6 +249,8 @@ impl Pool {
                 tx,
                 in_flight,
                 queued,
+                slots,
+                watchdog: if inline { Some(Watchdog::new()?) } else { None },
             }),
         })
     }
@@ -247,13 +296,19 @@ impl Pool {
         });
         inner.queued.inc();
         let (job, job_ctx, in_flight) = (st.clone(), ctx.clone(), inner.in_flight.clone());
-        let task: Task = Box::new(move || {
+        let task: Task = Box::new(move |slots| {
+            if job.state.load(Ordering::Acquire) != QUEUED {
+                return; // abandoned while queued: its place is already free
+            }
+            // A running place (an inline job may hold the last one), then the job starts
+            // unless it was abandoned meanwhile.
+            let slot = slots.acquire();
             if job
                 .state
                 .compare_exchange(QUEUED, RUNNING, Ordering::AcqRel, Ordering::Acquire)
                 .is_err()
             {
-                return; // abandoned while queued: its place is already free
+                return;
             }
             job.queued.dec();
             in_flight.inc();
@@ -267,6 +322,7 @@ impl Pool {
             };
             in_flight.dec();
             job.release_permit();
+            drop(slot);
             deliver();
         });
         inner
@@ -284,6 +340,12 @@ impl Pool {
         F: FnOnce(&JobCtx) -> Result<T, ServerError> + Send + 'static,
         T: Send + 'static,
     {
+        let inner = &self.inner;
+        if let Some(watchdog) = inner.watchdog.as_ref().filter(|_| multi_thread_runtime()) {
+            if let Some(slot) = inner.slots.try_acquire(|| inner.queued.get() == 0) {
+                return self.run_inline(deadline, f, slot, watchdog);
+            }
+        }
         let (tx, rx) = oneshot::channel::<Result<T, ServerError>>();
         let (st, _) = self.submit(deadline, move |ctx| {
             let r = match ctx {
@@ -305,6 +367,50 @@ impl Pool {
             Ok(Ok(r)) => r.map_err(|e| settle(e, deadline)),
             Ok(Err(_)) => Err(ServerError::Internal("solve worker stopped".into())),
             Err(_) => Err(ServerError::DeadlineExceeded(deadline.budget_ms())),
+        }
+    }
+
+    /// Runs `f` on this thread, holding `slot` (see the module docs).
+    fn run_inline<T, F>(
+        &self,
+        deadline: Deadline,
+        f: F,
+        slot: inline::Slot<'_>,
+        watchdog: &Watchdog,
+    ) -> Result<T, ServerError>
+    where
+        F: FnOnce(&JobCtx) -> Result<T, ServerError>,
+    {
+        let inner = &self.inner;
+        let Ok(permit) = inner.admission.try_acquire() else {
+            return Err(ServerError::Overloaded {
+                workers: inner.workers,
+                queued: inner.queue_depth,
+            });
+        };
+        let ctx = JobCtx {
+            cancel: Arc::new(AtomicBool::new(false)),
+            deadline: deadline.at(),
+        };
+        let watched = watchdog.watch(deadline.at(), ctx.cancel.clone());
+        inner.in_flight.inc();
+        let r = crate::engine::cancel::with_flag(ctx.cancel.clone(), || {
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(&ctx))).unwrap_or_else(|p| {
+                Err(ServerError::Internal(format!(
+                    "solve worker panicked: {}",
+                    panic_message(p.as_ref())
+                )))
+            })
+        });
+        inner.in_flight.dec();
+        drop(watched);
+        drop(permit);
+        drop(slot);
+        match r {
+            Ok(_) if Instant::now() >= deadline.at() => {
+                Err(ServerError::DeadlineExceeded(deadline.budget_ms()))
+            }
+            r => r.map_err(|e| settle(e, deadline)),
         }
     }
 
@@ -376,6 +482,13 @@ impl Pool {
             last: None,
         })
     }
+}
+
+/// Whether this thread is in a multi-thread tokio runtime (whose other threads take over the
+/// tasks of one that runs an inline job).
+fn multi_thread_runtime() -> bool {
+    tokio::runtime::Handle::try_current()
+        .is_ok_and(|h| h.runtime_flavor() == tokio::runtime::RuntimeFlavor::MultiThread)
 }
 
 /// Sends `item` from a worker thread, waiting for room in the channel at most until
@@ -836,6 +949,106 @@ mod tests {
         let r = s.started().await;
         assert!(matches!(r, Err(ServerError::DeadlineExceeded(10))), "{r:?}");
         assert!(busy.await.unwrap().is_ok());
+    }
+
+    fn inline_pool(workers: usize, queue: usize) -> Pool {
+        let g = || IntGauge::new("g", "g").unwrap();
+        Pool::with_inline(workers, queue, true, g(), g()).unwrap()
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn an_inline_job_runs_on_the_callers_thread_and_a_pool_job_does_not() {
+        let far = Deadline::after(Duration::from_secs(10));
+        for (p, inline) in [(inline_pool(1, 0), true), (pool(1, 0), false)] {
+            let here = std::thread::current().id();
+            let there = p.run(far, |_| Ok(std::thread::current().id())).await;
+            assert_eq!(there.unwrap() == here, inline);
+        }
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn an_inline_jobs_flag_is_raised_at_its_deadline() {
+        let p = inline_pool(1, 0);
+        let t0 = Instant::now();
+        let r: Result<(), _> = p
+            .run(Deadline::after(Duration::from_millis(20)), |ctx| {
+                // Only the flag: the watchdog must raise it (no runtime timer runs this job).
+                let flag = ctx.cancel_flag();
+                while !flag.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                Err(ServerError::Engine(EngineError::Cancelled))
+            })
+            .await;
+        assert!(matches!(r, Err(ServerError::DeadlineExceeded(20))), "{r:?}");
+        // 20 ms plus the watchdog's wake-up; 1 s is far beyond any scheduling delay here.
+        assert!(t0.elapsed() < Duration::from_secs(1), "{:?}", t0.elapsed());
+        // The next one runs (its place was given back).
+        assert_eq!(
+            p.run(Deadline::after(Duration::from_secs(1)), |_| Ok(4))
+                .await,
+            Ok(4)
+        );
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn inline_and_pool_jobs_share_the_bound_and_the_queue() {
+        // One place, one queue place: a job inline, one queued behind it (run by the pool thread
+        // once the inline one gave its place back), a third shed; never two running at once.
+        let p = inline_pool(1, 1);
+        let far = Deadline::after(Duration::from_secs(10));
+        let running = Arc::new(AtomicUsize::new(0));
+        let most = Arc::new(AtomicUsize::new(0));
+        let job = |ms: u64| {
+            let (running, most) = (running.clone(), most.clone());
+            move |_: &JobCtx| {
+                let now = running.fetch_add(1, Ordering::SeqCst) + 1;
+                most.fetch_max(now, Ordering::SeqCst);
+                std::thread::sleep(Duration::from_millis(ms));
+                running.fetch_sub(1, Ordering::SeqCst);
+                Ok(std::thread::current().name().map(str::to_owned))
+            }
+        };
+        let first = {
+            let (p, job) = (p.clone(), job(200));
+            tokio::spawn(async move { p.run(far, job).await })
+        };
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        let second = {
+            let (p, job) = (p.clone(), job(10));
+            tokio::spawn(async move { p.run(far, job).await })
+        };
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        let shed = p.run(far, job(1)).await;
+        assert!(
+            matches!(shed, Err(ServerError::Overloaded { .. })),
+            "{shed:?}"
+        );
+        let first = first.await.unwrap().unwrap();
+        let second = second.await.unwrap().unwrap();
+        assert_ne!(
+            first.as_deref(),
+            Some("bearing-solve-0"),
+            "the first ran inline"
+        );
+        assert_eq!(
+            second.as_deref(),
+            Some("bearing-solve-0"),
+            "the second was queued"
+        );
+        assert_eq!(most.load(Ordering::SeqCst), 1);
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_panicking_inline_job_is_an_internal_error_and_frees_its_place() {
+        let p = inline_pool(1, 0);
+        let far = Deadline::after(Duration::from_secs(10));
+        let r: Result<(), _> = p.run(far, |_| panic!("inline boom")).await;
+        assert!(
+            matches!(r, Err(ServerError::Internal(ref m)) if m.contains("inline boom")),
+            "{r:?}"
+        );
+        assert_eq!(p.run(far, |_| Ok(1)).await, Ok(1));
     }
 
     #[tokio::test]

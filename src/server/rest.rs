@@ -109,6 +109,29 @@ impl<T: DeserializeOwned> FromRequest<AppState> for JsonBody<T> {
     }
 }
 
+/// A JSON answer serialised straight into one buffer sized for a solve's answer (~3.5 KB at
+/// K = 8 with stability; axum's `Json` starts at 128 bytes and grows five times). The same
+/// bytes and headers as `Json`.
+#[derive(Debug, Clone)]
+pub struct SizedJson<T>(pub T);
+
+impl<T: serde::Serialize> IntoResponse for SizedJson<T> {
+    fn into_response(self) -> Response {
+        let mut buf = Vec::with_capacity(4096);
+        match serde_json::to_writer(&mut buf, &self.0) {
+            Ok(()) => (
+                [(
+                    header::CONTENT_TYPE,
+                    axum::http::HeaderValue::from_static("application/json"),
+                )],
+                buf,
+            )
+                .into_response(),
+            Err(e) => ServerError::Internal(format!("serialising the answer: {e}")).into_response(),
+        }
+    }
+}
+
 /// The REST routes, with their state, the body limit and the JSON 405.
 pub fn router(state: AppState) -> Router {
     let limit = state.config.body_limit_bytes;
@@ -159,14 +182,14 @@ pub fn router(state: AppState) -> Router {
 pub async fn solve(
     State(st): State<AppState>,
     body: Result<JsonBody<SolveRequest>, ServerError>,
-) -> Result<Json<SolveResponse>, ServerError> {
+) -> Result<SizedJson<SolveResponse>, ServerError> {
     ops::track(&st, names::SOLVE, Transport::Rest, async {
         let JsonBody(req) = body?;
         let deadline = ops::deadline(&st, req.timeout_ms, None)?;
         ops::solve(&st, req, deadline).await
     })
     .await
-    .map(Json)
+    .map(SizedJson)
 }
 
 /// Characteristic frequencies of a model's bearing at a speed.
