@@ -14,7 +14,8 @@
 //! - [`convert`]: proto <-> wire conversions, in one place.
 //! - [`proto`]: the generated code and descriptor set.
 //! - [`error`]: [`ServerError`], mapped once to HTTP and once to gRPC.
-//! - [`pool`]: the bounded solve pool (shedding, deadlines, cancellation flags, streaming jobs).
+//! - [`pool`]: the bounded solve pool (shedding, deadlines, cancellation flags, streaming jobs,
+//!   unary jobs inline on the I/O thread with `--inline-solves`).
 //! - [`metrics`]: Prometheus text.
 //! - [`openapi`]: the OpenAPI 3.1 document (utoipa), committed in `openapi/openapi.json`.
 //! - [`ui`]: the lab dashboard at `GET /` (static assets compiled in; a REST client only).

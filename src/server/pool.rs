@@ -19,13 +19,14 @@
 //! # Inline unary jobs (`--inline-solves`, [`Pool::with_inline`])
 //! Handing a job to a pool thread and its answer back costs two thread wake-ups per request,
 //! and on a busy core each is a context switch (with one core for the I/O thread and the
-//! worker, ~11 % of the server's CPU per cold solve). With `inline`, a unary job ([`Pool::run`])
-//! called from a multi-thread runtime runs on the caller's own thread when one of the
-//! `workers` running places is free and no admitted job waits for one; otherwise it is queued
-//! as usual. What holds, as for a job on a pool thread:
+//! worker, 13 % of the server's samples in the scheduler and 12 % in reschedule interrupts
+//! per cold solve; ~7 % less CPU per request without the hand-off: README, "Performance").
+//! With `inline`, a unary job ([`Pool::run`]) called from a multi-thread runtime runs on the
+//! caller's own thread when one of the `workers` running places is free and no admitted job
+//! waits for one; otherwise it is queued as usual. What holds, as for a job on a pool thread:
 //! - the bound: the running places (`slots`) are shared: a pool thread takes one before it
 //!   starts a job (so at most `workers` jobs run, inline or not), and an inline job also holds
-//!   one of the `workers + queue_depth` admission permits, so shedding is unchanged;
+//!   one of the `workers + queue_depth` admission permits (the count that sheds);
 //! - order: an inline job never overtakes a job already waiting (none may wait);
 //! - the deadline: a watchdog thread raises the job's flag at its deadline (no runtime timer
 //!   can be counted on: the thread that would fire it may be the one running the job), and an
@@ -34,12 +35,14 @@
 //!   internal error, the gauges count the job.
 //!
 //! What does not: the caller's thread does nothing else until the job returns (the runtime's
-//! other threads take over its other tasks; with one I/O thread, nothing does), and a client
-//! that disconnects meanwhile cannot stop it, because the future that would be dropped is the
-//! one running it (the deadline still does). So it is off by default: it pays on a core given
-//! to the server alone, or with `--io-threads` above `--workers`. (`tokio::task::block_in_place`
-//! instead keeps the runtime going, but moves the runtime's core to another thread for every
-//! job: measured at 15-25 % more CPU per solve than the hand-off, so not offered.)
+//! other threads take over its other tasks; with one I/O thread nothing does, so requests
+//! arriving meanwhile wait unread in the socket instead of being queued or shed, and health
+//! checks wait too), and a client that disconnects meanwhile cannot stop it, because the
+//! future that would be dropped is the one running it (the deadline still does). So it is off
+//! by default: it pays on a core given to the server alone, or with `--io-threads` above
+//! `--workers`. (`tokio::task::block_in_place` instead keeps the runtime going, but moves the
+//! runtime's core to another thread at every job: measured at 15–25 % more CPU per solve than
+//! the hand-off, so not offered.)
 mod inline;
 
 use super::error::ServerError;
