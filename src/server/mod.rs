@@ -14,7 +14,8 @@
 //! - [`convert`]: proto <-> wire conversions, in one place.
 //! - [`proto`]: the generated code and descriptor set.
 //! - [`error`]: [`ServerError`], mapped once to HTTP and once to gRPC.
-//! - [`pool`]: the bounded solve pool (shedding, deadlines, cancellation flags, streaming jobs).
+//! - [`pool`]: the bounded solve pool (shedding, deadlines, cancellation flags, streaming jobs,
+//!   unary jobs inline on the I/O thread with `--inline-solves`).
 //! - [`metrics`]: Prometheus text.
 //! - [`openapi`]: the OpenAPI 3.1 document (utoipa), committed in `openapi/openapi.json`.
 //! - [`ui`]: the lab dashboard at `GET /` (static assets compiled in; a REST client only).
@@ -95,6 +96,9 @@ pub struct Config {
     pub queue_depth: usize,
     /// Deadline of a request that names none.
     pub default_timeout: Duration,
+    /// Unary jobs run on the calling I/O thread when a solve place is free and no job waits
+    /// (see [`pool`]).
+    pub inline_solves: bool,
 }
 
 impl Default for Config {
@@ -107,6 +111,7 @@ impl Default for Config {
             workers,
             queue_depth: 4 * workers,
             default_timeout: Duration::from_secs(60),
+            inline_solves: false,
         }
     }
 }
@@ -130,9 +135,10 @@ impl AppState {
     /// Fresh state for `config` (starts the pool's worker threads).
     pub fn new(config: Config) -> std::io::Result<AppState> {
         let metrics = Arc::new(Metrics::new());
-        let pool = Pool::new(
+        let pool = Pool::with_inline(
             config.workers,
             config.queue_depth,
+            config.inline_solves,
             metrics.in_flight.clone(),
             metrics.queued.clone(),
         )?;
