@@ -54,6 +54,7 @@ A leak of even 1 KiB per request would exceed it (the load sends ~10^5 requests)
 """
 
 import argparse
+import copy
 import csv
 import http.client
 import json
@@ -822,6 +823,28 @@ def run_open(port, pick, rate, duration, threads, judge, on_tick=None):
 # References
 
 
+# The reference run's deadline [ms]: an answer does not depend on its request's deadline, but
+# on a loaded machine a short solve queued behind the catalogue's sweeps on the reference
+# server's 2 workers can wait past the 20 s the soak itself gives it (seen once in CI at load
+# ~5: term_h12, a 2500 rpm solve, 504 after 20 s in the queue). The references are then
+# computed with this one, far above the catalogue's longest request.
+REFERENCE_TIMEOUT_MS = 600_000
+
+
+def reference_copy(r):
+    """`r` with its body's `timeout_ms` raised to REFERENCE_TIMEOUT_MS (the same request else)."""
+    try:
+        body = json.loads(r.body) if r.body else None
+    except ValueError:
+        return r
+    if not isinstance(body, dict) or "timeout_ms" not in body:
+        return r
+    body["timeout_ms"] = REFERENCE_TIMEOUT_MS
+    c = copy.copy(r)
+    c.body = json.dumps(body).encode()
+    return c
+
+
 def compute_references(binary, cat, logdir):
     srv = Server(binary, os.path.join(logdir, "reference-server.log"),
                  ["--no-cache", "--workers", "2", "--queue-depth", "64"])
@@ -829,7 +852,7 @@ def compute_references(binary, cat, logdir):
     todo = queue.Queue()
     reqs = cat.references_to_compute()
     for r in reqs:
-        todo.put(r)
+        todo.put(reference_copy(r))
 
     def worker():
         cl = Client(srv.port)
