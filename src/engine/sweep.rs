@@ -186,7 +186,7 @@ fn sweep_attractor_options() -> AttractorOptions {
 /// `None` when the characterisation fails (a non-finite state or a raised deadline flag).
 /// `settled`: the periods of the sweep's own integration that ended in `start` with its
 /// Poincaré section already periodic within [`SETTLED_SECTION`] (a jump that stopped early,
-/// [`landing::NoLanding::settled`]); that integration was the transient, so the characterisation's
+/// [`NoLanding::settled`]); that integration was the transient, so the characterisation's
 /// transient is skipped ([`attractor::characterise_settled`]: its first transient block would
 /// only re-test the section periodic within the classification tolerance, 100× looser; the
 /// window is still classified by itself) and those periods count in `transient_periods`.
@@ -448,9 +448,6 @@ struct Cont<'a> {
 
 #[path = "continuation.rs"]
 mod continuation;
-#[path = "landing.rs"]
-mod landing;
-use landing::{jump, JUMP_CHUNK, JUMP_PERIODS, SETTLED_SECTION};
 
 /// One doubled level of the cascade: its HB problem and its last orbit (the next speed's
 /// Newton start).
@@ -1333,6 +1330,132 @@ fn interpolate(z0: &[f64], p0: f64, z1: &[f64], p1: f64, p: f64) -> Vec<f64> {
         0.0
     };
     z0.iter().zip(z1).map(|(a, b)| a + l * (b - a)).collect()
+}
+
+/// Periods a jump's time integration may take to settle (the slowest multiplier ≈ 0.98 needs
+/// ~700 periods from an O(1) distance to 1e-6; slow passage just past a fold takes longer).
+const JUMP_PERIODS: usize = 2500;
+
+/// Periods of a jump's integration between its landing tests.
+const JUMP_CHUNK: usize = 100;
+
+/// A jump's Poincaré section is settled when, over a whole chunk of [`JUMP_CHUNK`] periods, it
+/// repeats with some period `p ≤` [`JUMP_SECTION_MAX_PERIOD`] within this [units of L, max
+/// norm]: the jump's own stationarity test (`change ≤ 1e-6`) applied at lag `p`, and 100× below
+/// the attractor classification tolerance ([`attractor::DEFAULT_TOLERANCE`]). An integration
+/// settled there stays there: integrating on only adds periods of the same section, so when HB
+/// Newton from it found no stable VC-periodic orbit, it never will.
+const SETTLED_SECTION: f64 = 1e-6;
+
+/// Largest section period a jump's early stop looks for (the attractor classification's
+/// `max_period`).
+const JUMP_SECTION_MAX_PERIOD: usize = 16;
+
+/// Why a jump found no stable VC-periodic orbit to land on.
+struct NoLanding {
+    /// The state the integration reached (`None` if it failed).
+    state: Option<[f64; 4]>,
+    /// VC periods integrated.
+    periods: usize,
+    /// `Some(p)` when the integration stopped early on a section of period `p` settled within
+    /// [`SETTLED_SECTION`]; `None` after [`JUMP_PERIODS`] periods or a failure.
+    settled: Option<usize>,
+}
+
+/// Periods between the tests of whether a jump's last [`JUMP_CHUNK`] section points have
+/// settled ([`SETTLED_SECTION`]): the test is cheap (a lag search over 100 points), so it runs
+/// more often than once a chunk and the integration stops within 10 periods of settling.
+const JUMP_SETTLE_STRIDE: usize = 10;
+
+/// Integrates E12 at `p` from the orbit `z` (the state at the fold) until the period map
+/// settles, then polishes the landing orbit by HB Newton. Returns it and the periods used, or
+/// why there is none: the state the integration reached (`None` if it failed) when it found no
+/// stable orbit within [`JUMP_PERIODS`] periods, or as soon as its section settled on a period-p
+/// cycle ([`SETTLED_SECTION`]) that Newton does not turn into one.
+///
+/// Newton is tried from the projection of the transient's last period every [`JUMP_CHUNK`]
+/// periods, and whenever the section is found settled (tested every [`JUMP_SETTLE_STRIDE`]
+/// periods over the last [`JUMP_CHUNK`] points; when that Newton does not land either, the
+/// jump ends there). Tried earlier within a chunk with the same acceptance test, Newton can
+/// land on a stable orbit the transient is only passing: just past the defective run-up's
+/// 1808 rpm fold it lands on the stable period-1 orbit after 70 periods, while the full
+/// integration goes on to the period-4 section the points up to 1820 rpm show.
+fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, usize), NoLanding> {
+    let nd = c.nd(p);
+    let k = c.k;
+    let n_out = (4 * k + 2).max(256);
+    let mut it = rk::Integrator::new(
+        &nd,
+        RkOptions {
+            rtol: 1e-8,
+            atol: 1e-10,
+        },
+    );
+    let mut y = [0.0; 20];
+    y[..4].copy_from_slice(&state_at_zero(z, k));
+    let failed = |periods| NoLanding {
+        state: None,
+        periods,
+        settled: None,
+    };
+    // Every section point of the transient (at most JUMP_PERIODS of 4 numbers).
+    let mut section: Vec<[f64; 4]> = Vec::with_capacity(JUMP_CHUNK);
+    for periods in 1..=JUMP_PERIODS {
+        let prev = y;
+        it.period(&mut y, 4, None).ok_or(failed(periods - 1))?;
+        let change = (0..4).fold(0.0f64, |m, i| m.max((y[i] - prev[i]).abs()));
+        section.push([y[0], y[1], y[2], y[3]]);
+        let settled = if periods >= JUMP_CHUNK && periods.is_multiple_of(JUMP_SETTLE_STRIDE) {
+            attractor::period_defect(
+                &section[periods - JUMP_CHUNK..],
+                JUMP_SECTION_MAX_PERIOD,
+                SETTLED_SECTION,
+            )
+            .0
+        } else {
+            None
+        };
+        if !(periods.is_multiple_of(JUMP_CHUNK) || settled.is_some()) {
+            continue;
+        }
+        // Try to polish the transient's last period into an HB orbit. Accept it when Newton
+        // converges close to where the transient is and the orbit is stable — the transient
+        // is then inside its basin and would only creep closer.
+        let mut probe = y;
+        let samples = it
+            .period(&mut probe, 4, Some(n_out))
+            .ok_or(failed(periods))?;
+        let xs: Vec<f64> = samples.iter().map(|q| q[0]).collect();
+        let ys: Vec<f64> = samples.iter().map(|q| q[1]).collect();
+        let mut proj = super::hb::project(&xs, k);
+        proj.extend(super::hb::project(&ys, k));
+        let o = c.fixed(p, &proj);
+        if o.converged() {
+            let dist =
+                o.z.iter()
+                    .zip(&proj)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            let size = proj.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            if (dist <= 0.05 * size || change <= 1e-6) && c.is_stable(&o.z, p) {
+                return Ok((o.z, periods));
+            }
+        }
+        if settled.is_some() {
+            return Err(NoLanding {
+                state: Some([y[0], y[1], y[2], y[3]]),
+                periods,
+                settled,
+            });
+        }
+    }
+    // The transient did not settle on a stable VC-periodic orbit (quasi-periodic,
+    // subharmonic or chaotic response): there is no periodic branch to land on here. The
+    // state reached is where the attractor characterisation goes on from.
+    Err(NoLanding {
+        state: Some([y[0], y[1], y[2], y[3]]),
+        periods: JUMP_PERIODS,
+        settled: None,
+    })
 }
 
 /// Local maxima of each harmonic's amplitude along the stable part of the path (per branch),
