@@ -5,6 +5,8 @@
 //! code, λ1 of a periodic orbit against its Floquet multipliers, the integrator's own error
 //! against the tolerance, multistart, hysteresis in the bifurcation diagram, and the bounds.
 
+mod common;
+
 use bearing::engine::attractor::{
     benettin, characterise, section_from_state, state_from_section, AttractorClass,
     AttractorOptions, TangentFlow, DEFAULT_TOLERANCE,
@@ -139,19 +141,7 @@ fn lyapunov_of_a_periodic_orbit_is_its_floquet_rate() {
     let rpm = 1250.0;
     let a = characterise(&model, rpm, None, &AttractorOptions::default()).unwrap();
     assert_eq!(a.class, AttractorClass::Periodic { period: 1 }, "{a:?}");
-    let nd = Nondim::new(&model, rpm);
-    let sh = rk::shooting(
-        &nd,
-        state_from_section(a.poincare[0]),
-        8,
-        256,
-        1e-11,
-        20,
-        RkOptions::default(),
-    )
-    .unwrap();
-    assert!(sh.converged);
-    let mu = rk::floquet_multipliers(&sh.monodromy).unwrap();
+    let mu = common::shooting_multipliers(&model, rpm, a.poincare[0], 1e-11, 20);
     let t = 1.0 / a.forcing_frequency_hz;
     let rate = mu[0].norm().ln() / t;
     let (l, s) = (a.lyapunov_per_s.unwrap(), a.lyapunov_spread.unwrap());
@@ -418,19 +408,7 @@ fn torus_second_frequency_matches_the_neimark_sacker_angle_and_the_spectrum() {
     // centroid (HB does not converge cold here).
     let n = a.poincare.len() as f64;
     let c: [f64; 4] = std::array::from_fn(|i| a.poincare.iter().map(|p| p[i]).sum::<f64>() / n);
-    let nd = Nondim::new(&model, rpm);
-    let sh = rk::shooting(
-        &nd,
-        state_from_section(c),
-        8,
-        256,
-        1e-10,
-        30,
-        RkOptions::default(),
-    )
-    .unwrap();
-    assert!(sh.converged, "{sh:?}");
-    let mu = rk::floquet_multipliers(&sh.monodromy).unwrap();
+    let mu = common::shooting_multipliers(&model, rpm, c, 1e-10, 30);
     assert!(
         mu[0].norm() > 1.0 && mu[0].im.abs() > 1e-6,
         "an unstable complex pair: {mu:?}"

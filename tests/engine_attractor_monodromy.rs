@@ -6,11 +6,13 @@
 //! run-up), the Floquet rate of the orbit polished by shooting, and a non-periodic window left
 //! exactly as Benettin's run gives it.
 
+mod common;
+
 use bearing::engine::attractor::{
     characterise, monodromy_lyapunov, state_from_section, AttractorClass, AttractorOptions,
 };
 use bearing::engine::model::Nondim;
-use bearing::engine::rk::{self, Integrator, RkOptions};
+use bearing::engine::rk::{Integrator, RkOptions};
 use bearing::engine::Model;
 
 fn options(monodromy: bool) -> AttractorOptions {
@@ -93,19 +95,7 @@ fn period_one_lyapunov_from_the_monodromy_is_the_shooting_orbits_floquet_rate() 
     let rpm = 1250.0;
     let a = characterise(&model, rpm, None, &options(true)).unwrap();
     assert_eq!(a.class, AttractorClass::Periodic { period: 1 }, "{a:?}");
-    let nd = Nondim::new(&model, rpm);
-    let sh = rk::shooting(
-        &nd,
-        state_from_section(a.poincare[0]),
-        8,
-        256,
-        1e-11,
-        20,
-        RkOptions::default(),
-    )
-    .unwrap();
-    assert!(sh.converged);
-    let mu = rk::floquet_multipliers(&sh.monodromy).unwrap();
+    let mu = common::shooting_multipliers(&model, rpm, a.poincare[0], 1e-11, 20);
     let t = 1.0 / a.forcing_frequency_hz;
     let rate = mu[0].norm().ln() / t;
     let l = a.lyapunov_per_s.unwrap();

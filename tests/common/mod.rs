@@ -4,8 +4,9 @@
 //! Each test crate uses what it needs of them.
 #![allow(dead_code)]
 
+use bearing::engine::attractor::state_from_section;
 use bearing::engine::model::{Defect, Model, Nondim, Race};
-use bearing::engine::rk::{Integrator, RkOptions};
+use bearing::engine::rk::{self, Integrator, RkOptions};
 use bearing::engine::solve::state_at_zero;
 use std::f64::consts::PI;
 
@@ -60,4 +61,31 @@ pub fn jump_integration(model: &Model, rpm: f64, z: &[f64], k: usize) -> (Integr
     let mut y = [0.0; 20];
     y[..4].copy_from_slice(&state_at_zero(z, k));
     (it, y)
+}
+
+/// The Floquet multipliers (largest modulus first) of the period-1 orbit that shooting
+/// (Newton on the RK period map, 8 harmonics and 256 samples per period for its start, to
+/// `tol` δ0 in at most `iterations`) polishes from the section point `z` (`[X, Y, X', Y']`) of
+/// `model` at `rpm`: the independent figure an attractor's periodic λ1 or its Neimark–Sacker
+/// angle is checked against. Panics when shooting does not converge.
+pub fn shooting_multipliers(
+    model: &Model,
+    rpm: f64,
+    z: [f64; 4],
+    tol: f64,
+    iterations: usize,
+) -> Vec<nalgebra::Complex<f64>> {
+    let nd = Nondim::new(model, rpm);
+    let sh = rk::shooting(
+        &nd,
+        state_from_section(z),
+        8,
+        256,
+        tol,
+        iterations,
+        RkOptions::default(),
+    )
+    .unwrap();
+    assert!(sh.converged, "{sh:?}");
+    rk::floquet_multipliers(&sh.monodromy).unwrap()
 }
