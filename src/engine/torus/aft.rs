@@ -20,6 +20,8 @@ use std::sync::Arc;
 type C64 = Complex<f64>;
 type Plans = (Arc<dyn Fft<f64>>, Arc<dyn Fft<f64>>);
 const TAU: f64 = 2.0 * PI;
+/// Padding (complex values) between the gathered lines of a strided FFT pass.
+const LINE_PAD: usize = 4;
 
 /// What a torus axis is (its angle's meaning).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,6 +56,75 @@ pub fn window_fraction(lo: f64, hi: f64, c: f64, half: f64) -> f64 {
     (sum / (hi - lo)).min(1.0)
 }
 
+/// The contact kernel's buffers for one run of points sharing a cage index.
+#[derive(Debug, Default)]
+struct Kernel {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    fx: Vec<f64>,
+    fy: Vec<f64>,
+    kxx: Vec<f64>,
+    kxy: Vec<f64>,
+    kyy: Vec<f64>,
+}
+
+impl Kernel {
+    fn resize(&mut self, n: usize) {
+        for v in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.fx,
+            &mut self.fy,
+            &mut self.kxx,
+            &mut self.kxy,
+            &mut self.kyy,
+        ] {
+            v.resize(n, 0.0);
+        }
+    }
+
+    fn clear(&mut self, stiffness: bool) {
+        self.fx.fill(0.0);
+        self.fy.fill(0.0);
+        if stiffness {
+            self.kxx.fill(0.0);
+            self.kxy.fill(0.0);
+            self.kyy.fill(0.0);
+        }
+    }
+
+    /// Adds one ball (direction `(c, s)`) at every point of the run: `ball` (E9, E19)
+    /// without a branch (a ball out of contact adds zeros).
+    #[inline]
+    fn ball_pass(&mut self, c: f64, s: f64, gap: f64, stiffness: bool) {
+        let n = self.x.len();
+        let (x, y) = (&self.x[..n], &self.y[..n]);
+        let (fx, fy) = (&mut self.fx[..n], &mut self.fy[..n]);
+        if stiffness {
+            let (kxx, kxy, kyy) = (&mut self.kxx[..n], &mut self.kxy[..n], &mut self.kyy[..n]);
+            for i in 0..n {
+                let d = x[i] * c + y[i] * s - gap;
+                let d = if d > 0.0 { d } else { 0.0 };
+                let r = d.sqrt();
+                let (q, k) = (d * r, 1.5 * r);
+                fx[i] += q * c;
+                fy[i] += q * s;
+                kxx[i] += k * c * c;
+                kxy[i] += k * c * s;
+                kyy[i] += k * s * s;
+            }
+        } else {
+            for i in 0..n {
+                let d = x[i] * c + y[i] * s - gap;
+                let d = if d > 0.0 { d } else { 0.0 };
+                let q = d * d.sqrt();
+                fx[i] += q * c;
+                fy[i] += q * s;
+            }
+        }
+    }
+}
+
 /// The AFT evaluator of one torus grid.
 pub struct Aft {
     /// Grid sizes per axis.
@@ -78,6 +149,7 @@ pub struct Aft {
     band: Option<Vec<usize>>,
     scratch: Vec<C64>,
     line: Vec<C64>,
+    kern: Kernel,
     /// Stiffness samples of the last evaluation with stiffness (`k̄` in `kxx`).
     pub kxx: Vec<f64>,
     /// `∂f_x/∂Y`.
@@ -211,7 +283,8 @@ impl Aft {
             plans,
             band: None,
             scratch: vec![C64::default(); scratch_len],
-            line: vec![C64::default(); maxn * 64],
+            line: vec![C64::default(); (maxn + LINE_PAD) * 64],
+            kern: Kernel::default(),
             kxx: vec![0.0; total],
             kxy: vec![0.0; total],
             kyy: vec![0.0; total],
@@ -297,8 +370,11 @@ impl Aft {
                 continue;
             }
             // Batches of up to 64 lines along axis a, gathered contiguously (read and written
-            // along rows of the grid, so both sides of the copy stream through memory).
+            // along rows of the grid, so both sides of the copy stream through memory). The
+            // lines lie LINE_PAD apart beyond their length: at a power-of-two stride the 64
+            // write streams of the gather would share two L1 sets and evict each other.
             let batch = 64usize;
+            let ls = n + LINE_PAD;
             let mut rs: Vec<usize> = Vec::with_capacity(stride);
             for o in 0..outer {
                 let base = o * n * stride;
@@ -306,18 +382,20 @@ impl Aft {
                 rs.extend((0..stride).filter(|&r| keep(self, base + r)));
                 for chunk in rs.chunks(batch) {
                     let cnt = chunk.len();
-                    let buf = &mut self.line[..cnt * n];
+                    let buf = &mut self.line[..cnt * ls];
                     for i in 0..n {
                         let row = base + i * stride;
                         for (b, &r) in chunk.iter().enumerate() {
-                            buf[b * n + i] = data[row + r];
+                            buf[b * ls + i] = data[row + r];
                         }
                     }
-                    plan.process_with_scratch(buf, &mut self.scratch);
+                    for line in buf.chunks_exact_mut(ls) {
+                        plan.process_with_scratch(&mut line[..n], &mut self.scratch);
+                    }
                     for i in 0..n {
                         let row = base + i * stride;
                         for (b, &r) in chunk.iter().enumerate() {
-                            data[row + r] = buf[b * n + i];
+                            data[row + r] = buf[b * ls + i];
                         }
                     }
                 }
@@ -331,35 +409,49 @@ impl Aft {
     /// (with `k̄`), `kxy`, `kyy`.
     pub fn force(&mut self, xy: &mut [C64], stiffness: bool) {
         let nb = self.nb;
-        let (gap, kap) = (self.gap, self.kappa);
+        let (gap, kap, kbar, load) = (self.gap, self.kappa, self.kbar, self.load);
         let (sc, nc) = (self.strides[self.cage_axis], self.dims[self.cage_axis]);
         let shaft = self.shaft_axis.map(|a| (self.strides[a], self.dims[a]));
-        for (p, v) in xy.iter_mut().enumerate().take(self.total) {
-            let (x, y) = (v.re, v.im);
-            let i1 = (p / sc) % nc;
-            let tr = &self.trig[i1 * nb..(i1 + 1) * nb];
-            let (mut fx, mut fy, mut kxx, mut kxy, mut kyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-            for &(c, s) in tr {
-                let (q, k) = ball(x * c + y * s - gap);
-                if q > 0.0 || k > 0.0 {
-                    fx += q * c;
-                    fy += q * s;
-                    kxx += k * c * c;
-                    kxy += k * c * s;
-                    kyy += k * s * s;
+        let outer = self.total / (sc * nc);
+        // The points of one cage index come in runs of `sc` (the cage axis's stride): each
+        // ball's direction is constant along a run, so the kernel runs ball by ball down the
+        // run in structure-of-arrays form (vector instructions), summing the balls in the same
+        // order as a point-by-point pass (the same results).
+        let mut kr = std::mem::take(&mut self.kern);
+        kr.resize(sc);
+        for o in 0..outer {
+            for i1 in 0..nc {
+                let p0 = (o * nc + i1) * sc;
+                let run = &mut xy[p0..p0 + sc];
+                for (i, v) in run.iter().enumerate() {
+                    kr.x[i] = v.re;
+                    kr.y[i] = v.im;
+                }
+                kr.clear(stiffness);
+                for &(c, s) in &self.trig[i1 * nb..(i1 + 1) * nb] {
+                    kr.ball_pass(c, s, gap, stiffness);
+                }
+                for (i, v) in run.iter_mut().enumerate() {
+                    let p = p0 + i;
+                    let (ux, uy) = match shaft {
+                        Some((st, n)) => self.unb[(p / st) % n],
+                        None => (0.0, 0.0),
+                    };
+                    *v = C64::new(
+                        kap * kr.fx[i] + kbar * kr.x[i] - ux,
+                        kap * kr.fy[i] + load - uy,
+                    );
+                }
+                if stiffness {
+                    for i in 0..sc {
+                        self.kxx[p0 + i] = kap * kr.kxx[i] + kbar;
+                        self.kxy[p0 + i] = kap * kr.kxy[i];
+                        self.kyy[p0 + i] = kap * kr.kyy[i];
+                    }
                 }
             }
-            let (ux, uy) = match shaft {
-                Some((st, n)) => self.unb[(p / st) % n],
-                None => (0.0, 0.0),
-            };
-            *v = C64::new(kap * fx + self.kbar * x - ux, kap * fy + self.load - uy);
-            if stiffness {
-                self.kxx[p] = kap * kxx + self.kbar;
-                self.kxy[p] = kap * kxy;
-                self.kyy[p] = kap * kyy;
-            }
         }
+        self.kern = kr;
     }
 
     /// The pit corrections `frac·(Q(d − depth) − Q(d))` at the covered points of the positions

@@ -354,6 +354,7 @@ impl Torus {
             let mut g = vec![0.0; m + 1];
             g[0] = beta;
             let mut used = 0;
+            let mut met = false;
             for j in 0..m {
                 self.precondition(&v[j], &mut tmp);
                 self.jv(&tmp, &mut tmp2);
@@ -385,7 +386,8 @@ impl Torus {
                 g[j + 1] = -sn[j] * g[j];
                 g[j] *= cs[j];
                 used = j + 1;
-                if g[j + 1].abs() <= target || its >= MAX_GMRES.min(self.budget) || wn == 0.0 {
+                met = g[j + 1].abs() <= target;
+                if met || its >= MAX_GMRES.min(self.budget) || wn == 0.0 {
                     break;
                 }
                 v.push(w.iter().map(|a| a / wn).collect());
@@ -408,6 +410,11 @@ impl Torus {
             self.precondition(&tmp, &mut tmp2);
             for (a, b) in x.iter_mut().zip(&tmp2) {
                 *a += b;
+            }
+            // The Givens estimate met the tolerance: it is the true residual to round-off
+            // (right preconditioning), so the check would cost a J·v for nothing.
+            if met {
+                return (its, true);
             }
             // True residual for the restart.
             let mut rn = vec![0.0; n];
@@ -584,11 +591,27 @@ impl Torus {
 }
 
 fn norm(v: &[f64]) -> f64 {
-    v.iter().map(|a| a * a).sum::<f64>().sqrt()
+    dot(v, v).sqrt()
 }
 
+/// In four partial sums (vector instructions; one chain of additions is latency-bound).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut s = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            s[i] += x[i] * y[i];
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
 /// A Newton run's result.
