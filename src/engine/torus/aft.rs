@@ -201,14 +201,35 @@ impl Aft {
                 Race::Outer | Race::Inner => {
                     // Along the cage axis: the ball's angle sweeps scale·h1 over a cell.
                     let w = 0.5 * scale * h1;
-                    for p in 0..total {
-                        let i1 = (p / strides[cage_axis]) % n1;
-                        let centre = if def.race == Race::Outer {
+                    let lim = half + w + 1e-12;
+                    // A cheap test first: cos(θ − centre) well below cos(lim) is certainly
+                    // outside (the exact test below decides the rest, so the list is the same).
+                    let far = if lim < 3.0 { lim.cos() - 1e-9 } else { -2.0 };
+                    let centre_of = |p: usize| {
+                        if def.race == Race::Outer {
                             def.center
                         } else {
                             def.center + angle(shaft_axis, p)
-                        };
+                        }
+                    };
+                    let ns = shaft_axis.map_or(1, |a| dims[a]);
+                    let centre_trig: Vec<(f64, f64)> = (0..ns)
+                        .map(|i| {
+                            let p = shaft_axis.map_or(0, |a| i * strides[a]);
+                            let (s, c) = centre_of(p).sin_cos();
+                            (c, s)
+                        })
+                        .collect();
+                    for p in 0..total {
+                        let i1 = (p / strides[cage_axis]) % n1;
+                        let centre = centre_of(p);
+                        let (cc, cs) =
+                            centre_trig[shaft_axis.map_or(0, |a| (p / strides[a]) % dims[a])];
                         for j in 0..nb {
+                            let (tc, ts) = trig[i1 * nb + j];
+                            if tc * cc + ts * cs < far {
+                                continue;
+                            }
                             let th = TAU * j as f64 / nbf + scale * h1 * i1 as f64;
                             if wrapped(th, centre).abs() > half + w + 1e-12 {
                                 continue;

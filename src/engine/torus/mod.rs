@@ -42,6 +42,12 @@
 //!   iterations on 128×512 became 5 Richardson steps (‖R‖₂ 1.0 → 3.8e-3), 2 Newton steps on
 //!   64×256 and 2 on 128×512, 98 GMRES iterations over both grids (about 45 on the coarse).
 //!   The answer's grid itself is not coarsened (set.rs: what smaller grids did).
+//!   Tried and not kept (inner + unbalance): the full grid's residual at the coarse answer is
+//!   1.2e-2 whatever the coarse tolerance (the grids' aliasing), so a looser [`COARSE_TOL`]
+//!   moves work to the full grid (1e-4: 18 coarse + 62 full-grid GMRES iterations, 1e-5:
+//!   24 + 59, against 46 + 52); solving the first full-grid step to land below the tolerance
+//!   (η 1e-7 or 4.8e-9 instead of 1e-4) leaves 3.3e-9 from the quadratic term, so a second
+//!   step is still needed (49 + 20 or 41 + 23 full-grid iterations instead of 10 + 42).
 //! - Budget: a solve's route (start, coarse run, continuation and final runs) has
 //!   [`MAX_ROUTE_GMRES`] GMRES iterations; beyond it the solve falls back to the RK fit.
 //! - Truncation estimate: the amplitude the lines just outside 𝒦 (orders up to 2·K_i, cut-off
@@ -567,16 +573,23 @@ impl Torus {
             orders: orders.orders.iter().map(|o| 2 * o.max(&1)).collect(),
             cutoff_vc: 2.0 * orders.cutoff_vc,
         };
-        let inset: std::collections::HashSet<&Vec<i64>> = self.k.iter().collect();
+        // The set's lines by grid index (`index` is one-to-one on resolvable vectors).
+        let mut inset = vec![false; self.aft.total];
+        for &i in &self.idx {
+            inset[i] = true;
+        }
         let total = self.aft.total as f64;
         let [kx, _, ky] = self.kmean;
         let mut sum = 0.0;
         for k in super::linefit::line_set(rates, &big) {
-            if inset.contains(&k) {
+            let Some(i) = self.aft.index(&k) else {
+                continue;
+            };
+            if inset[i] {
                 continue;
             }
             let m: Vec<i64> = k.iter().map(|v| -v).collect();
-            let (Some(i), Some(ni)) = (self.aft.index(&k), self.aft.index(&m)) else {
+            let Some(ni) = self.aft.index(&m) else {
                 continue;
             };
             let w: f64 = k.iter().zip(rates).map(|(&a, &r)| a as f64 * r).sum();
