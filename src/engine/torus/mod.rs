@@ -42,6 +42,12 @@
 //!   iterations on 128×512 became 5 Richardson steps (‖R‖₂ 1.0 → 3.8e-3), 2 Newton steps on
 //!   64×256 and 2 on 128×512, 98 GMRES iterations over both grids (about 45 on the coarse).
 //!   The answer's grid itself is not coarsened (set.rs: what smaller grids did).
+//!   Tried and not kept (inner + unbalance): the full grid's residual at the coarse answer is
+//!   1.2e-2 whatever the coarse tolerance (the grids' aliasing), so a looser [`COARSE_TOL`]
+//!   moves work to the full grid (1e-4: 18 coarse + 62 full-grid GMRES iterations, 1e-5:
+//!   24 + 59, against 46 + 52); solving the first full-grid step to land below the tolerance
+//!   (η 1e-7 or 4.8e-9 instead of 1e-4) leaves 3.3e-9 from the quadratic term, so a second
+//!   step is still needed (49 + 20 or 41 + 23 full-grid iterations instead of 10 + 42).
 //! - Budget: a solve's route (start, coarse run, continuation and final runs) has
 //!   [`MAX_ROUTE_GMRES`] GMRES iterations; beyond it the solve falls back to the RK fit.
 //! - Truncation estimate: the amplitude the lines just outside 𝒦 (orders up to 2·K_i, cut-off
@@ -354,6 +360,7 @@ impl Torus {
             let mut g = vec![0.0; m + 1];
             g[0] = beta;
             let mut used = 0;
+            let mut met = false;
             for j in 0..m {
                 self.precondition(&v[j], &mut tmp);
                 self.jv(&tmp, &mut tmp2);
@@ -385,7 +392,8 @@ impl Torus {
                 g[j + 1] = -sn[j] * g[j];
                 g[j] *= cs[j];
                 used = j + 1;
-                if g[j + 1].abs() <= target || its >= MAX_GMRES.min(self.budget) || wn == 0.0 {
+                met = g[j + 1].abs() <= target;
+                if met || its >= MAX_GMRES.min(self.budget) || wn == 0.0 {
                     break;
                 }
                 v.push(w.iter().map(|a| a / wn).collect());
@@ -408,6 +416,11 @@ impl Torus {
             self.precondition(&tmp, &mut tmp2);
             for (a, b) in x.iter_mut().zip(&tmp2) {
                 *a += b;
+            }
+            // The Givens estimate met the tolerance: it is the true residual to round-off
+            // (right preconditioning), so the check would cost a J·v for nothing.
+            if met {
+                return (its, true);
             }
             // True residual for the restart.
             let mut rn = vec![0.0; n];
@@ -560,16 +573,23 @@ impl Torus {
             orders: orders.orders.iter().map(|o| 2 * o.max(&1)).collect(),
             cutoff_vc: 2.0 * orders.cutoff_vc,
         };
-        let inset: std::collections::HashSet<&Vec<i64>> = self.k.iter().collect();
+        // The set's lines by grid index (`index` is one-to-one on resolvable vectors).
+        let mut inset = vec![false; self.aft.total];
+        for &i in &self.idx {
+            inset[i] = true;
+        }
         let total = self.aft.total as f64;
         let [kx, _, ky] = self.kmean;
         let mut sum = 0.0;
         for k in super::linefit::line_set(rates, &big) {
-            if inset.contains(&k) {
+            let Some(i) = self.aft.index(&k) else {
+                continue;
+            };
+            if inset[i] {
                 continue;
             }
             let m: Vec<i64> = k.iter().map(|v| -v).collect();
-            let (Some(i), Some(ni)) = (self.aft.index(&k), self.aft.index(&m)) else {
+            let Some(ni) = self.aft.index(&m) else {
                 continue;
             };
             let w: f64 = k.iter().zip(rates).map(|(&a, &r)| a as f64 * r).sum();
@@ -584,11 +604,27 @@ impl Torus {
 }
 
 fn norm(v: &[f64]) -> f64 {
-    v.iter().map(|a| a * a).sum::<f64>().sqrt()
+    dot(v, v).sqrt()
 }
 
+/// In four partial sums (vector instructions; one chain of additions is latency-bound).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut s = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            s[i] += x[i] * y[i];
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
 /// A Newton run's result.
