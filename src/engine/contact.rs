@@ -398,6 +398,8 @@ pub struct PointForce {
     depth: f64,
     cos0: Vec<f64>,
     sin0: Vec<f64>,
+    /// The CPU has AVX2 (the balls' gaps and roots four at a time, [`PointForce::eval`]).
+    avx2: bool,
 }
 
 /// Force and stiffness at one instant.
@@ -430,6 +432,7 @@ impl PointForce {
             depth: nd.defect.map_or(0.0, |d| d.depth),
             cos0,
             sin0,
+            avx2: avx2_available(),
         }
     }
 
@@ -438,6 +441,25 @@ impl PointForce {
     #[inline]
     pub fn eval(&self, s: f64, x: f64, y: f64, in_defect: u64, stiffness: bool) -> PointOut {
         let (sa, ca) = (s / self.rate).sin_cos();
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: the CPU supports AVX2 (checked in `new`).
+            return unsafe { self.eval_avx2(sa, ca, x, y, in_defect, stiffness) };
+        }
+        self.eval_scalar(sa, ca, x, y, in_defect, stiffness)
+    }
+
+    /// [`PointForce::eval`] after the cage angle's sine and cosine, one ball at a time.
+    #[inline]
+    fn eval_scalar(
+        &self,
+        sa: f64,
+        ca: f64,
+        x: f64,
+        y: f64,
+        in_defect: u64,
+        stiffness: bool,
+    ) -> PointOut {
         let mut o = PointOut::default();
         for j in 0..self.nb {
             let c = self.cos0[j] * ca - self.sin0[j] * sa;
@@ -465,6 +487,113 @@ impl PointForce {
         o.kxy *= self.kappa;
         o.kyy *= self.kappa;
         o
+    }
+
+    /// [`PointForce::eval_scalar`] with each ball's gap, root and products four balls at a
+    /// time (a block with no ball in contact skipped), then summed ball by ball in the same
+    /// order: the same operations on every value (no FMA), so the same bits. A ball out of
+    /// contact in a block with one in contact adds `±0.0` instead of nothing, which leaves
+    /// every sum as it was (a sum that starts at `+0.0` never becomes `−0.0`: `+0 + −0 = +0`).
+    /// The defective 1000→2000 rpm up_down sweep's JSON is byte-identical, 8.0 → 7.7 s user.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn eval_avx2(
+        &self,
+        sa: f64,
+        ca: f64,
+        x: f64,
+        y: f64,
+        in_defect: u64,
+        stiffness: bool,
+    ) -> PointOut {
+        use std::arch::x86_64::*;
+        let nb = self.nb;
+        let whole = nb / 4 * 4;
+        let (cos0, sin0) = (&self.cos0[..nb], &self.sin0[..nb]);
+        let (vsa, vca) = (_mm256_set1_pd(sa), _mm256_set1_pd(ca));
+        let (vx, vy) = (_mm256_set1_pd(x), _mm256_set1_pd(y));
+        let (vgap, vdepth) = (_mm256_set1_pd(self.gap), _mm256_set1_pd(self.depth));
+        let zero = _mm256_setzero_pd();
+        let three_halves = _mm256_set1_pd(1.5);
+        let bits = _mm256_set_epi64x(8, 4, 2, 1);
+        let mut o = PointOut::default();
+        let mut lanes = [0.0f64; 4];
+        let mut j = 0;
+        while j < whole {
+            let c0 = _mm256_loadu_pd(cos0.as_ptr().add(j));
+            let s0 = _mm256_loadu_pd(sin0.as_ptr().add(j));
+            let c = _mm256_sub_pd(_mm256_mul_pd(c0, vca), _mm256_mul_pd(s0, vsa));
+            let si = _mm256_add_pd(_mm256_mul_pd(s0, vca), _mm256_mul_pd(c0, vsa));
+            let d = _mm256_sub_pd(
+                _mm256_add_pd(_mm256_mul_pd(vx, c), _mm256_mul_pd(vy, si)),
+                vgap,
+            );
+            // d − depth for the balls in the pit, d − 0 (= d) for the others.
+            let m = _mm256_set1_epi64x(((in_defect >> j) & 0xf) as i64);
+            let pit = _mm256_cmpeq_epi64(_mm256_and_si256(m, bits), bits);
+            let d = _mm256_sub_pd(d, _mm256_and_pd(_mm256_castsi256_pd(pit), vdepth));
+            let on = _mm256_cmp_pd::<_CMP_GT_OQ>(d, zero);
+            if _mm256_movemask_pd(on) != 0 {
+                let r = _mm256_sqrt_pd(_mm256_max_pd(d, zero));
+                let q = _mm256_and_pd(on, _mm256_mul_pd(d, r));
+                let mut add = |v: __m256d, acc: &mut f64| {
+                    _mm256_storeu_pd(lanes.as_mut_ptr(), v);
+                    *acc += lanes[0];
+                    *acc += lanes[1];
+                    *acc += lanes[2];
+                    *acc += lanes[3];
+                };
+                add(_mm256_mul_pd(q, c), &mut o.fx);
+                add(_mm256_mul_pd(q, si), &mut o.fy);
+                if stiffness {
+                    let k = _mm256_and_pd(on, _mm256_mul_pd(three_halves, r));
+                    let kc = _mm256_mul_pd(k, c);
+                    let ks = _mm256_mul_pd(k, si);
+                    add(_mm256_mul_pd(kc, c), &mut o.kxx);
+                    add(_mm256_mul_pd(kc, si), &mut o.kxy);
+                    add(_mm256_mul_pd(ks, si), &mut o.kyy);
+                }
+            }
+            j += 4;
+        }
+        for j in whole..nb {
+            let c = cos0[j] * ca - sin0[j] * sa;
+            let si = sin0[j] * ca + cos0[j] * sa;
+            let mut d = x * c + y * si - self.gap;
+            if in_defect >> j & 1 == 1 {
+                d -= self.depth;
+            }
+            if d > 0.0 {
+                let r = d.sqrt();
+                let q = d * r;
+                o.fx += q * c;
+                o.fy += q * si;
+                if stiffness {
+                    let k = 1.5 * r;
+                    o.kxx += k * c * c;
+                    o.kxy += k * c * si;
+                    o.kyy += k * si * si;
+                }
+            }
+        }
+        o.fx *= self.kappa;
+        o.fy *= self.kappa;
+        o.kxx *= self.kappa;
+        o.kxy *= self.kappa;
+        o.kyy *= self.kappa;
+        o
+    }
+}
+
+/// Whether the CPU has AVX2 (always `false` off x86-64).
+fn avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
     }
 }
 
