@@ -646,6 +646,57 @@ mod tests {
     use crate::engine::model::Model;
 
     #[test]
+    fn point_force_simd_path_is_bit_identical_to_the_scalar_one() {
+        // The AVX2 path must give the scalar path's bits (the time integrator's trajectories and
+        // every answer built on them depend on it): ball counts with and without a remainder
+        // after the blocks of four, states in and out of contact and in the pit, both outputs.
+        let nd = Nondim::new(&Model::study_defective(), 1500.0);
+        let base = PointForce::new(&nd);
+        if !base.avx2 {
+            return;
+        }
+        let scale = nd.gap.abs() + base.depth + 1e-3;
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for nb in 3..=13usize {
+            let mut pf = base.clone();
+            pf.nb = nb;
+            let (sin0, cos0): (Vec<f64>, Vec<f64>) = (0..nb)
+                .map(|j| (TAU * j as f64 / nb as f64).sin_cos())
+                .unzip();
+            pf.sin0 = sin0;
+            pf.cos0 = cos0;
+            for _ in 0..2000 {
+                let s = TAU * uniform();
+                let (x, y) = (
+                    scale * (4.0 * uniform() - 2.0),
+                    scale * (4.0 * uniform() - 2.0),
+                );
+                let mask = (uniform() * (1u64 << nb) as f64) as u64;
+                for stiffness in [false, true] {
+                    let (sa, ca) = (s / pf.rate).sin_cos();
+                    let a = pf.eval(s, x, y, mask, stiffness);
+                    let b = pf.eval_scalar(sa, ca, x, y, mask, stiffness);
+                    for (u, v) in [
+                        (a.fx, b.fx),
+                        (a.fy, b.fy),
+                        (a.kxx, b.kxx),
+                        (a.kxy, b.kxy),
+                        (a.kyy, b.kyy),
+                    ] {
+                        assert_eq!(u.to_bits(), v.to_bits(), "nb {nb} s {s} x {x} y {y}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn coverage_of_the_study_defect_is_one_sixteenth_of_the_period() {
         // Δθ = π/64 at Nb = 8: a ball needs Nb·Δθ = π/8 of s, 1/16 of the period, i.e. exactly
         // 64 sample intervals at N = 1024 — whatever the sample alignment.

@@ -169,6 +169,25 @@ impl Integrator {
 
     /// Integrates from `s0` to `s1` (both inside one defect segment with `mask`).
     fn segment(&mut self, y: &mut [f64; MAXD], dim: usize, s0: f64, s1: f64, mask: u64) -> bool {
+        // The state alone gets its own copy with the loops' length known (the same operations
+        // in the same order, unrolled).
+        if dim == 4 {
+            self.segment_dim::<4>(y, dim, s0, s1, mask)
+        } else {
+            self.segment_dim::<0>(y, dim, s0, s1, mask)
+        }
+    }
+
+    /// [`Integrator::segment`] for dimension `D` (`0`: the run-time `dim`).
+    fn segment_dim<const D: usize>(
+        &mut self,
+        y: &mut [f64; MAXD],
+        dim: usize,
+        s0: f64,
+        s1: f64,
+        mask: u64,
+    ) -> bool {
+        let dim = if D == 0 { dim } else { D };
         let mut s = s0;
         let mut k = [[0.0; MAXD]; 7];
         let mut tmp = [0.0; MAXD];
@@ -218,7 +237,9 @@ impl Integrator {
                 }
                 continue;
             }
-            let fac = if err == 0.0 {
+            // Below 1.88e-4, 0.9·err^(−1/5) > 5.005: the clamp's 5 by a margin far above
+            // powf's error, so the same factor without the power.
+            let fac = if err < 1.88e-4 {
                 5.0
             } else {
                 (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
