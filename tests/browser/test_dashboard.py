@@ -218,11 +218,15 @@ def stop_sweep():
     total = 2 * 5001
     check("/metrics: sweep points stop rising", p1 == p2, f"{p1} -> {p2}")
     # The server may run ahead of the reader by what the socket buffers and the stream's
-    # 4-point channel hold (a few hundred points), never the rest of the 10 002.
+    # 4-point channel hold (a few hundred points), never the rest of the 10 002. How many the
+    # page itself read before its Stop took effect depends on how fast the engine and the
+    # browser are (2921 of them once in CI, the server 77 ahead), so the bound is on the
+    # server's lead over the page, not on a share of the sweep.
+    ahead = p2 - before - got
     check(
-        "/metrics: the server solved far fewer than the sweep's points",
-        p2 - before < total / 4,
-        f"{p2 - before} of {total} (page read {got})",
+        "/metrics: the server stopped within a few hundred points of the page's last",
+        p2 - before < total and ahead < 1000,
+        f"{p2 - before} of {total} (page read {got}, server {ahead} ahead)",
         show=True,
     )
     shot("runup-stopped")
