@@ -462,25 +462,49 @@ impl PointForce {
     ) -> PointOut {
         let mut o = PointOut::default();
         for j in 0..self.nb {
-            let c = self.cos0[j] * ca - self.sin0[j] * sa;
-            let si = self.sin0[j] * ca + self.cos0[j] * sa;
-            let mut d = x * c + y * si - self.gap;
-            if in_defect >> j & 1 == 1 {
-                d -= self.depth;
-            }
-            if d > 0.0 {
-                let r = d.sqrt();
-                let q = d * r;
-                o.fx += q * c;
-                o.fy += q * si;
-                if stiffness {
-                    let k = 1.5 * r;
-                    o.kxx += k * c * c;
-                    o.kxy += k * c * si;
-                    o.kyy += k * si * si;
-                }
+            self.add_ball(&mut o, j, sa, ca, x, y, in_defect, stiffness);
+        }
+        self.scaled(o)
+    }
+
+    /// Adds ball `j`'s contact force (and stiffness) at the cage angle with sine `sa` and
+    /// cosine `ca` to `o`, before the factor κ ([`PointForce::scaled`]).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn add_ball(
+        &self,
+        o: &mut PointOut,
+        j: usize,
+        sa: f64,
+        ca: f64,
+        x: f64,
+        y: f64,
+        in_defect: u64,
+        stiffness: bool,
+    ) {
+        let c = self.cos0[j] * ca - self.sin0[j] * sa;
+        let si = self.sin0[j] * ca + self.cos0[j] * sa;
+        let mut d = x * c + y * si - self.gap;
+        if in_defect >> j & 1 == 1 {
+            d -= self.depth;
+        }
+        if d > 0.0 {
+            let r = d.sqrt();
+            let q = d * r;
+            o.fx += q * c;
+            o.fy += q * si;
+            if stiffness {
+                let k = 1.5 * r;
+                o.kxx += k * c * c;
+                o.kxy += k * c * si;
+                o.kyy += k * si * si;
             }
         }
+    }
+
+    /// The sums of [`PointForce::add_ball`] times the contact constant κ.
+    #[inline(always)]
+    fn scaled(&self, mut o: PointOut) -> PointOut {
         o.fx *= self.kappa;
         o.fy *= self.kappa;
         o.kxx *= self.kappa;
@@ -557,31 +581,9 @@ impl PointForce {
             j += 4;
         }
         for j in whole..nb {
-            let c = cos0[j] * ca - sin0[j] * sa;
-            let si = sin0[j] * ca + cos0[j] * sa;
-            let mut d = x * c + y * si - self.gap;
-            if in_defect >> j & 1 == 1 {
-                d -= self.depth;
-            }
-            if d > 0.0 {
-                let r = d.sqrt();
-                let q = d * r;
-                o.fx += q * c;
-                o.fy += q * si;
-                if stiffness {
-                    let k = 1.5 * r;
-                    o.kxx += k * c * c;
-                    o.kxy += k * c * si;
-                    o.kyy += k * si * si;
-                }
-            }
+            self.add_ball(&mut o, j, sa, ca, x, y, in_defect, stiffness);
         }
-        o.fx *= self.kappa;
-        o.fy *= self.kappa;
-        o.kxx *= self.kappa;
-        o.kxy *= self.kappa;
-        o.kyy *= self.kappa;
-        o
+        self.scaled(o)
     }
 }
 
