@@ -231,7 +231,7 @@ impl Aft {
                                 continue;
                             }
                             let th = TAU * j as f64 / nbf + scale * h1 * i1 as f64;
-                            if wrapped(th, centre).abs() > half + w + 1e-12 {
+                            if wrapped(th, centre).abs() > lim {
                                 continue;
                             }
                             let f = window_fraction(th - w, th + w, centre, half);
