@@ -34,9 +34,14 @@ from a cached neighbour and a cold one converge to the same orbit, differing by 
 cond(J) x 1e-13, observed below 1e-10 (the script prints the largest difference seen). So
 numbers are compared to |a - b| <= 1e-8 + 1e-9 |b| (coefficients are O(1) in units of delta0,
 so 1e-8 is 100x the observed spread and far below any physical difference: neighbouring branches
-near a fold differ by 0.1-1). Floquet multipliers come from the monodromy of that orbit; they
-are compared as a set to 1e-6 (eigenvalues amplify the orbit's 1e-10 through the monodromy
-integration), and `stable` must agree unless the largest modulus is within 1e-6 of 1.
+near a fold differ by 0.1-1). Floquet multipliers come from the monodromy of that orbit, built
+from the contact stiffness at the N samples; a contact's stiffness is 1.5 k delta^(1/2), so a
+sample whose ball sits at the edge of contact moves the monodromy by ~sqrt(orbit difference),
+not in proportion to it (Hoelder 1/2): at healthy 3040 rpm a warm and a cold solve 8e-14 apart
+have multipliers 1.1-1.6e-7 apart, 0.3-0.5 sqrt(difference), and one CI run met 1.2e-6. So the
+multipliers are compared as a set to 5e-5 = 0.5 sqrt(1e-8), the multiplier spread the
+coefficients' own tolerance admits (branches that differ physically differ by > 1e-3), and
+`stable` must agree unless the largest modulus is within that of 1.
 Iteration counts, residual, route and warm_start describe how a solve was reached, not the
 answer, and are not compared for solves. Sweeps, spectra, fits, compare, simulate and
 resonance do not use the cache (deterministic), compared with the same tolerance.
@@ -74,7 +79,8 @@ from collections import Counter, defaultdict
 HOST = "127.0.0.1"
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 JSON_CT = {"Content-Type": "application/json"}
-TOL_ABS, TOL_REL, TOL_MULT = 1e-8, 1e-9, 1e-6
+TOL_ABS, TOL_REL = 1e-8, 1e-9
+TOL_MULT = 0.5 * math.sqrt(TOL_ABS)  # 5e-5: the multipliers are Hoelder-1/2 in the orbit (above)
 GRACE_S = 30.0  # SIGTERM to exit (the Kubernetes manifest allows 90 s)
 
 # ---------------------------------------------------------------------------------------------
