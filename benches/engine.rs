@@ -30,12 +30,24 @@ fn engine(c: &mut Criterion) {
     });
     // Warm: started from the neighbouring speed's solution (a 10 rpm sweep step).
     let prev = solve(&SolveSpec::new(model.clone(), 4045.0), None).unwrap();
+    // Its coefficients alone (Newton from the neighbour's orbit) …
     let guess = Guess {
         coefficients: &prev.coefficients,
         harmonics: prev.harmonics,
+        slope: None,
     };
     c.bench_function("warm solve defective 4055 from 4045", |b| {
         b.iter(|| solve(black_box(&spec), Some(guess)).unwrap())
+    });
+    // … and with its speed slope (Newton from the first-order predictor; the server's cache
+    // starts so).
+    let predicted = Guess::from_solution(&prev);
+    assert!(
+        predicted.slope.is_some(),
+        "the 4045 rpm solve keeps its slope"
+    );
+    c.bench_function("warm solve defective 4055 from 4045 with its slope", |b| {
+        b.iter(|| solve(black_box(&spec), Some(predicted)).unwrap())
     });
     let mut g = c.benchmark_group("time integration");
     g.sample_size(10);
@@ -114,6 +126,7 @@ fn period_two(c: &mut Criterion) {
     let guess = Guess {
         coefficients: &prev.z,
         harmonics: k,
+        slope: None,
     };
     g.bench_function("warm period-2 solve defective 1850 from 1840", |b| {
         b.iter(|| solve(black_box(&spec), Some(guess)).unwrap())

@@ -1,6 +1,6 @@
 //! A profiling harness for the single d = 1 solve (issue 14): the defective 4055 rpm case,
-//! K = 8, N = 1024, solved `REPEAT` times cold or warm (from the 4045 rpm neighbour, a 10 rpm
-//! sweep step), with the Newton iterations of the last solve on stderr. Instruction counts per
+//! K = 8, N = 1024, solved `REPEAT` times cold, warm (from the 4045 rpm neighbour, a 10 rpm
+//! sweep step) or `slope` (warm from the neighbour's first-order predictor), with the Newton iterations of the last solve on stderr. Instruction counts per
 //! solve: the difference of two callgrind runs with different `REPEAT`, e.g.
 //!
 //!     cargo bench --locked --bench solve_profile --no-run   # prints the binary's path
@@ -21,10 +21,16 @@ fn main() {
     let model = Model::study_defective();
     let spec = SolveSpec::new(model.clone(), 4055.0);
     let prev = solve(&SolveSpec::new(model, 4045.0), None).expect("4045 rpm solves");
-    let guess = (mode == "warm").then_some(Guess {
-        coefficients: &prev.coefficients,
-        harmonics: prev.harmonics,
-    });
+    let guess = match mode.as_str() {
+        "warm" => Some(Guess {
+            coefficients: &prev.coefficients,
+            harmonics: prev.harmonics,
+            slope: None,
+        }),
+        // From the first-order predictor with the neighbour's speed slope.
+        "slope" => Some(Guess::from_solution(&prev)),
+        _ => None,
+    };
     let mut last = None;
     for _ in 0..repeat {
         last = Some(solve(black_box(&spec), guess).expect("4055 rpm solves"));

@@ -39,6 +39,7 @@ fn shooting(model: &Model, rpm: f64, k: usize, n: usize, period: usize, z: &[f64
         Some(Guess {
             coefficients: z,
             harmonics: k,
+            slope: None,
         }),
     )
     .unwrap();

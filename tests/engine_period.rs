@@ -257,6 +257,7 @@ fn period_two_orbit_matches_the_twice_iterated_period_map() {
     let g = solve::Guess {
         coefficients: &d.z,
         harmonics: 16,
+        slope: None,
     };
     let p2 = solve(&s2, Some(g)).unwrap();
     assert!(p2.converged && p2.stability.as_ref().unwrap().stable);

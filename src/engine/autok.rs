@@ -90,6 +90,8 @@ pub fn solve_to_tolerance(
         let g = Guess {
             coefficients: &prev.coefficients,
             harmonics: prev.harmonics,
+            // The same speed: nothing to predict.
+            slope: None,
         };
         sol = solve::solve(&s, Some(g))?;
         total += sol.total_iterations;

@@ -140,6 +140,9 @@ pub struct Hb {
     /// The `z` of the last `residual(.., true)` at the current speed (empty when the samples in
     /// `out` are not known to be `z`'s): [`Hb::monodromy`] at that `z` reuses them.
     evaluated: Vec<f64>,
+    /// The factorised Jacobian the last converged Newton run held at its end (at one of its
+    /// last iterates), for [`Hb::speed_slope`].
+    final_lu: Option<Lu>,
 }
 
 impl Hb {
@@ -171,6 +174,7 @@ impl Hb {
             out: b.out,
             fresh: false,
             evaluated: Vec::new(),
+            final_lu: None,
         }
     }
 
@@ -603,6 +607,26 @@ impl Hb {
         self.newton_two_grid(z0, opts)
     }
 
+    /// [`Hb::newton_warm`] from `predicted` (a neighbour's orbit moved along its speed slope,
+    /// [`Hb::speed_slope`]) when its full-grid residual is within [`WARM_RESIDUAL`]·scale,
+    /// reusing that evaluation; otherwise [`Hb::newton_warm`] from `plain` (the neighbour's
+    /// orbit itself: near a fold the slope is steep and its first-order step overshoots).
+    pub fn newton_predicted(
+        &mut self,
+        predicted: &[f64],
+        plain: &[f64],
+        opts: &NewtonOptions,
+    ) -> NewtonOutcome {
+        if predicted.len() == self.dim() && predicted.iter().all(|v| v.is_finite()) {
+            let mut r = vec![0.0; self.dim()];
+            self.residual(predicted, &mut r, true);
+            if norm(&r) <= WARM_RESIDUAL * self.nd.residual_scale() {
+                return self.newton_seeded(predicted, opts, None, Some(r));
+            }
+        }
+        self.newton_warm(plain, opts)
+    }
+
     /// [`Hb::newton`], optionally starting with `seed`, a factorised approximation of the
     /// Jacobian near `z0` (chord steps while each cuts the residual tenfold), and with `r0`,
     /// the residual at `z0` when the buffers hold its evaluation with stiffness.
@@ -613,7 +637,33 @@ impl Hb {
         seed: Option<Lu>,
         r0: Option<Vec<f64>>,
     ) -> NewtonOutcome {
-        self.newton_core(z0, opts, seed, r0).0
+        let (o, lu) = self.newton_core(z0, opts, seed, r0);
+        self.final_lu = lu;
+        o
+    }
+
+    /// `dz/drpm` at the orbit `z` the last Newton run converged to at speed `rpm` (the
+    /// implicit function theorem on `R(z, rpm) = 0`: `J·dz = −∂R/∂rpm·drpm`), from the
+    /// factorisation that run held at its end: the Jacobian at one of its last iterates, or
+    /// after a two-grid start the coarse grid's (~1e-3 relative aliasing), so the slope is good
+    /// to ~1e-4 – 1e-3 of its size (tests/engine_speed_slope.rs), which is all a neighbour's
+    /// predictor needs: at 10 rpm its error is below the second-order term it leaves. One
+    /// back-substitution, no assembly; `None` without a factorisation (a run that ended at
+    /// its start, or did not converge).
+    pub fn speed_slope(&self, z: &[f64], rpm: f64) -> Option<Vec<f64>> {
+        let lu = self.final_lu.as_ref()?;
+        if z.len() != self.dim() {
+            return None;
+        }
+        // At a converged orbit R ≈ 0 (≤ the tolerance), so ∂R/∂rpm is its linear part's.
+        let zero = vec![0.0; z.len()];
+        let mut d = vec![0.0; z.len()];
+        self.residual_speed_derivative(z, &zero, rpm, &mut d);
+        if !lu.solve_mut(&mut d) || d.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        d.iter_mut().for_each(|v| *v = -*v);
+        Some(d)
     }
 
     /// [`Hb::newton_seeded`], with the factorisation it held at the end (an invertible one of

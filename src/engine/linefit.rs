@@ -550,6 +550,7 @@ fn torus_answer(
         truncation_estimate: Some(ts.truncation_estimate),
         fit: Some(Box::new((ts.bases.clone(), ts.lines.clone()))),
         fallback_reason: None,
+        speed_slope: None,
     };
     (sol, ts.bases, ts.lines)
 }
@@ -640,6 +641,7 @@ fn rk_fit_from(
         truncation_estimate: None,
         fit: Some(Box::new((bases.clone(), r.fit.clone()))),
         fallback_reason: None,
+        speed_slope: None,
     };
     Ok(General {
         solution: sol,

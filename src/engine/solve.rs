@@ -115,6 +115,11 @@ pub struct Solution {
     /// A model with several base frequencies answered by the RK fit: why the torus HB (E28)
     /// did not answer (Newton's failure, or a default set beyond the limits).
     pub fallback_reason: Option<String>,
+    /// HB (d = 1) only: `d coefficients / d rpm` at this orbit ([`Hb::speed_slope`], one
+    /// back-substitution with Newton's last factorisation), the first-order predictor a solve
+    /// at a neighbouring speed starts from ([`Guess::slope`]); `None` where the route kept no
+    /// factorisation (the continuation routes of a cold start, RK, shooting).
+    pub speed_slope: Option<Vec<f64>>,
 }
 
 impl Solution {
@@ -201,6 +206,22 @@ pub struct Guess<'a> {
     pub coefficients: &'a [f64],
     /// Their harmonics.
     pub harmonics: usize,
+    /// The guess' own speed slope and speed, `(dz/drpm, rpm)` ([`Solution::speed_slope`]):
+    /// with it an HB solve starts from the first-order predictor
+    /// `z + dz/drpm·(rpm_new − rpm)` (when its residual is small; else from `z` itself).
+    pub slope: Option<(&'a [f64], f64)>,
+}
+
+impl<'a> Guess<'a> {
+    /// A solution as the guess for a solve at another speed, with its speed slope when it has
+    /// one.
+    pub fn from_solution(s: &'a Solution) -> Guess<'a> {
+        Guess {
+            coefficients: &s.coefficients,
+            harmonics: s.harmonics,
+            slope: s.speed_slope.as_deref().map(|d| (d, s.speed_rpm)),
+        }
+    }
 }
 
 /// The period-averaged static equilibrium `(X0, Y0)` (HB with zero harmonics, the same residual
@@ -265,6 +286,8 @@ struct Run {
     out: NewtonOutcome,
     total: usize,
     route: Route,
+    /// [`Solution::speed_slope`], when the route's last Newton run kept its factorisation.
+    slope: Option<Vec<f64>>,
 }
 
 /// Natural-parameter continuation of `hb` problems built by `at(t)` from `t = 0` (solution
@@ -318,7 +341,7 @@ fn homotopy(
     None
 }
 
-fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
+fn hb_cold(nd: &Nondim, o: &SolverOptions, rpm: f64) -> Run {
     let (k, n) = (o.harmonics, o.samples);
     let nopts = newton_opts(o);
     let st = static_equilibrium(nd, n);
@@ -328,10 +351,12 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
     let first = hb.newton_two_grid(&z0, &nopts);
     total += first.iterations;
     if first.converged() {
+        let slope = hb.speed_slope(&first.z, rpm);
         return Run {
             out: first,
             total,
             route: Route::Static,
+            slope,
         };
     }
     // Continuation in damping: ζ_hi has no folds to cross; lower it geometrically.
@@ -359,6 +384,7 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
                 out,
                 total,
                 route: Route::DampingContinuation,
+                slope: None,
             };
         }
     }
@@ -366,7 +392,7 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
     if let Some(def) = nd.defect {
         let mut healthy = *nd;
         healthy.defect = None;
-        let h = hb_cold(&healthy, o);
+        let h = hb_cold(&healthy, o, rpm);
         total += h.total;
         if h.out.converged() {
             let base = *nd;
@@ -387,6 +413,7 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
                     out,
                     total,
                     route: Route::DepthContinuation,
+                    slope: None,
                 };
             }
         }
@@ -395,6 +422,7 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
         out: first,
         total,
         route: Route::Static,
+        slope: None,
     }
 }
 
@@ -403,10 +431,7 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions) -> Run {
 /// study's form, its lines the start of a model with several base frequencies.
 pub fn solve_from(spec: &SolveSpec, prev: Option<&Solution>) -> Result<Solution> {
     if spec.model.is_study_form() {
-        let guess = prev.map(|p| Guess {
-            coefficients: &p.coefficients,
-            harmonics: p.harmonics,
-        });
+        let guess = prev.map(Guess::from_solution);
         return solve(spec, guess);
     }
     spec.validate()?;
@@ -441,7 +466,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
     let (k, n) = (o.harmonics, o.samples);
     let mut sol = match spec.method {
         Method::Hb => {
-            let run = solve_hb(&nd, o, guess);
+            let run = solve_hb(&nd, o, guess, spec.speed_rpm);
             Solution {
                 speed_rpm: spec.speed_rpm,
                 nondim: nd,
@@ -458,6 +483,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 truncation_estimate: run.out.truncation_estimate,
                 fit: None,
                 fallback_reason: None,
+                speed_slope: run.slope,
             }
         }
         // Only models beyond the study's form take this route, and they returned above.
@@ -534,6 +560,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
                 truncation_estimate: None,
                 fit: None,
                 fallback_reason: None,
+                speed_slope: None,
             }
         }
     };
@@ -549,7 +576,7 @@ pub fn solve(spec: &SolveSpec, guess: Option<Guess<'_>>) -> Result<Solution> {
     Ok(sol)
 }
 
-fn solve_hb(nd: &Nondim, o: &SolverOptions, guess: Option<Guess<'_>>) -> Run {
+fn solve_hb(nd: &Nondim, o: &SolverOptions, guess: Option<Guess<'_>>, rpm: f64) -> Run {
     let (k, n) = (o.harmonics, o.samples);
     if nd.load == 0.0 {
         // No load: the centred rotor touches no ball (or, at zero clearance, touches them with
@@ -567,6 +594,7 @@ fn solve_hb(nd: &Nondim, o: &SolverOptions, guess: Option<Guess<'_>>) -> Run {
             },
             total: 0,
             route: Route::Static,
+            slope: None,
         };
     }
     if let Some(g) = guess {
@@ -574,18 +602,32 @@ fn solve_hb(nd: &Nondim, o: &SolverOptions, guess: Option<Guess<'_>>) -> Run {
         if g.coefficients.len() == 2 * per && g.coefficients.iter().all(|v| v.is_finite()) {
             let z0 = resize_coefficients(g.coefficients, g.harmonics, k);
             let mut hb = Hb::new(nd, k, n);
-            let out = hb.newton_warm(&z0, &newton_opts(o));
+            // The first-order predictor from the guess' own speed slope, when it has one.
+            let predicted = g.slope.filter(|(d, _)| d.len() == 2 * per).map(|(d, p0)| {
+                let d = resize_coefficients(d, g.harmonics, k);
+                let dp = rpm - p0;
+                z0.iter()
+                    .zip(&d)
+                    .map(|(z, d)| z + d * dp)
+                    .collect::<Vec<f64>>()
+            });
+            let out = match &predicted {
+                Some(zp) => hb.newton_predicted(zp, &z0, &newton_opts(o)),
+                None => hb.newton_warm(&z0, &newton_opts(o)),
+            };
             if out.converged() {
                 let total = out.iterations;
+                let slope = hb.speed_slope(&out.z, rpm);
                 return Run {
                     out,
                     total,
                     route: Route::Guess,
+                    slope,
                 };
             }
         }
     }
-    hb_cold(nd, o)
+    hb_cold(nd, o, rpm)
 }
 
 /// Floquet multipliers of a converged solution: the monodromy along the orbit through its

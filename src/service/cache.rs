@@ -163,10 +163,17 @@ pub struct CacheStats {
 
 type Index = Arc<Mutex<HashMap<Family, BTreeSet<(u64, bool)>>>>;
 
+/// A cached answer with its orbit's speed slope ([`solve::Solution::speed_slope`]), the
+/// first-order predictor a neighbouring speed's warm start begins from.
+struct Entry {
+    resp: SolveResponse,
+    slope: Option<Vec<f64>>,
+}
+
 /// The cache. Cheap to share behind an `Arc`; every method takes `&self`.
 pub struct SolveCache {
     config: CacheConfig,
-    entries: moka::sync::Cache<CacheKey, Arc<SolveResponse>>,
+    entries: moka::sync::Cache<CacheKey, Arc<Entry>>,
     /// Speeds cached per family, for the nearest-neighbour search (kept in step by the
     /// eviction listener; a stale speed is skipped at lookup).
     index: Index,
@@ -186,15 +193,17 @@ impl std::fmt::Debug for SolveCache {
 }
 
 /// Estimated bytes of one entry: the response's vectors and strings plus fixed overhead.
-fn weight(key: &CacheKey, r: &SolveResponse) -> u32 {
+fn weight(key: &CacheKey, e: &Entry) -> u32 {
+    let r = &e.resp;
     let floats = 2 * (1 + r.coefficients.x.cos.len() + r.coefficients.x.sin.len())
-        + r.stability.as_ref().map_or(0, |s| 2 * s.multipliers.len());
+        + r.stability.as_ref().map_or(0, |s| 2 * s.multipliers.len())
+        + e.slope.as_ref().map_or(0, Vec::len);
     let strings = r.termination.len()
         + r.method.len()
         + r.route.len()
         + r.warm_start.len()
         + r.frequencies.cage_ratio_form.len();
-    let bytes = std::mem::size_of::<SolveResponse>()
+    let bytes = std::mem::size_of::<Entry>()
         + std::mem::size_of::<CacheKey>()
         + 8 * floats
         + strings
@@ -214,7 +223,7 @@ impl SolveCache {
         let listener_index = index.clone();
         let entries = moka::sync::Cache::builder()
             .max_capacity(config.max_bytes)
-            .weigher(|k: &CacheKey, v: &Arc<SolveResponse>| weight(k, v))
+            .weigher(|k: &CacheKey, v: &Arc<Entry>| weight(k, v))
             .time_to_idle(config.time_to_idle)
             .eviction_listener(move |k: Arc<CacheKey>, _v, cause| {
                 if cause == RemovalCause::Replaced {
@@ -255,7 +264,7 @@ impl SolveCache {
             let key = CacheKey::of(&spec);
             if let Some(hit) = self.entries.get(&key) {
                 self.hits.fetch_add(1, Ordering::Relaxed);
-                let mut r = SolveResponse::clone(&hit);
+                let mut r = hit.resp.clone();
                 r.warm_start = "cache".into();
                 return Ok(Lookup::Hit(r));
             }
@@ -276,6 +285,7 @@ impl SolveCache {
                 let g = Guess {
                     coefficients: &z,
                     harmonics: k,
+                    slope: None,
                 };
                 let s = solve::solve(spec, Some(g))?;
                 let warm = if s.route == Route::Guess {
@@ -290,29 +300,33 @@ impl SolveCache {
                 Ok((super::solve_response(spec, &s, "none"), Outcome::Bypass))
             }
             Start::Cached(key) => {
-                let (resp, outcome) = match self.nearest(&key, spec.speed_rpm) {
+                let (resp, outcome, slope) = match self.nearest(&key, spec.speed_rpm) {
                     Some(n) => {
-                        let z = n.coefficients.to_vector();
+                        let z = n.resp.coefficients.to_vector();
                         let g = Guess {
                             coefficients: &z,
-                            harmonics: n.harmonics,
+                            harmonics: n.resp.harmonics,
+                            slope: n.slope.as_deref().map(|d| (d, n.resp.speed_rpm)),
                         };
                         let s = solve::solve(spec, Some(g))?;
                         if s.route == Route::Guess {
                             self.warm_starts.fetch_add(1, Ordering::Relaxed);
-                            (super::solve_response(spec, &s, "cache"), Outcome::WarmStart)
+                            let r = super::solve_response(spec, &s, "cache");
+                            (r, Outcome::WarmStart, s.speed_slope)
                         } else {
                             self.warm_start_fallbacks.fetch_add(1, Ordering::Relaxed);
-                            (super::solve_response(spec, &s, "none"), Outcome::Cold)
+                            let r = super::solve_response(spec, &s, "none");
+                            (r, Outcome::Cold, s.speed_slope)
                         }
                     }
                     None => {
                         let s = solve::solve(spec, None)?;
-                        (super::solve_response(spec, &s, "none"), Outcome::Cold)
+                        let r = super::solve_response(spec, &s, "none");
+                        (r, Outcome::Cold, s.speed_slope)
                     }
                 };
                 if resp.converged {
-                    self.insert(key, resp.clone());
+                    self.insert(key, resp.clone(), slope);
                 }
                 Ok((resp, outcome))
             }
@@ -328,18 +342,18 @@ impl SolveCache {
         }
     }
 
-    fn insert(&self, key: CacheKey, resp: SolveResponse) {
+    fn insert(&self, key: CacheKey, resp: SolveResponse, slope: Option<Vec<f64>>) {
         lock(&self.index)
             .entry(key.family.clone())
             .or_default()
             .insert((key.speed_bits, key.stability));
-        self.entries.insert(key, Arc::new(resp));
+        self.entries.insert(key, Arc::new(Entry { resp, slope }));
     }
 
     /// The cached converged solution of `key`'s family nearest to `rpm`, within the window:
     /// walks outwards from `rpm` in the family's sorted speeds (O(log n) for the first step),
     /// skipping speeds whose entry has left the cache.
-    fn nearest(&self, key: &CacheKey, rpm: f64) -> Option<Arc<SolveResponse>> {
+    fn nearest(&self, key: &CacheKey, rpm: f64) -> Option<Arc<Entry>> {
         let w = self.config.warm_window * rpm;
         if w.is_nan() || w <= 0.0 {
             return None;

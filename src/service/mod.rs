@@ -163,6 +163,7 @@ pub fn solve(req: &SolveRequest) -> Result<SolveResponse> {
             Some(Guess {
                 coefficients: &guess_vec,
                 harmonics: k,
+                slope: None,
             })
         }
         None => None,
