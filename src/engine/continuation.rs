@@ -38,22 +38,14 @@ impl<'a> Cont<'a> {
         prev: Option<&[f64]>,
     ) -> Option<Vec<f64>> {
         let n = self.dim;
-        let mut a = DMatrix::zeros(n + 1, n + 1);
-        a.view_mut((0, 0), (n, n)).copy_from(j);
-        for i in 0..n {
-            a[(i, n)] = rp[i];
-        }
+        let mut last = vec![0.0; n + 1];
         match prev {
-            Some(t) => {
-                for i in 0..=n {
-                    a[(n, i)] = t[i];
-                }
-            }
-            None => a[(n, n)] = 1.0,
+            Some(t) => last.copy_from_slice(&t[..=n]),
+            None => last[n] = 1.0,
         }
-        let mut b = DVector::zeros(n + 1);
+        let mut b = vec![0.0; n + 1];
         b[n] = 1.0;
-        let x = a.lu().solve(&b)?;
+        let x = self.solve_extended(j, rp, &last, b)?;
         let nx = x.norm();
         if !nx.is_finite() || nx == 0.0 {
             return None;
@@ -82,6 +74,31 @@ impl<'a> Cont<'a> {
             last: (t.clone(), p),
         });
         Some(t)
+    }
+
+    /// The solution of the extended system `[J  r_p; lᵀ] x = b` (`J` the `n × n` Jacobian,
+    /// `r_p` its last column, `l` its last row), factorised in the kept buffers
+    /// ([`crate::engine::hb::lu`]: nalgebra's pivots and operations, so the same bits as
+    /// `DMatrix::lu().solve`, without its clone and allocations); `None` when singular.
+    pub(super) fn solve_extended(
+        &mut self,
+        j: &DMatrix<f64>,
+        rp: &[f64],
+        last: &[f64],
+        mut b: Vec<f64>,
+    ) -> Option<DVector<f64>> {
+        let n = self.dim;
+        let m = n + 1;
+        let js = j.as_slice();
+        self.ext.factor_with(m, |a| {
+            for c in 0..n {
+                a[c * m..c * m + n].copy_from_slice(&js[c * n..(c + 1) * n]);
+                a[c * m + n] = last[c];
+            }
+            a[n * m..n * m + n].copy_from_slice(&rp[..n]);
+            a[n * m + n] = last[n];
+        });
+        self.ext.solve_mut(&mut b).then(|| DVector::from_vec(b))
     }
 
     /// Newton at the requested speed `p` between the path points `a` and `b` (the last two,

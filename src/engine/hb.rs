@@ -13,7 +13,7 @@
 //! of `g` — so three FFTs of the stiffness (E19) up to harmonic `2K` assemble it in `O(K²)`.
 
 mod dft;
-mod lu;
+pub(crate) mod lu;
 mod monodromy;
 mod pool;
 

@@ -28,12 +28,13 @@
 use super::attractor::{self, AttractorClass, AttractorOptions};
 use super::contact::Grid;
 use super::error::{EngineError, Result};
+use super::hb::lu::Lu;
 use super::hb::{norm, Hb, NewtonOptions};
 use super::model::{validate_speed, Model, Nondim, SolverOptions};
 use super::period::{self, Doubled};
 use super::rk::{self, RkOptions};
 use super::solve::{self, stability_from_monodromy, state_at_zero, SolveSpec, Stability};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Sweep direction.
@@ -444,6 +445,8 @@ struct Cont<'a> {
     steps: usize,
     /// The last two path points' tangents (the requested speeds' Hermite starts).
     tangents: Option<continuation::Tangents>,
+    /// The extended system's factorisation (corrector and tangent), in kept buffers.
+    ext: Lu,
 }
 
 #[path = "continuation.rs"]
@@ -632,20 +635,13 @@ impl<'a> Cont<'a> {
             if rn <= tol * scale || (last_step <= 1e-13 * zmax && rn <= 1e3 * tol * scale) {
                 return Some((z, p, it, j, rp));
             }
-            let mut a = DMatrix::zeros(n + 1, n + 1);
-            a.view_mut((0, 0), (n, n)).copy_from(&j);
-            for i in 0..n {
-                a[(i, n)] = rp[i];
-                a[(n, i)] = t[i];
-            }
-            a[(n, n)] = t[n];
-            let mut b = DVector::zeros(n + 1);
+            let mut b = vec![0.0; n + 1];
             for i in 0..n {
                 b[i] = -r[i];
             }
             let g: f64 = (0..n).map(|i| t[i] * (z[i] - zp[i])).sum::<f64>() + t[n] * (p - pp) / RHO;
             b[n] = -g;
-            let dx = a.lu().solve(&b)?;
+            let dx = self.solve_extended(&j, &rp, t, b)?;
             last_step = dx.amax();
             for i in 0..n {
                 z[i] += dx[i];
@@ -833,6 +829,7 @@ pub fn sweep(
         },
         steps: 0,
         tangents: None,
+        ext: Lu::default(),
     };
     let passes: Vec<Pass> = match spec.direction {
         Direction::Up => vec![Pass::Up],

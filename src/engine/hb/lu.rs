@@ -31,6 +31,17 @@ impl Lu {
         self.invertible = factor_in_place(&mut self.a, &mut self.perm, n);
     }
 
+    /// Factorises the column-major `n × n` matrix that `fill` writes into these buffers (all
+    /// zero before it writes; no allocation once they are large enough).
+    pub(crate) fn factor_with(&mut self, n: usize, fill: impl FnOnce(&mut [f64])) {
+        self.dim = n;
+        self.a.clear();
+        self.a.resize(n * n, 0.0);
+        fill(&mut self.a);
+        self.perm.clear();
+        self.invertible = factor_in_place(&mut self.a, &mut self.perm, n);
+    }
+
     /// Whether every pivot is non-zero (and finite).
     pub(crate) fn is_invertible(&self) -> bool {
         self.invertible
