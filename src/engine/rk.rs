@@ -23,6 +23,8 @@ use super::model::Nondim;
 use nalgebra::{Matrix4, Vector4};
 use std::f64::consts::PI;
 
+mod dop853;
+
 const TAU: f64 = 2.0 * PI;
 const MAXD: usize = 20;
 
@@ -54,6 +56,8 @@ pub struct Integrator {
     masks: Vec<u64>,
     opts: RkOptions,
     h: f64,
+    /// The step size of [`Integrator::period8`] (DOP853), kept apart from DOP5's.
+    h8: f64,
     /// Right-hand-side evaluations so far.
     pub evaluations: u64,
     /// The general excitation (`None` for the study's form).
@@ -119,6 +123,7 @@ impl Integrator {
             masks,
             opts,
             h: 1e-2,
+            h8: 1e-2,
             evaluations: 0,
             general: nd.excitation.general.then_some(nd.excitation),
             periods: 0,

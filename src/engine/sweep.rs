@@ -1388,6 +1388,7 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
             atol: 1e-10,
         },
     );
+    let smooth = it.is_smooth();
     let mut y = [0.0; 20];
     y[..4].copy_from_slice(&state_at_zero(z, k));
     let failed = |periods| NoLanding {
@@ -1399,7 +1400,15 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
     let mut section: Vec<[f64; 4]> = Vec::with_capacity(JUMP_CHUNK);
     for periods in 1..=JUMP_PERIODS {
         let prev = y;
-        it.period(&mut y, 4, None).ok_or(failed(periods - 1))?;
+        // The healthy force is smooth in time: DOP853 takes far fewer evaluations per period
+        // at these tolerances (the probes below keep DOP5 and its output times).
+        if smooth {
+            if !it.period8(&mut y) {
+                return Err(failed(periods - 1));
+            }
+        } else {
+            it.period(&mut y, 4, None).ok_or(failed(periods - 1))?;
+        }
         let change = (0..4).fold(0.0f64, |m, i| m.max((y[i] - prev[i]).abs()));
         section.push([y[0], y[1], y[2], y[3]]);
         let settled = if periods >= JUMP_CHUNK && periods.is_multiple_of(JUMP_SETTLE_STRIDE) {
