@@ -2,6 +2,7 @@
 //! (`grpc://`, the same port): the same answers as `--local`, server errors as one line with
 //! the field, `health` for the container's HEALTHCHECK.
 
+use std::io::{BufRead, BufReader};
 use std::net::TcpListener;
 use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
@@ -26,27 +27,34 @@ fn start() -> Server {
     start_with(&[])
 }
 
-/// A server with extra flags (e.g. `--no-cache`).
+/// A server with extra flags (e.g. `--no-cache`), on a port it binds itself (`--listen
+/// 127.0.0.1:0`), read from its first log line: a port picked here and freed before the server
+/// binds it can meanwhile become the source port of another test's client connection (one CI
+/// run lost a server so: "the server did not come up").
 fn start_with(flags: &[&str]) -> Server {
-    let port = TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let child = Command::new(env!("CARGO_BIN_EXE_bearing-server"))
-        .args(["--listen", &format!("127.0.0.1:{port}")])
+    let mut child = Command::new(env!("CARGO_BIN_EXE_bearing-server"))
+        .args(["--listen", "127.0.0.1:0", "--log-format", "json"])
         .args(flags)
-        .stdout(Stdio::null())
+        .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let url = format!("http://127.0.0.1:{port}");
+    let mut log = BufReader::new(child.stdout.take().unwrap()).lines();
+    let addr = log.by_ref().map_while(|l| l.ok()).find_map(|l| {
+        let v: serde_json::Value = serde_json::from_str(&l).ok()?;
+        v["addr"].as_str().map(str::to_owned)
+    });
+    // Keep reading the log, so the server never blocks on a full pipe.
+    std::thread::spawn(move || log.for_each(drop));
     // The guard kills and reaps the child on every path, the panic below included.
-    let server = Server {
+    let mut server = Server {
         child,
-        url,
-        grpc: format!("grpc://127.0.0.1:{port}"),
+        url: String::new(),
+        grpc: String::new(),
     };
+    let addr = addr.expect("the server logs the address it listens on");
+    server.url = format!("http://{addr}");
+    server.grpc = format!("grpc://{addr}");
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(20) {
         if bearing(&["health", "--server", &server.url])
