@@ -596,15 +596,22 @@ impl Hb {
     /// quadratically converging steps, where the coarse stage would only add its own);
     /// otherwise [`Hb::newton_two_grid`].
     pub fn newton_warm(&mut self, z0: &[f64], opts: &NewtonOptions) -> NewtonOutcome {
+        match self.newton_if_near(z0, opts) {
+            Some(o) => o,
+            None => self.newton_two_grid(z0, opts),
+        }
+    }
+
+    /// Plain Newton from `z0`, reusing its full-grid evaluation, when `z0` is finite and its
+    /// residual is within [`WARM_RESIDUAL`]·scale; `None` (nothing solved) otherwise.
+    fn newton_if_near(&mut self, z0: &[f64], opts: &NewtonOptions) -> Option<NewtonOutcome> {
         if z0.len() != self.dim() || z0.iter().any(|v| !v.is_finite()) {
-            return self.newton_two_grid(z0, opts);
+            return None;
         }
         let mut r = vec![0.0; self.dim()];
         self.residual(z0, &mut r, true);
-        if norm(&r) <= WARM_RESIDUAL * self.nd.residual_scale() {
-            return self.newton_seeded(z0, opts, None, Some(r));
-        }
-        self.newton_two_grid(z0, opts)
+        (norm(&r) <= WARM_RESIDUAL * self.nd.residual_scale())
+            .then(|| self.newton_seeded(z0, opts, None, Some(r)))
     }
 
     /// [`Hb::newton_warm`] from `predicted` (a neighbour's orbit moved along its speed slope,
@@ -617,14 +624,10 @@ impl Hb {
         plain: &[f64],
         opts: &NewtonOptions,
     ) -> NewtonOutcome {
-        if predicted.len() == self.dim() && predicted.iter().all(|v| v.is_finite()) {
-            let mut r = vec![0.0; self.dim()];
-            self.residual(predicted, &mut r, true);
-            if norm(&r) <= WARM_RESIDUAL * self.nd.residual_scale() {
-                return self.newton_seeded(predicted, opts, None, Some(r));
-            }
+        match self.newton_if_near(predicted, opts) {
+            Some(o) => o,
+            None => self.newton_warm(plain, opts),
         }
-        self.newton_warm(plain, opts)
     }
 
     /// [`Hb::newton`], optionally starting with `seed`, a factorised approximation of the

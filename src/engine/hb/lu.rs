@@ -22,13 +22,8 @@ pub(crate) struct Lu {
 impl Lu {
     /// Factorises `m` into these buffers (reusing their allocation).
     pub(crate) fn factor(&mut self, m: &DMatrix<f64>) {
-        let n = m.nrows();
-        debug_assert_eq!(n, m.ncols());
-        self.dim = n;
-        self.a.clear();
-        self.a.extend_from_slice(m.as_slice());
-        self.perm.clear();
-        self.invertible = factor_in_place(&mut self.a, &mut self.perm, n);
+        debug_assert_eq!(m.nrows(), m.ncols());
+        self.factor_with(m.nrows(), |a| a.copy_from_slice(m.as_slice()));
     }
 
     /// Factorises the column-major `n × n` matrix that `fill` writes into these buffers (all
