@@ -338,6 +338,57 @@ impl Aft {
         self.band = band;
     }
 
+    /// The band of [`Aft::set_band`].
+    pub fn band(&self) -> Option<Vec<usize>> {
+        self.band.clone()
+    }
+
+    /// The flat grid index of the wave vector `k`, every entry wrapped modulo its axis.
+    pub fn wrap_index(&self, k: &[i64]) -> usize {
+        k.iter()
+            .enumerate()
+            .map(|(i, &ki)| (ki.rem_euclid(self.dims[i] as i64) as usize) * self.strides[i])
+            .sum()
+    }
+
+    /// Zeroes what an inverse [`Aft::fft`] reads of a spectrum: the band's box (every axis in
+    /// the band), or all of `data` without a band. The inverse writes zeros for the indices
+    /// outside the band along the axis of each pass instead of reading them.
+    pub fn zero_spectrum(&self, data: &mut [C64]) {
+        let Some(band) = &self.band else {
+            data.fill(C64::default());
+            return;
+        };
+        let d = self.dims.len();
+        let lists: Vec<Vec<usize>> = (0..d)
+            .map(|a| {
+                (0..self.dims[a])
+                    .filter(|&j| j.min(self.dims[a] - j) <= band[a])
+                    .collect()
+            })
+            .collect();
+        let last = d - 1;
+        let mut ctr = vec![0usize; last];
+        loop {
+            let base: usize = (0..last).map(|a| lists[a][ctr[a]] * self.strides[a]).sum();
+            for &j in &lists[last] {
+                data[base + j] = C64::default();
+            }
+            let mut a = last;
+            loop {
+                if a == 0 {
+                    return;
+                }
+                a -= 1;
+                ctr[a] += 1;
+                if ctr[a] < lists[a].len() {
+                    break;
+                }
+                ctr[a] = 0;
+            }
+        }
+    }
+
     /// Whether index `j` of axis `a` lies in the band.
     #[inline]
     fn in_band(&self, a: usize, j: usize) -> bool {
@@ -374,6 +425,12 @@ impl Aft {
             };
             let stride = self.strides[a];
             let outer = self.total / (n * stride);
+            // The inverse's input along axis `a` is zero outside the band: written, not read
+            // (so a synthesis zeroes only the band's box, [`Aft::zero_spectrum`]).
+            let zero = match &self.band {
+                Some(b) if inverse && 2 * b[a] + 1 < n => Some((b[a] + 1, n - b[a])),
+                _ => None,
+            };
             // A line is (o, r): base o·n·stride + r, r < stride.
             let keep = |this: &Aft, p: usize| -> bool {
                 this.band.is_none()
@@ -385,6 +442,9 @@ impl Aft {
                 for o in 0..outer {
                     let base = o * n;
                     if keep(self, base) {
+                        if let Some((lo, hi)) = zero {
+                            data[base + lo..base + hi].fill(C64::default());
+                        }
                         plan.process_with_scratch(&mut data[base..base + n], &mut self.scratch);
                     }
                 }
@@ -405,6 +465,12 @@ impl Aft {
                     let cnt = chunk.len();
                     let buf = &mut self.line[..cnt * ls];
                     for i in 0..n {
+                        if zero.is_some_and(|(lo, hi)| i >= lo && i < hi) {
+                            for b in 0..cnt {
+                                buf[b * ls + i] = C64::default();
+                            }
+                            continue;
+                        }
                         let row = base + i * stride;
                         for (b, &r) in chunk.iter().enumerate() {
                             buf[b * ls + i] = data[row + r];

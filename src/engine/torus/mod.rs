@@ -17,7 +17,20 @@
 //!   stiffness (E19, the derivative of the cell-averaged force), `∂R/∂z` to round-off (tested
 //!   against finite differences).
 //! - Linear algebra: GMRES(m) on `J·δ = −R`, right-preconditioned by the linear part plus the
-//!   mean stiffness (a 4×4 block per line, 2×2 for the means). A dense LU of the 1.5k–10k
+//!   mean stiffness (a 4×4 block per line, 2×2 for the means), except on the [`BLOCK_PAIRS`]
+//!   (line, direction) pairs whose `|k̄_d − ω²|` is smallest (the lines nearest the rotor's
+//!   resonances, where the per-line block's inverse is ~1/(ζω) and the stiffness' modulation
+//!   couples them most): there the exact `J` restricted to those unknowns (`F_c − iF_s =
+//!   γŜ(k − j) + γ̄Ŝ(k + j)` from the stiffness' spectrum `Ŝ`, one full FFT of the grid per
+//!   Newton point; equal to J·e to 4e-16) is factorised densely (LU of 128 unknowns) and
+//!   solved. Built at each Newton point's first GMRES (the Richardson steps keep the per-line
+//!   blocks). Measured (inner + unbalance, 4055 rpm): GMRES iterations 29 + 17 on 64×256 and
+//!   10 + 42 on 128×512 became 17 + 6 and 8 + 21 (64 pairs; 32 pairs: 18 + 5, 8 + 22 but the
+//!   unbalance case's truncation estimate 1.4e-6 relative from the old answer's; 128 pairs:
+//!   15 + 5, 6 + 18 at a costlier LU; 256 pairs: 8 + 3, 3 + 9 but 512 unknowns' LU per Newton
+//!   point made the solve 2.3× slower; a block frozen at the coarse run's first point (whole
+//!   lines, 32): 41 + 38 and 8 + 22, handed on to the full grid: 32 + 46; the block in the
+//!   Richardson steps too: no fewer iterations, more factorisations). A dense LU of the 1.5k–10k
 //!   unknowns of the default sets would cost 0.5–300 s per factorisation; a GMRES iteration
 //!   costs two d-dimensional FFTs of the grid, pruned to the set's band of orders (aft.rs).
 //!   A block preconditioner with the exact d = 1 Jacobian along the cage axis (or the inner
@@ -65,7 +78,7 @@ use super::excitation::{bases, Base, Excitation};
 use super::kinematics::Frequencies;
 use super::linefit::{LineFit, LineOrders};
 use super::model::{Model, Nondim, Race};
-use nalgebra::{Matrix2, Matrix4, Vector4};
+use nalgebra::{DMatrix, DVector, Dyn, Matrix2, Matrix4, Vector4, LU};
 use rustfft::num_complex::Complex;
 
 type C64 = Complex<f64>;
@@ -85,6 +98,8 @@ const ETA: f64 = 1e-4;
 const LAST_STEP: f64 = 0.1;
 /// Newton's tolerance on the coarse grid of a cold start (relative, as [`TOL`]).
 const COARSE_TOL: f64 = 1e-6;
+/// (line, direction) pairs of the preconditioner's dense block ([`Torus::ensure_block`]).
+const BLOCK_PAIRS: usize = 64;
 /// Preconditioned Richardson steps before the coarse Newton ([`Torus::relax`]).
 const RELAX_STEPS: usize = 5;
 /// GMRES iterations over a whole solve (start, continuation and final runs): bounds a
@@ -108,6 +123,10 @@ pub struct Torus {
     kmean: [f64; 3],
     pre: Vec<Matrix4<f64>>,
     pre0: Matrix2<f64>,
+    nblock: usize,
+    block: Option<(Vec<usize>, LU<f64, Dyn, Dyn>)>,
+    block_stale: bool,
+    pre_stale: bool,
     /// GMRES iterations left ([`MAX_ROUTE_GMRES`] at the start).
     pub budget: usize,
 }
@@ -170,6 +189,10 @@ impl Torus {
             kmean: [0.0; 3],
             pre: vec![Matrix4::identity(); l],
             pre0: Matrix2::identity(),
+            nblock: BLOCK_PAIRS,
+            block: None,
+            block_stale: false,
+            pre_stale: false,
             budget: MAX_ROUTE_GMRES,
         }
     }
@@ -192,10 +215,7 @@ impl Torus {
     /// Writes `(X + iY)` of the coefficients `z` at every grid point into `out`.
     fn synth(&mut self, z: &[f64], which: bool) {
         let out = if which { &mut self.pos } else { &mut self.work };
-        for v in out.iter_mut() {
-            v.re = 0.0;
-            v.im = 0.0;
-        }
+        self.aft.zero_spectrum(out);
         out[0] = C64::new(z[0], z[1]);
         for (l, (&i, &ni)) in self.idx.iter().zip(&self.nidx).enumerate() {
             let c = &z[2 + 4 * l..6 + 4 * l];
@@ -261,8 +281,95 @@ impl Torus {
                 self.aft.kxy.iter().sum::<f64>() / n,
                 self.aft.kyy.iter().sum::<f64>() / n,
             ];
-            self.build_preconditioner();
+            self.pre_stale = true;
+            self.block_stale = true;
         }
+    }
+
+    /// The stiffness' Fourier coefficients `(Ŝxx, Ŝxy, Ŝyy)` at every grid index (normalised).
+    fn stiffness_spectrum(&mut self) -> (Vec<C64>, Vec<C64>) {
+        let total = self.aft.total;
+        let mut c1: Vec<C64> = (0..total)
+            .map(|p| C64::new(self.aft.kxx[p], self.aft.kyy[p]))
+            .collect();
+        let mut c2: Vec<C64> = self.aft.kxy.iter().map(|&v| C64::new(v, 0.0)).collect();
+        let band = self.aft.band();
+        self.aft.set_band(None);
+        self.aft.fft(&mut c1, false);
+        self.aft.fft(&mut c2, false);
+        self.aft.set_band(band);
+        (c1, c2)
+    }
+
+    /// The dense block of `J` on the `nblock` (line, direction) pairs nearest the mean
+    /// stiffness' resonance in their direction (each pair: the line's cos and sin unknowns).
+    fn ensure_block(&mut self) {
+        if !self.block_stale {
+            return;
+        }
+        self.block_stale = false;
+        let n = self.nblock.min(2 * self.k.len());
+        if n == 0 {
+            self.block = None;
+            return;
+        }
+        let [kx, _, ky] = self.kmean;
+        let dist = |p: usize| {
+            let w = self.freq[p / 2];
+            ([kx, ky][p % 2] - w * w).abs()
+        };
+        let mut pairs: Vec<usize> = (0..2 * self.k.len()).collect();
+        if n < pairs.len() {
+            pairs.select_nth_unstable_by(n - 1, |&a, &b| {
+                dist(a).total_cmp(&dist(b)).then(a.cmp(&b))
+            });
+            pairs.truncate(n);
+        }
+        pairs.sort_unstable();
+        let (c1, c2) = self.stiffness_spectrum();
+        let tf = self.aft.total as f64;
+        let aft = &self.aft;
+        let spec = |q: &[i64]| -> [C64; 3] {
+            let i = aft.wrap_index(q);
+            let m: Vec<i64> = q.iter().map(|v| -v).collect();
+            let ni = aft.wrap_index(&m);
+            let (a, b) = (c1[i], c1[ni].conj());
+            [
+                (a + b) / (2.0 * tf),
+                c2[i] / tf,
+                (a - b) * C64::new(0.0, -0.5) / tf,
+            ]
+        };
+        let mut m = DMatrix::<f64>::zeros(2 * n, 2 * n);
+        for (r, &pr) in pairs.iter().enumerate() {
+            let (lr, dr) = (pr / 2, pr % 2);
+            for (c, &pc) in pairs.iter().enumerate() {
+                let (lc, dc) = (pc / 2, pc % 2);
+                let (kr, kc) = (&self.k[lr], &self.k[lc]);
+                let qm: Vec<i64> = kr.iter().zip(kc).map(|(a, b)| a - b).collect();
+                let qp: Vec<i64> = kr.iter().zip(kc).map(|(a, b)| a + b).collect();
+                let f = dr + dc;
+                // F_c − i F_s = γ Ŝ(k − j) + γ̄ Ŝ(k + j), γ = g_c − i g_s.
+                let (a, b) = (spec(&qm)[f], spec(&qp)[f]);
+                let (i0, j0) = (2 * r, 2 * c);
+                m[(i0, j0)] += a.re + b.re;
+                m[(i0, j0 + 1)] += a.im - b.im;
+                m[(i0 + 1, j0)] += -(a.im + b.im);
+                m[(i0 + 1, j0 + 1)] += a.re - b.re;
+            }
+            let w = self.freq[lr];
+            let (w2, zw) = (w * w, self.zeta * w);
+            let i0 = 2 * r;
+            m[(i0, i0)] -= w2;
+            m[(i0, i0 + 1)] += zw;
+            m[(i0 + 1, i0 + 1)] -= w2;
+            m[(i0 + 1, i0)] -= zw;
+        }
+        let offs: Vec<usize> = pairs
+            .iter()
+            .map(|&p| 2 + 4 * (p / 2) + 2 * (p % 2))
+            .collect();
+        self.block = Some((offs, m.lu()));
     }
 
     fn build_preconditioner(&mut self) {
@@ -319,7 +426,19 @@ impl Torus {
         }
     }
 
-    fn precondition(&self, v: &[f64], out: &mut [f64]) {
+    /// Rebuilds what the stiffness of the last `residual(.., true)` changed: the per-line
+    /// blocks, and with `block` the dense block ([`Torus::ensure_block`]).
+    fn ensure_pre(&mut self, block: bool) {
+        if self.pre_stale {
+            self.pre_stale = false;
+            self.build_preconditioner();
+        }
+        if block {
+            self.ensure_block();
+        }
+    }
+
+    fn precondition(&self, v: &[f64], out: &mut [f64], block: bool) {
         let m = self.pre0 * nalgebra::Vector2::new(v[0], v[1]);
         out[0] = m[0];
         out[1] = m[1];
@@ -328,11 +447,21 @@ impl Torus {
             let r = p * Vector4::new(s[0], s[1], s[2], s[3]);
             out[2 + 4 * l..6 + 4 * l].copy_from_slice(r.as_slice());
         }
+        if let Some((offs, lu)) = self.block.as_ref().filter(|_| block) {
+            let rhs =
+                DVector::from_iterator(2 * offs.len(), offs.iter().flat_map(|&o| [v[o], v[o + 1]]));
+            if let Some(x) = lu.solve(&rhs) {
+                for (i, &o) in offs.iter().enumerate() {
+                    out[o..o + 2].copy_from_slice(&x.as_slice()[2 * i..2 * i + 2]);
+                }
+            }
+        }
     }
 
     /// Solves `J·x = b` by right-preconditioned GMRES(m) to `‖b − Jx‖ ≤ eta·‖b‖`; returns the
     /// GMRES iterations and whether it met the tolerance.
     fn gmres(&mut self, b: &[f64], x: &mut [f64], eta: f64) -> (usize, bool) {
+        self.ensure_pre(true);
         let n = b.len();
         let bn = norm(b);
         x.fill(0.0);
@@ -362,7 +491,7 @@ impl Torus {
             let mut used = 0;
             let mut met = false;
             for j in 0..m {
-                self.precondition(&v[j], &mut tmp);
+                self.precondition(&v[j], &mut tmp, true);
                 self.jv(&tmp, &mut tmp2);
                 its += 1;
                 let mut w = tmp2.clone();
@@ -413,7 +542,7 @@ impl Torus {
                     *a += yi * b;
                 }
             }
-            self.precondition(&tmp, &mut tmp2);
+            self.precondition(&tmp, &mut tmp2, true);
             for (a, b) in x.iter_mut().zip(&tmp2) {
                 *a += b;
             }
@@ -552,7 +681,8 @@ impl Torus {
         self.residual(z, &mut r, true);
         let mut rn = norm(&r);
         for _ in 0..steps {
-            self.precondition(&r, &mut d);
+            self.ensure_pre(false);
+            self.precondition(&r, &mut d, false);
             for ((a, b), c) in zt.iter_mut().zip(z.iter()).zip(&d) {
                 *a = b - c;
             }
