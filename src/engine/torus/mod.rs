@@ -63,7 +63,8 @@
 //!   step is still needed (49 + 20 or 41 + 23 full-grid iterations instead of 10 + 42).
 //! - Budget: a solve's route (start, coarse run, continuation and final runs) has
 //!   [`MAX_ROUTE_GMRES`] GMRES iterations; beyond it the solve falls back to the RK fit.
-//! - Truncation estimate: the amplitude the lines just outside 𝒦 (orders up to 2·K_i, cut-off
+//! - Truncation estimate (from the force grid of the last evaluation with the stiffness when
+//!   that was at the answer, by the unpruned forward FFT): the amplitude the lines just outside 𝒦 (orders up to 2·K_i, cut-off
 //!   doubled) would carry under the force the AFT sees there, each through its linear response
 //!   `1/|k̄_d − ω² + iζω|` with the mean stiffness; the sum over those lines (a bound on their
 //!   signal's max norm).
@@ -127,6 +128,9 @@ pub struct Torus {
     block: Option<(Vec<usize>, LU<f64, Dyn, Dyn>)>,
     block_stale: bool,
     pre_stale: bool,
+    /// The force grid (before its forward FFT) of the last `residual(.., true)`, at `force_at`.
+    force_grid: Vec<C64>,
+    force_at: Vec<f64>,
     /// GMRES iterations left ([`MAX_ROUTE_GMRES`] at the start).
     pub budget: usize,
 }
@@ -193,6 +197,8 @@ impl Torus {
             block: None,
             block_stale: false,
             pre_stale: false,
+            force_grid: vec![C64::default(); total],
+            force_at: Vec::new(),
             budget: MAX_ROUTE_GMRES,
         }
     }
@@ -262,6 +268,11 @@ impl Torus {
         self.buf.copy_from_slice(&self.pos);
         self.aft.force(&mut self.buf, stiffness);
         self.aft.cover_with(&self.pos, &mut self.buf, stiffness);
+        if stiffness {
+            self.force_grid.copy_from_slice(&self.buf);
+            self.force_at.clear();
+            self.force_at.extend_from_slice(z);
+        }
         let mut b = std::mem::take(&mut self.buf);
         self.aft.fft(&mut b, false);
         self.buf = b;
@@ -329,28 +340,37 @@ impl Torus {
         let (c1, c2) = self.stiffness_spectrum();
         let tf = self.aft.total as f64;
         let aft = &self.aft;
-        let spec = |q: &[i64]| -> [C64; 3] {
-            let i = aft.wrap_index(q);
-            let m: Vec<i64> = q.iter().map(|v| -v).collect();
-            let ni = aft.wrap_index(&m);
+        // Ŝxx, Ŝxy or Ŝyy (f = 0, 1, 2) at `q` (d ≤ 3 entries, the rest zero).
+        let d = aft.dims.len();
+        let spec = |q: [i64; 3], f: usize| -> C64 {
+            let i = aft.wrap_index(&q[..d]);
+            if f == 1 {
+                return c2[i] / tf;
+            }
+            let ni = aft.wrap_index(&[-q[0], -q[1], -q[2]][..d]);
             let (a, b) = (c1[i], c1[ni].conj());
-            [
-                (a + b) / (2.0 * tf),
-                c2[i] / tf,
-                (a - b) * C64::new(0.0, -0.5) / tf,
-            ]
+            if f == 0 {
+                (a + b) / (2.0 * tf)
+            } else {
+                (a - b) * C64::new(0.0, -0.5) / tf
+            }
+        };
+        let k3 = |l: usize| -> [i64; 3] {
+            let mut a = [0i64; 3];
+            a[..d].copy_from_slice(&self.k[l]);
+            a
         };
         let mut m = DMatrix::<f64>::zeros(2 * n, 2 * n);
         for (r, &pr) in pairs.iter().enumerate() {
             let (lr, dr) = (pr / 2, pr % 2);
             for (c, &pc) in pairs.iter().enumerate() {
                 let (lc, dc) = (pc / 2, pc % 2);
-                let (kr, kc) = (&self.k[lr], &self.k[lc]);
-                let qm: Vec<i64> = kr.iter().zip(kc).map(|(a, b)| a - b).collect();
-                let qp: Vec<i64> = kr.iter().zip(kc).map(|(a, b)| a + b).collect();
+                let (kr, kc) = (k3(lr), k3(lc));
+                let qm = [kr[0] - kc[0], kr[1] - kc[1], kr[2] - kc[2]];
+                let qp = [kr[0] + kc[0], kr[1] + kc[1], kr[2] + kc[2]];
                 let f = dr + dc;
                 // F_c − i F_s = γ Ŝ(k − j) + γ̄ Ŝ(k + j), γ = g_c − i g_s.
-                let (a, b) = (spec(&qm)[f], spec(&qp)[f]);
+                let (a, b) = (spec(qm, f), spec(qp, f));
                 let (i0, j0) = (2 * r, 2 * c);
                 m[(i0, j0)] += a.re + b.re;
                 m[(i0, j0 + 1)] += a.im - b.im;
@@ -1172,8 +1192,15 @@ pub fn solve(
     super::cancel::check()?;
     // The estimate reads lines outside the set: the force of the final point by the full FFT.
     t.aft.set_band(None);
-    let mut rr = vec![0.0; t.dim()];
-    t.residual(&r.z, &mut rr, true);
+    if t.force_at == r.z {
+        // The last evaluation with the stiffness was at the answer: its force grid, unpruned.
+        let mut g = t.force_grid.clone();
+        t.aft.fft(&mut g, false);
+        t.buf = g;
+    } else {
+        let mut rr = vec![0.0; t.dim()];
+        t.residual(&r.z, &mut rr, true);
+    }
     let te = t.truncation_estimate(&rates, &orders);
     let coef: Vec<[f64; 4]> = (0..t.k.len())
         .map(|l| {
