@@ -1824,3 +1824,30 @@ async fn truncation_tolerance_over_rest_and_grpc() {
     assert_close(&rest, &serde_json::to_value(&lines).unwrap(), "sweep");
     s.stop().await.unwrap();
 }
+
+/// Every connection the server accepts has `TCP_NODELAY` (`server::without_nagle`, what
+/// `server::run` serves on): without it, Nagle's algorithm holds an HTTP/2 response's later
+/// small frames behind the client's delayed ACK, and a unary gRPC solve took 44 ms instead of
+/// ~1 ms. Checked on the accepted socket itself (Linux leaves the option off by default, so
+/// the assertion fails without the wrapper), not by timing.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn accepted_connections_do_not_wait_for_nagle() {
+    use axum::serve::Listener;
+    let plain = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = plain.local_addr().unwrap();
+    let mut listener = server::without_nagle(plain);
+    let client = tokio::spawn(async move { tokio::net::TcpStream::connect(addr).await });
+    let (io, _) = listener.accept().await;
+    assert!(
+        io.nodelay().unwrap(),
+        "accepted connection without TCP_NODELAY"
+    );
+    // The default, for contrast: a socket accepted without the wrapper has it off.
+    let raw = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let raw_addr = raw.local_addr().unwrap();
+    let c2 = tokio::spawn(async move { tokio::net::TcpStream::connect(raw_addr).await });
+    let (io2, _) = raw.accept().await.unwrap();
+    assert!(!io2.nodelay().unwrap());
+    client.await.unwrap().unwrap();
+    c2.await.unwrap().unwrap();
+}

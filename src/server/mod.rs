@@ -71,6 +71,7 @@ pub mod ui;
 pub use error::ServerError;
 
 use crate::service::cache::{CacheConfig, SolveCache};
+use axum::serve::ListenerExt;
 use metrics::Metrics;
 use pool::Pool;
 use std::future::Future;
@@ -269,11 +270,26 @@ where
             .set_service_status("", tonic_health::ServingStatus::NotServing)
             .await;
     };
-    axum::serve(listener, app)
+    axum::serve(without_nagle(listener), app)
         .with_graceful_shutdown(graceful)
         .await?;
     tracing::info!("bearing-server stopped");
     Ok(())
+}
+
+/// `listener` with `TCP_NODELAY` set on every connection it accepts. HTTP/2 writes a response's
+/// HEADERS, DATA and trailers as separate small segments; with Nagle's algorithm the kernel
+/// holds each behind the peer's ACK of the last, which the peer delays by up to 40 ms when it
+/// has nothing to send. A unary gRPC solve took 44 ms (median) from tonic's and from Python's
+/// clients without this, against ~1 ms with it (README "Performance", ninth round).
+pub fn without_nagle(
+    listener: TcpListener,
+) -> impl axum::serve::Listener<Io = tokio::net::TcpStream, Addr = std::net::SocketAddr> {
+    listener.tap_io(|tcp| {
+        if let Err(e) = tcp.set_nodelay(true) {
+            tracing::warn!(error = %e, "could not set TCP_NODELAY on a connection");
+        }
+    })
 }
 
 /// Resolves on SIGINT or SIGTERM (the binary's shutdown future).
