@@ -1,5 +1,5 @@
 """The lab's Python usage of bearing-server over gRPC: stubs from proto/ (grpcio-tools), Solve,
-Frequencies, a streamed Sweep, FitStiffness, health. Run by tests/python/run.sh (from
+Frequencies, a streamed Sweep, FitStiffness, health, a long Simulate reply. Run by tests/python/run.sh (from
 tests/run.sh)."""
 
 import math
@@ -182,3 +182,22 @@ def test_bifurcation_streams_points_then_summary(stubs, channel):
         list(stub.Bifurcation(pb2.BifurcationRequest(from_rpm=1000, to_rpm=1e5, step_rpm=1), timeout=30))
     assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT
     assert e.value.details().startswith("step_rpm:")
+
+
+def test_long_simulate_reply_with_the_readme_channel_option(stubs, server):
+    """A 20 s simulate reply (7.9 MB) is above grpcio's default 4 MiB receive limit; with the
+    channel option the README gives, it arrives whole (the server does not cap replies)."""
+    pb2, pb2_grpc = stubs
+    req = pb2.SimulateRequest(model=pb2.Model(), speed_rpm=4055.0, duration_s=20.0)
+    with grpc.insecure_channel(server) as ch:
+        with pytest.raises(grpc.RpcError) as e:
+            pb2_grpc.BearingDynamicsStub(ch).Simulate(req, timeout=60)
+        assert e.value.code() == grpc.StatusCode.RESOURCE_EXHAUSTED
+    opts = [("grpc.max_receive_message_length", 64 << 20)]
+    with grpc.insecure_channel(server, options=opts) as ch:
+        r = pb2_grpc.BearingDynamicsStub(ch).Simulate(req, timeout=60)
+    assert r.ByteSize() > 4 << 20
+    n = len(r.x_m)
+    assert len(r.y_m) == n and len(r.time_s) == n
+    assert abs(n - 20.0 * r.sample_rate_hz) <= 1
+    assert all(math.isfinite(v) for v in r.x_m[:: n // 100])
