@@ -13,12 +13,13 @@ use super::super::contact::ball;
 use super::super::excitation::{wrapped, Excitation};
 use super::super::model::{Nondim, Race};
 use rustfft::num_complex::Complex;
-use rustfft::{Fft, FftPlanner};
+use rustfft::{Fft, FftNum, FftPlanner};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
 type C64 = Complex<f64>;
-type Plans = (Arc<dyn Fft<f64>>, Arc<dyn Fft<f64>>);
+type C32 = Complex<f32>;
+type Plans<T> = (Arc<dyn Fft<T>>, Arc<dyn Fft<T>>);
 const TAU: f64 = 2.0 * PI;
 /// Padding (complex values) between the gathered lines of a strided FFT pass.
 const LINE_PAD: usize = 4;
@@ -54,6 +55,14 @@ pub fn window_fraction(lo: f64, hi: f64, c: f64, half: f64) -> f64 {
         sum += (q.min(b) - p.max(a)).max(0.0);
     }
     (sum / (hi - lo)).min(1.0)
+}
+
+/// The smallest and largest of `v` (NaN ignored; infinite when `v` holds no number).
+fn range(v: &[f64]) -> (f64, f64) {
+    v.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
+            (lo.min(a), hi.max(a))
+        })
 }
 
 /// The contact kernel's buffers for one run of points sharing a cage index.
@@ -145,10 +154,9 @@ pub struct Aft {
     gap: f64,
     kbar: f64,
     load: f64,
-    plans: Vec<Plans>,
+    f64s: Ffts<f64>,
+    f32s: Option<Ffts<f32>>,
     band: Option<Vec<usize>>,
-    scratch: Vec<C64>,
-    line: Vec<C64>,
     kern: Kernel,
     /// Stiffness samples of the last evaluation with stiffness (`k̄` in `kxx`).
     pub kxx: Vec<f64>,
@@ -275,17 +283,6 @@ impl Aft {
                 .collect(),
             None => vec![(0.0, 0.0)],
         };
-        let mut planner = FftPlanner::new();
-        let plans: Vec<_> = dims
-            .iter()
-            .map(|&n| (planner.plan_fft_forward(n), planner.plan_fft_inverse(n)))
-            .collect();
-        let scratch_len = plans
-            .iter()
-            .map(|(f, i)| f.get_inplace_scratch_len().max(i.get_inplace_scratch_len()))
-            .max()
-            .unwrap_or(0);
-        let maxn = dims.iter().copied().max().unwrap_or(1);
         Aft {
             dims: dims.to_vec(),
             strides,
@@ -301,10 +298,9 @@ impl Aft {
             gap: nd.gap,
             kbar: nd.kbar,
             load: nd.load,
-            plans,
+            f64s: Ffts::new(dims),
+            f32s: None,
             band: None,
-            scratch: vec![C64::default(); scratch_len],
-            line: vec![C64::default(); (maxn + LINE_PAD) * 64],
             kern: Kernel::default(),
             kxx: vec![0.0; total],
             kxy: vec![0.0; total],
@@ -354,9 +350,9 @@ impl Aft {
     /// Zeroes what an inverse [`Aft::fft`] reads of a spectrum: the band's box (every axis in
     /// the band), or all of `data` without a band. The inverse writes zeros for the indices
     /// outside the band along the axis of each pass instead of reading them.
-    pub fn zero_spectrum(&self, data: &mut [C64]) {
+    pub fn zero_spectrum<E: Copy + Default>(&self, data: &mut [E]) {
         let Some(band) = &self.band else {
-            data.fill(C64::default());
+            data.fill(E::default());
             return;
         };
         let d = self.dims.len();
@@ -372,7 +368,7 @@ impl Aft {
         loop {
             let base: usize = (0..last).map(|a| lists[a][ctr[a]] * self.strides[a]).sum();
             for &j in &lists[last] {
-                data[base + j] = C64::default();
+                data[base + j] = E::default();
             }
             let mut a = last;
             loop {
@@ -389,105 +385,34 @@ impl Aft {
         }
     }
 
-    /// Whether index `j` of axis `a` lies in the band.
-    #[inline]
-    fn in_band(&self, a: usize, j: usize) -> bool {
-        match &self.band {
-            Some(b) => j.min(self.dims[a] - j) <= b[a],
-            None => true,
-        }
-    }
-
     /// In-place d-dimensional FFT (unnormalised), forward or inverse. The inverse runs the
     /// axes in order and skips a 1-D line when an axis still to come is outside the band there
     /// (its input is zero); the forward runs them in reverse and skips a line when an axis
     /// already done is outside the band (its output is never read). With a band the forward
     /// result is exact only inside the band.
     pub fn fft(&mut self, data: &mut [C64], inverse: bool) {
-        let d = self.dims.len();
-        let order: Vec<usize> = if inverse {
-            (0..d).collect()
-        } else {
-            (0..d).rev().collect()
+        let g = Layout {
+            dims: &self.dims,
+            strides: &self.strides,
+            total: self.total,
+            band: self.band.as_deref(),
         };
-        for (step, &a) in order.iter().enumerate() {
-            // The axes whose band restricts the lines of this pass.
-            let others: Vec<usize> = if inverse {
-                order[step + 1..].to_vec()
-            } else {
-                order[..step].to_vec()
-            };
-            let n = self.dims[a];
-            let plan = if inverse {
-                self.plans[a].1.clone()
-            } else {
-                self.plans[a].0.clone()
-            };
-            let stride = self.strides[a];
-            let outer = self.total / (n * stride);
-            // The inverse's input along axis `a` is zero outside the band: written, not read
-            // (so a synthesis zeroes only the band's box, [`Aft::zero_spectrum`]).
-            let zero = match &self.band {
-                Some(b) if inverse && 2 * b[a] + 1 < n => Some((b[a] + 1, n - b[a])),
-                _ => None,
-            };
-            // A line is (o, r): base o·n·stride + r, r < stride.
-            let keep = |this: &Aft, p: usize| -> bool {
-                this.band.is_none()
-                    || others
-                        .iter()
-                        .all(|&b| this.in_band(b, (p / this.strides[b]) % this.dims[b]))
-            };
-            if stride == 1 {
-                for o in 0..outer {
-                    let base = o * n;
-                    if keep(self, base) {
-                        if let Some((lo, hi)) = zero {
-                            data[base + lo..base + hi].fill(C64::default());
-                        }
-                        plan.process_with_scratch(&mut data[base..base + n], &mut self.scratch);
-                    }
-                }
-                continue;
-            }
-            // Batches of up to 64 lines along axis a, gathered contiguously (read and written
-            // along rows of the grid, so both sides of the copy stream through memory). The
-            // lines lie LINE_PAD apart beyond their length: at a power-of-two stride the 64
-            // write streams of the gather would share two L1 sets and evict each other.
-            let batch = 64usize;
-            let ls = n + LINE_PAD;
-            let mut rs: Vec<usize> = Vec::with_capacity(stride);
-            for o in 0..outer {
-                let base = o * n * stride;
-                rs.clear();
-                rs.extend((0..stride).filter(|&r| keep(self, base + r)));
-                for chunk in rs.chunks(batch) {
-                    let cnt = chunk.len();
-                    let buf = &mut self.line[..cnt * ls];
-                    for i in 0..n {
-                        if zero.is_some_and(|(lo, hi)| i >= lo && i < hi) {
-                            for b in 0..cnt {
-                                buf[b * ls + i] = C64::default();
-                            }
-                            continue;
-                        }
-                        let row = base + i * stride;
-                        for (b, &r) in chunk.iter().enumerate() {
-                            buf[b * ls + i] = data[row + r];
-                        }
-                    }
-                    for line in buf.chunks_exact_mut(ls) {
-                        plan.process_with_scratch(&mut line[..n], &mut self.scratch);
-                    }
-                    for i in 0..n {
-                        let row = base + i * stride;
-                        for (b, &r) in chunk.iter().enumerate() {
-                            data[row + r] = buf[b * ls + i];
-                        }
-                    }
-                }
-            }
-        }
+        fft_nd(&g, &mut self.f64s, data, inverse);
+    }
+
+    /// `J·v`'s grid work in single precision (the Krylov products of GMRES, whose accuracy
+    /// need only match the inexact Newton's forcing term; the f32 plans are made on first
+    /// use): the inverse transform of the spectrum `data`, the product with the stiffness `k`
+    /// (`[kxx, kxy, kyy]` per point), the forward transform ([`convolve_nd`]).
+    pub fn convolve32(&mut self, data: &mut [C32], k: &[[f32; 3]]) {
+        let g = Layout {
+            dims: &self.dims,
+            strides: &self.strides,
+            total: self.total,
+            band: self.band.as_deref(),
+        };
+        let f = self.f32s.get_or_insert_with(|| Ffts::new(g.dims));
+        convolve_nd(&g, f, data, k);
     }
 
     /// The total force `f + k̄X e_x − u(τ) + w e_y` (the left side of E12 minus its right side,
@@ -515,7 +440,23 @@ impl Aft {
                     kr.y[i] = v.im;
                 }
                 kr.clear(stiffness);
+                // The run's bounding box bounds each ball's `X cos θ + Y sin θ` (its direction is
+                // constant along the run): a ball surely out of contact at every point of the
+                // run would add only zeros, so it is skipped (the same results).
+                let (xlo, xhi) = range(&kr.x);
+                let (ylo, yhi) = range(&kr.y);
+                let boxed =
+                    xlo.is_finite() && xhi.is_finite() && ylo.is_finite() && yhi.is_finite();
                 for &(c, s) in &self.trig[i1 * nb..(i1 + 1) * nb] {
+                    if boxed {
+                        let hi = if c >= 0.0 { xhi * c } else { xlo * c }
+                            + if s >= 0.0 { yhi * s } else { ylo * s };
+                        // A margin far above the bound's round-off.
+                        let margin = 1e-9 * (1.0 + hi.abs() + gap.abs());
+                        if hi < gap - margin {
+                            continue;
+                        }
+                    }
                     kr.ball_pass(c, s, gap, stiffness);
                 }
                 for (i, v) in run.iter_mut().enumerate() {
@@ -562,5 +503,195 @@ impl Aft {
                 self.kyy[p] += dk * s * s;
             }
         }
+    }
+}
+
+/// In-place d-dimensional FFT (unnormalised), forward or inverse. The inverse runs the
+/// axes in order and skips a 1-D line when an axis still to come is outside the band there
+/// (its input is zero); the forward runs them in reverse and skips a line when an axis
+/// already done is outside the band (its output is never read). With a band the forward
+/// result is exact only inside the band.
+/// The grid's shape and band, as the transforms read them.
+struct Layout<'a> {
+    dims: &'a [usize],
+    strides: &'a [usize],
+    total: usize,
+    band: Option<&'a [usize]>,
+}
+
+impl Layout<'_> {
+    /// Whether index `j` of axis `a` lies in the band.
+    #[inline]
+    fn in_band(&self, a: usize, j: usize) -> bool {
+        match self.band {
+            Some(b) => j.min(self.dims[a] - j) <= b[a],
+            None => true,
+        }
+    }
+}
+
+/// The 1-D plans of every axis in one precision, with their buffers.
+struct Ffts<T: FftNum> {
+    plans: Vec<Plans<T>>,
+    scratch: Vec<Complex<T>>,
+    line: Vec<Complex<T>>,
+}
+
+impl<T: FftNum> Ffts<T> {
+    fn new(dims: &[usize]) -> Ffts<T> {
+        let mut planner = FftPlanner::new();
+        let plans: Vec<Plans<T>> = dims
+            .iter()
+            .map(|&n| (planner.plan_fft_forward(n), planner.plan_fft_inverse(n)))
+            .collect();
+        let scratch_len = plans
+            .iter()
+            .map(|(f, i)| f.get_inplace_scratch_len().max(i.get_inplace_scratch_len()))
+            .max()
+            .unwrap_or(0);
+        let maxn = dims.iter().copied().max().unwrap_or(1);
+        let nil = Complex::new(T::zero(), T::zero());
+        Ffts {
+            plans,
+            scratch: vec![nil; scratch_len],
+            line: vec![nil; (maxn + LINE_PAD) * 64],
+        }
+    }
+}
+
+/// [`Aft::fft`] on the layout `g` with the plans `f`.
+fn fft_nd<T: FftNum>(g: &Layout, f: &mut Ffts<T>, data: &mut [Complex<T>], inverse: bool) {
+    let d = g.dims.len();
+    let order: Vec<usize> = if inverse {
+        (0..d).collect()
+    } else {
+        (0..d).rev().collect()
+    };
+    for (step, &a) in order.iter().enumerate() {
+        // The axes whose band restricts the lines of this pass.
+        let others = if inverse {
+            &order[step + 1..]
+        } else {
+            &order[..step]
+        };
+        fft_pass(g, f, data, inverse, a, others);
+    }
+}
+
+/// The 1-D transforms of [`fft_nd`] along axis `a`, skipping the lines outside the band of
+/// the axes `others`.
+fn fft_pass<T: FftNum>(
+    g: &Layout,
+    f: &mut Ffts<T>,
+    data: &mut [Complex<T>],
+    inverse: bool,
+    a: usize,
+    others: &[usize],
+) {
+    let nil = Complex::new(T::zero(), T::zero());
+    let n = g.dims[a];
+    let plan = if inverse {
+        f.plans[a].1.clone()
+    } else {
+        f.plans[a].0.clone()
+    };
+    let stride = g.strides[a];
+    let outer = g.total / (n * stride);
+    // The inverse's input along axis `a` is zero outside the band: written, not read
+    // (so a synthesis zeroes only the band's box, [`Aft::zero_spectrum`]).
+    let zero = match g.band {
+        Some(b) if inverse && 2 * b[a] + 1 < n => Some((b[a] + 1, n - b[a])),
+        _ => None,
+    };
+    // A line is (o, r): base o·n·stride + r, r < stride.
+    let keep = |p: usize| -> bool {
+        g.band.is_none()
+            || others
+                .iter()
+                .all(|&b| g.in_band(b, (p / g.strides[b]) % g.dims[b]))
+    };
+    if stride == 1 {
+        for o in 0..outer {
+            let base = o * n;
+            if keep(base) {
+                if let Some((lo, hi)) = zero {
+                    data[base + lo..base + hi].fill(nil);
+                }
+                plan.process_with_scratch(&mut data[base..base + n], &mut f.scratch);
+            }
+        }
+        return;
+    }
+    // Batches of up to 64 lines along axis a, gathered contiguously (read and written
+    // along rows of the grid, so both sides of the copy stream through memory). The
+    // lines lie LINE_PAD apart beyond their length: at a power-of-two stride the 64
+    // write streams of the gather would share two L1 sets and evict each other.
+    let batch = 64usize;
+    let ls = n + LINE_PAD;
+    let mut rs: Vec<usize> = Vec::with_capacity(stride);
+    for o in 0..outer {
+        let base = o * n * stride;
+        rs.clear();
+        rs.extend((0..stride).filter(|&r| keep(base + r)));
+        for chunk in rs.chunks(batch) {
+            let cnt = chunk.len();
+            let buf = &mut f.line[..cnt * ls];
+            for i in 0..n {
+                if zero.is_some_and(|(lo, hi)| i >= lo && i < hi) {
+                    for b in 0..cnt {
+                        buf[b * ls + i] = nil;
+                    }
+                    continue;
+                }
+                let row = base + i * stride;
+                for (b, &r) in chunk.iter().enumerate() {
+                    buf[b * ls + i] = data[row + r];
+                }
+            }
+            for line in buf.chunks_exact_mut(ls) {
+                plan.process_with_scratch(&mut line[..n], &mut f.scratch);
+            }
+            for i in 0..n {
+                let row = base + i * stride;
+                for (b, &r) in chunk.iter().enumerate() {
+                    data[row + r] = buf[b * ls + i];
+                }
+            }
+        }
+    }
+}
+
+/// The Krylov product's grid work in single precision: the inverse transform of `data`, the
+/// product with the stiffness `k` (`[kxx, kxy, kyy]` per point) and the forward transform,
+/// as [`fft_nd`] inverse, the product, [`fft_nd`] forward, with the last axis's inverse and
+/// forward transforms and the product fused row by row (the row stays in L1; one sweep of
+/// the grid fewer each way). The last axis has stride 1.
+fn convolve_nd(g: &Layout, f: &mut Ffts<f32>, data: &mut [C32], k: &[[f32; 3]]) {
+    let d = g.dims.len();
+    let last = d - 1;
+    let order: Vec<usize> = (0..d).collect();
+    for a in 0..last {
+        fft_pass(g, f, data, true, a, &order[a + 1..]);
+    }
+    let n = g.dims[last];
+    let (fwd, inv) = (f.plans[last].0.clone(), f.plans[last].1.clone());
+    let zero = match g.band {
+        Some(b) if 2 * b[last] + 1 < n => Some((b[last] + 1, n - b[last])),
+        _ => None,
+    };
+    let nil = C32::new(0.0, 0.0);
+    for (row, kr) in data.chunks_exact_mut(n).zip(k.chunks_exact(n)) {
+        if let Some((lo, hi)) = zero {
+            row[lo..hi].fill(nil);
+        }
+        inv.process_with_scratch(row, &mut f.scratch);
+        for (w, k) in row.iter_mut().zip(kr) {
+            let (dx, dy) = (w.re, w.im);
+            *w = C32::new(k[0] * dx + k[1] * dy, k[1] * dx + k[2] * dy);
+        }
+        fwd.process_with_scratch(row, &mut f.scratch);
+    }
+    for a in (0..last).rev() {
+        fft_pass(g, f, data, false, a, &order[a + 1..]);
     }
 }

@@ -83,6 +83,7 @@ use nalgebra::{DMatrix, DVector, Dyn, Matrix2, Matrix4, Vector4, LU};
 use rustfft::num_complex::Complex;
 
 type C64 = Complex<f64>;
+type C32 = Complex<f32>;
 
 /// Newton's stopping tolerance: `‖R‖₂ ≤ TOL · max(1, w)`.
 pub const TOL: f64 = 1e-10;
@@ -121,6 +122,10 @@ pub struct Torus {
     pos: Vec<C64>,
     buf: Vec<C64>,
     work: Vec<C64>,
+    /// The Krylov products' grid and the stiffness in single precision ([`Torus::jv32`]).
+    work32: Vec<C32>,
+    k32: Vec<[f32; 3]>,
+    k32_stale: bool,
     kmean: [f64; 3],
     pre: Vec<Matrix4<f64>>,
     pre0: Matrix2<f64>,
@@ -190,6 +195,9 @@ impl Torus {
             pos: vec![C64::default(); total],
             buf: vec![C64::default(); total],
             work: vec![C64::default(); total],
+            work32: Vec::new(),
+            k32: Vec::new(),
+            k32_stale: true,
             kmean: [0.0; 3],
             pre: vec![Matrix4::identity(); l],
             pre0: Matrix2::identity(),
@@ -294,6 +302,7 @@ impl Torus {
             ];
             self.pre_stale = true;
             self.block_stale = true;
+            self.k32_stale = true;
         }
     }
 
@@ -446,6 +455,51 @@ impl Torus {
         }
     }
 
+    /// [`Torus::jv`] in single precision (f32 FFTs and stiffness; the coefficients in and
+    /// out and the linear part in f64): GMRES's Krylov products, whose accuracy need only
+    /// match the inexact Newton's forcing term (Newton's residual stays f64).
+    fn jv32(&mut self, v: &[f64], out: &mut [f64]) {
+        let total = self.aft.total;
+        if self.k32_stale {
+            self.k32_stale = false;
+            self.k32.clear();
+            self.k32.extend(
+                self.aft
+                    .kxx
+                    .iter()
+                    .zip(&self.aft.kxy)
+                    .zip(&self.aft.kyy)
+                    .map(|((&a, &b), &c)| [a as f32, b as f32, c as f32]),
+            );
+        }
+        let mut w = std::mem::take(&mut self.work32);
+        w.resize(total, C32::default());
+        self.aft.zero_spectrum(&mut w);
+        w[0] = C32::new(v[0] as f32, v[1] as f32);
+        for (l, (&i, &ni)) in self.idx.iter().zip(&self.nidx).enumerate() {
+            let c = &v[2 + 4 * l..6 + 4 * l];
+            let a = C64::new(0.5 * c[0], -0.5 * c[1]);
+            let b = C64::new(0.5 * c[2], -0.5 * c[3]);
+            let p = a + C64::new(-b.im, b.re);
+            let q = a.conj() + C64::new(b.im, b.re);
+            w[i] += C32::new(p.re as f32, p.im as f32);
+            w[ni] += C32::new(q.re as f32, q.im as f32);
+        }
+        self.aft.convolve32(&mut w, &self.k32);
+        let tf = total as f64;
+        let at = |i: usize| C64::new(f64::from(w[i].re), f64::from(w[i].im));
+        out[0] = at(0).re / tf;
+        out[1] = at(0).im / tf;
+        for l in 0..self.k.len() {
+            let g = [at(self.idx[l]), at(self.nidx[l])];
+            let f = Self::project(&g, 0, 1, tf);
+            let rr = &mut out[2 + 4 * l..6 + 4 * l];
+            rr.copy_from_slice(&f);
+            Self::linear(self.freq[l], self.zeta, &v[2 + 4 * l..6 + 4 * l], rr);
+        }
+        self.work32 = w;
+    }
+
     /// Rebuilds what the stiffness of the last `residual(.., true)` changed: the per-line
     /// blocks, and with `block` the dense block ([`Torus::ensure_block`]).
     fn ensure_pre(&mut self, block: bool) {
@@ -512,7 +566,7 @@ impl Torus {
             let mut met = false;
             for j in 0..m {
                 self.precondition(&v[j], &mut tmp, true);
-                self.jv(&tmp, &mut tmp2);
+                self.jv32(&tmp, &mut tmp2);
                 its += 1;
                 let mut w = tmp2.clone();
                 for (i, vi) in v.iter().enumerate() {
@@ -574,7 +628,7 @@ impl Torus {
             // True residual for the restart.
             let mut rn = vec![0.0; n];
             // jv needs the stiffness of the Newton point, which residual() did not change.
-            self.jv(x, &mut rn);
+            self.jv32(x, &mut rn);
             for (ri, (bi, ji)) in r.iter_mut().zip(b.iter().zip(&rn)) {
                 *ri = bi - ji;
             }
