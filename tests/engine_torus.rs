@@ -342,3 +342,59 @@ fn truncation_estimate_tracks_the_error() {
         assert!(w[1].1 < w[0].1, "{rows:?}");
     }
 }
+
+/// GMRES's single-precision Krylov product against the f64 `J·v` at a point near the
+/// inner+unbalance orbit (the default set on 128×512): its relative error (max norm) is
+/// f32 round-off through two FFTs, ~1e-6 or below; the inexact Newton's forcing term is 1e-4.
+#[test]
+fn single_precision_jv_matches_f64() {
+    let m = model(vec![inner()], UNBALANCE);
+    let rpm = 4055.0;
+    let o = TorusOptions {
+        harmonics: 8,
+        ..TorusOptions::default()
+    };
+    let s = torus::solve(&m, rpm, &o, None).unwrap();
+    assert!(s.converged);
+    let nd = Nondim::new(&m, rpm);
+    let kin = bearing::engine::kinematics::Frequencies::new(&m.bearing, rpm);
+    let (roles, _) = torus::axes(&s.bases, kin.vc_hz, 8);
+    let mut t = torus::Torus::new(
+        &nd,
+        &nd.excitation,
+        &roles,
+        s.lines.k.clone(),
+        s.lines.freq.clone(),
+        &s.grid,
+    );
+    let n = t.dim();
+    let mut z = vec![s.lines.mean[0], s.lines.mean[1]];
+    for c in &s.lines.coef {
+        z.extend_from_slice(c);
+    }
+    let mut seed = 777u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    let mut r = vec![0.0; n];
+    t.residual(&z, &mut r, true);
+    let mut worst: f64 = 0.0;
+    for _ in 0..3 {
+        let dir: Vec<f64> = (0..n).map(|_| rnd()).collect();
+        let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+        t.jv(&dir, &mut a);
+        t.jv32(&dir, &mut b);
+        let err = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        let scale = a.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        worst = worst.max(err / scale);
+    }
+    eprintln!("f32 J·v relative error (max norm): {worst:.2e}");
+    assert!(worst <= 1e-5, "{worst:e}");
+}

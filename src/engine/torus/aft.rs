@@ -104,7 +104,7 @@ impl Kernel {
 
     /// Adds one ball (direction `(c, s)`) at every point of the run: `ball` (E9, E19)
     /// without a branch (a ball out of contact adds zeros).
-    #[inline]
+    #[inline(always)]
     fn ball_pass(&mut self, c: f64, s: f64, gap: f64, stiffness: bool) {
         let n = self.x.len();
         let (x, y) = (&self.x[..n], &self.y[..n]);
@@ -420,6 +420,27 @@ impl Aft {
     /// of `(x, y)` packed as `x + iy`, written back as `fx + i fy`; with `stiffness`, also `kxx`
     /// (with `k̄`), `kxy`, `kyy`.
     pub fn force(&mut self, xy: &mut [C64], stiffness: bool) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports the features the function is compiled for.
+                unsafe { self.force_avx2(xy, stiffness) };
+                return;
+            }
+        }
+        self.force_generic(xy, stiffness);
+    }
+
+    /// [`Aft::force`] compiled for AVX2 (four lanes of f64 in the kernel's loops; no FMA, so
+    /// the same operations on every value and the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn force_avx2(&mut self, xy: &mut [C64], stiffness: bool) {
+        self.force_generic(xy, stiffness);
+    }
+
+    #[inline(always)]
+    fn force_generic(&mut self, xy: &mut [C64], stiffness: bool) {
         let nb = self.nb;
         let (gap, kap, kbar, load) = (self.gap, self.kappa, self.kbar, self.load);
         let (sc, nc) = (self.strides[self.cage_axis], self.dims[self.cage_axis]);
@@ -667,6 +688,26 @@ fn fft_pass<T: FftNum>(
 /// forward transforms and the product fused row by row (the row stays in L1; one sweep of
 /// the grid fewer each way). The last axis has stride 1.
 fn convolve_nd(g: &Layout, f: &mut Ffts<f32>, data: &mut [C32], k: &[[f32; 3]]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            unsafe { convolve_avx2(g, f, data, k) };
+            return;
+        }
+    }
+    convolve_generic(g, f, data, k);
+}
+
+/// [`convolve_nd`] compiled for AVX2 (the product eight lanes of f32 wide; no FMA).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn convolve_avx2(g: &Layout, f: &mut Ffts<f32>, data: &mut [C32], k: &[[f32; 3]]) {
+    convolve_generic(g, f, data, k);
+}
+
+#[inline(always)]
+fn convolve_generic(g: &Layout, f: &mut Ffts<f32>, data: &mut [C32], k: &[[f32; 3]]) {
     let d = g.dims.len();
     let last = d - 1;
     let order: Vec<usize> = (0..d).collect();

@@ -79,7 +79,7 @@ use super::excitation::{bases, Base, Excitation};
 use super::kinematics::Frequencies;
 use super::linefit::{LineFit, LineOrders};
 use super::model::{Model, Nondim, Race};
-use nalgebra::{DMatrix, DVector, Dyn, Matrix2, Matrix4, Vector4, LU};
+use nalgebra::{DMatrix, DVector, Dyn, Matrix2, LU};
 use rustfft::num_complex::Complex;
 
 type C64 = Complex<f64>;
@@ -127,7 +127,9 @@ pub struct Torus {
     k32: Vec<[f32; 3]>,
     k32_stale: bool,
     kmean: [f64; 3],
-    pre: Vec<Matrix4<f64>>,
+    /// Per line, the inverse of its 4×4 block as a complex 2×2 matrix `[[a, b], [b, c]]`
+    /// acting on `(x_c + i x_s, y_c + i y_s)` ([`Torus::build_preconditioner`]).
+    pre: Vec<[C64; 3]>,
     pre0: Matrix2<f64>,
     nblock: usize,
     block: Option<(Vec<usize>, LU<f64, Dyn, Dyn>)>,
@@ -199,7 +201,7 @@ impl Torus {
             k32: Vec::new(),
             k32_stale: true,
             kmean: [0.0; 3],
-            pre: vec![Matrix4::identity(); l],
+            pre: vec![[C64::new(1.0, 0.0), C64::default(), C64::new(1.0, 0.0)]; l],
             pre0: Matrix2::identity(),
             nblock: BLOCK_PAIRS,
             block: None,
@@ -306,15 +308,16 @@ impl Torus {
         }
     }
 
-    /// The stiffness' Fourier coefficients `(Ŝxx, Ŝxy, Ŝyy)` at every grid index (normalised).
-    fn stiffness_spectrum(&mut self) -> (Vec<C64>, Vec<C64>) {
+    /// The stiffness' Fourier coefficients, packed (`kxx + i kyy`, `kxy`; unnormalised), exact
+    /// at the grid indices with `|q_a| ≤ reach[a]` on every axis.
+    fn stiffness_spectrum(&mut self, reach: Vec<usize>) -> (Vec<C64>, Vec<C64>) {
         let total = self.aft.total;
         let mut c1: Vec<C64> = (0..total)
             .map(|p| C64::new(self.aft.kxx[p], self.aft.kyy[p]))
             .collect();
         let mut c2: Vec<C64> = self.aft.kxy.iter().map(|&v| C64::new(v, 0.0)).collect();
         let band = self.aft.band();
-        self.aft.set_band(None);
+        self.aft.set_band(Some(reach));
         self.aft.fft(&mut c1, false);
         self.aft.fft(&mut c2, false);
         self.aft.set_band(band);
@@ -346,11 +349,22 @@ impl Torus {
             pairs.truncate(n);
         }
         pairs.sort_unstable();
-        let (c1, c2) = self.stiffness_spectrum();
+        // The block reads the spectrum at `k_r ± k_c` only: |q_a| ≤ 2·max |k_a| over its lines
+        // (the forward FFT pruned to that band is exact there, with the same operations).
+        let d = self.aft.dims.len();
+        let reach: Vec<usize> = (0..d)
+            .map(|a| {
+                2 * pairs
+                    .iter()
+                    .map(|&p| self.k[p / 2][a].unsigned_abs() as usize)
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        let (c1, c2) = self.stiffness_spectrum(reach);
         let tf = self.aft.total as f64;
         let aft = &self.aft;
         // Ŝxx, Ŝxy or Ŝyy (f = 0, 1, 2) at `q` (d ≤ 3 entries, the rest zero).
-        let d = aft.dims.len();
         let spec = |q: [i64; 3], f: usize| -> C64 {
             let i = aft.wrap_index(&q[..d]);
             if f == 1 {
@@ -406,27 +420,21 @@ impl Torus {
         self.pre0 = Matrix2::new(a, b, b, c)
             .try_inverse()
             .unwrap_or_else(Matrix2::identity);
+        // The line's block `[[a − ω², ζω, b, 0], [−ζω, a − ω², 0, b], [b, 0, c − ω², ζω],
+        // [0, b, −ζω, c − ω²]]` on `(x_c, x_s, y_c, y_s)` is, on `X = x_c + i x_s` and
+        // `Y = y_c + i y_s`, the complex symmetric `[[p, b], [b, q]]` with `p = a − ω² − iζω`,
+        // `q = c − ω² − iζω`: its inverse is `[[q, −b], [−b, p]] / (pq − b²)`.
         for (l, &w) in self.freq.iter().enumerate() {
             let (w2, zw) = (w * w, self.zeta * w);
-            let m = Matrix4::new(
-                a - w2,
-                zw,
-                b,
-                0.0,
-                -zw,
-                a - w2,
-                0.0,
-                b,
-                b,
-                0.0,
-                c - w2,
-                zw,
-                0.0,
-                b,
-                -zw,
-                c - w2,
-            );
-            self.pre[l] = m.try_inverse().unwrap_or_else(Matrix4::identity);
+            let p = C64::new(a - w2, -zw);
+            let q = C64::new(c - w2, -zw);
+            let det = p * q - b * b;
+            self.pre[l] = if det.norm_sqr() > 0.0 && det.is_finite() {
+                let inv = det.inv();
+                [q * inv, -b * inv, p * inv]
+            } else {
+                [C64::new(1.0, 0.0), C64::default(), C64::new(1.0, 0.0)]
+            };
         }
     }
 
@@ -458,7 +466,7 @@ impl Torus {
     /// [`Torus::jv`] in single precision (f32 FFTs and stiffness; the coefficients in and
     /// out and the linear part in f64): GMRES's Krylov products, whose accuracy need only
     /// match the inexact Newton's forcing term (Newton's residual stays f64).
-    fn jv32(&mut self, v: &[f64], out: &mut [f64]) {
+    pub fn jv32(&mut self, v: &[f64], out: &mut [f64]) {
         let total = self.aft.total;
         if self.k32_stale {
             self.k32_stale = false;
@@ -518,8 +526,9 @@ impl Torus {
         out[1] = m[1];
         for (l, p) in self.pre.iter().enumerate() {
             let s = &v[2 + 4 * l..6 + 4 * l];
-            let r = p * Vector4::new(s[0], s[1], s[2], s[3]);
-            out[2 + 4 * l..6 + 4 * l].copy_from_slice(r.as_slice());
+            let (x, y) = (C64::new(s[0], s[1]), C64::new(s[2], s[3]));
+            let (rx, ry) = (p[0] * x + p[1] * y, p[1] * x + p[2] * y);
+            out[2 + 4 * l..6 + 4 * l].copy_from_slice(&[rx.re, rx.im, ry.re, ry.im]);
         }
         if let Some((offs, lu)) = self.block.as_ref().filter(|_| block) {
             let rhs =
@@ -535,6 +544,26 @@ impl Torus {
     /// Solves `J·x = b` by right-preconditioned GMRES(m) to `‖b − Jx‖ ≤ eta·‖b‖`; returns the
     /// GMRES iterations and whether it met the tolerance.
     fn gmres(&mut self, b: &[f64], x: &mut [f64], eta: f64) -> (usize, bool) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports the features the function is compiled for.
+                return unsafe { self.gmres_avx2(b, x, eta) };
+            }
+        }
+        self.gmres_generic(b, x, eta)
+    }
+
+    /// [`Torus::gmres`] compiled for AVX2: the Gram–Schmidt's dot products (four partial
+    /// sums, one lane each) and updates four lanes wide; no FMA, so the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn gmres_avx2(&mut self, b: &[f64], x: &mut [f64], eta: f64) -> (usize, bool) {
+        self.gmres_generic(b, x, eta)
+    }
+
+    #[inline(always)]
+    fn gmres_generic(&mut self, b: &[f64], x: &mut [f64], eta: f64) -> (usize, bool) {
         self.ensure_pre(true);
         let n = b.len();
         let bn = norm(b);
@@ -807,11 +836,13 @@ impl Torus {
     }
 }
 
+#[inline(always)]
 fn norm(v: &[f64]) -> f64 {
     dot(v, v).sqrt()
 }
 
 /// In four partial sums (vector instructions; one chain of additions is latency-bound).
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
