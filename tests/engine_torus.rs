@@ -344,8 +344,9 @@ fn truncation_estimate_tracks_the_error() {
 }
 
 /// GMRES's single-precision Krylov product against the f64 `J·v` at a point near the
-/// inner+unbalance orbit (the default set on 128×512): its relative error (max norm) is
-/// f32 round-off through two FFTs, ~1e-6 or below; the inexact Newton's forcing term is 1e-4.
+/// inner+unbalance orbit (the default set on 128×512): its relative error (max norm) is f32
+/// round-off through two FFTs against a product whose f64 linear part dominates the high lines
+/// (measured 9.3e-10); 1e-5 stays well below the inexact Newton's forcing term (1e-4).
 #[test]
 fn single_precision_jv_matches_f64() {
     let m = model(vec![inner()], UNBALANCE);

@@ -39,6 +39,15 @@
 //!   (~1 δ0 here) modulates the stiffness along the shaft axis as strongly as the ball passage.
 //!   Nor did the forcing term of Eisenstat and Walker (η from 1e-2 down to 1e-4): 146 → 115
 //!   GMRES iterations for inner + unbalance, but 914 → 2749 for the ball pit.
+//! - Precision: GMRES's products `J·v` ([`Torus::jv32`]) run in f32 (FFTs and stiffness
+//!   samples; the coefficients, the linear part, the Gram–Schmidt and Newton's residual stay
+//!   f64): the linear solves only need the accuracy of the forcing term (≥ 1e-4), and the answer
+//!   is fixed by the f64 residual's tolerance. Relative error of the product 9.3e-10 in the max
+//!   norm for random directions (test `single_precision_jv_matches_f64`; the f64 linear part
+//!   dominates the high lines); measured (callgrind, inner + unbalance): the 52 products
+//!   230.7 → 168.4 M instructions, GMRES iterations unchanged in four issue-11 cases, 123 → 128–129
+//!   for the ball pit. The last axis's inverse FFT, the product with the stiffness and the
+//!   forward FFT run fused row by row (the row stays in L1).
 //! - Newton: inexact (GMRES to a relative 1e-4, or looser where that would land below a tenth
 //!   of the tolerance: [`LAST_STEP`]), backtracking line search on `‖R‖₂`, stop at
 //!   `‖R‖₂ ≤ TOL·max(1, w)`. The accepted trial's evaluation keeps its stiffness, so a step
