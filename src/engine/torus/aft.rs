@@ -417,30 +417,30 @@ impl Aft {
 
     /// The total force `f + k̄X e_x − u(τ) + w e_y` (the left side of E12 minus its right side,
     /// without inertia and damping; pits excluded, see [`Aft::cover_with`]) at every grid point
-    /// of `(x, y)` packed as `x + iy`, written back as `fx + i fy`; with `stiffness`, also `kxx`
-    /// (with `k̄`), `kxy`, `kyy`.
-    pub fn force(&mut self, xy: &mut [C64], stiffness: bool) {
+    /// of `(x, y)` packed as `x + iy` in `xy`, written into `out` as `fx + i fy`; with
+    /// `stiffness`, also `kxx` (with `k̄`), `kxy`, `kyy`.
+    pub fn force(&mut self, xy: &[C64], out: &mut [C64], stiffness: bool) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports the features the function is compiled for.
-                unsafe { self.force_avx2(xy, stiffness) };
+                unsafe { self.force_avx2(xy, out, stiffness) };
                 return;
             }
         }
-        self.force_generic(xy, stiffness);
+        self.force_generic(xy, out, stiffness);
     }
 
     /// [`Aft::force`] compiled for AVX2 (four lanes of f64 in the kernel's loops; no FMA, so
     /// the same operations on every value and the same bits).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn force_avx2(&mut self, xy: &mut [C64], stiffness: bool) {
-        self.force_generic(xy, stiffness);
+    unsafe fn force_avx2(&mut self, xy: &[C64], out: &mut [C64], stiffness: bool) {
+        self.force_generic(xy, out, stiffness);
     }
 
     #[inline(always)]
-    fn force_generic(&mut self, xy: &mut [C64], stiffness: bool) {
+    fn force_generic(&mut self, xy: &[C64], out: &mut [C64], stiffness: bool) {
         let nb = self.nb;
         let (gap, kap, kbar, load) = (self.gap, self.kappa, self.kbar, self.load);
         let (sc, nc) = (self.strides[self.cage_axis], self.dims[self.cage_axis]);
@@ -455,8 +455,7 @@ impl Aft {
         for o in 0..outer {
             for i1 in 0..nc {
                 let p0 = (o * nc + i1) * sc;
-                let run = &mut xy[p0..p0 + sc];
-                for (i, v) in run.iter().enumerate() {
+                for (i, v) in xy[p0..p0 + sc].iter().enumerate() {
                     kr.x[i] = v.re;
                     kr.y[i] = v.im;
                 }
@@ -480,7 +479,7 @@ impl Aft {
                     }
                     kr.ball_pass(c, s, gap, stiffness);
                 }
-                for (i, v) in run.iter_mut().enumerate() {
+                for (i, v) in out[p0..p0 + sc].iter_mut().enumerate() {
                     let p = p0 + i;
                     let (ux, uy) = match shaft {
                         Some((st, n)) => self.unb[(p / st) % n],

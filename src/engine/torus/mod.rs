@@ -147,6 +147,8 @@ pub struct Torus {
     /// The force grid (before its forward FFT) of the last `residual(.., true)`, at `force_at`.
     force_grid: Vec<C64>,
     force_at: Vec<f64>,
+    /// The residual of that evaluation.
+    last_r: Vec<f64>,
     /// GMRES iterations left ([`MAX_ROUTE_GMRES`] at the start).
     pub budget: usize,
 }
@@ -218,6 +220,7 @@ impl Torus {
             pre_stale: false,
             force_grid: vec![C64::default(); total],
             force_at: Vec::new(),
+            last_r: Vec::new(),
             budget: MAX_ROUTE_GMRES,
         }
     }
@@ -284,8 +287,7 @@ impl Torus {
     /// [`Torus::jv`] and the preconditioner is rebuilt.
     pub fn residual(&mut self, z: &[f64], r: &mut [f64], stiffness: bool) {
         self.synth(z, true);
-        self.buf.copy_from_slice(&self.pos);
-        self.aft.force(&mut self.buf, stiffness);
+        self.aft.force(&self.pos, &mut self.buf, stiffness);
         self.aft.cover_with(&self.pos, &mut self.buf, stiffness);
         if stiffness {
             self.force_grid.copy_from_slice(&self.buf);
@@ -314,6 +316,8 @@ impl Torus {
             self.pre_stale = true;
             self.block_stale = true;
             self.k32_stale = true;
+            self.last_r.clear();
+            self.last_r.extend_from_slice(r);
         }
     }
 
@@ -692,7 +696,13 @@ impl Torus {
         let mut dz = vec![0.0; dim];
         let mut zt = vec![0.0; dim];
         let mut gm = 0;
-        self.residual(&z, &mut r, true);
+        if self.force_at == z && self.last_r.len() == dim {
+            // The last evaluation with the stiffness was at the start (a Richardson step's
+            // accepted point): its residual and stiffness, not a second evaluation.
+            r.copy_from_slice(&self.last_r);
+        } else {
+            self.residual(&z, &mut r, true);
+        }
         let mut rn = norm(&r);
         let mut it = 0;
         let bound = 1e6;
