@@ -39,6 +39,15 @@
 //!   (~1 δ0 here) modulates the stiffness along the shaft axis as strongly as the ball passage.
 //!   Nor did the forcing term of Eisenstat and Walker (η from 1e-2 down to 1e-4): 146 → 115
 //!   GMRES iterations for inner + unbalance, but 914 → 2749 for the ball pit.
+//! - Precision: GMRES's products `J·v` ([`Torus::jv32`]) run in f32 (FFTs and stiffness
+//!   samples; the coefficients, the linear part, the Gram–Schmidt and Newton's residual stay
+//!   f64): the linear solves only need the accuracy of the forcing term (≥ 1e-4), and the answer
+//!   is fixed by the f64 residual's tolerance. Relative error of the product 9.3e-10 in the max
+//!   norm for random directions (test `single_precision_jv_matches_f64`; the f64 linear part
+//!   dominates the high lines); measured (callgrind, inner + unbalance): the 52 products
+//!   230.7 → 168.4 M instructions, GMRES iterations unchanged in four issue-11 cases, 123 → 128–129
+//!   for the ball pit. The last axis's inverse FFT, the product with the stiffness and the
+//!   forward FFT run fused row by row (the row stays in L1).
 //! - Newton: inexact (GMRES to a relative 1e-4, or looser where that would land below a tenth
 //!   of the tolerance: [`LAST_STEP`]), backtracking line search on `‖R‖₂`, stop at
 //!   `‖R‖₂ ≤ TOL·max(1, w)`. The accepted trial's evaluation keeps its stiffness, so a step
@@ -79,10 +88,11 @@ use super::excitation::{bases, Base, Excitation};
 use super::kinematics::Frequencies;
 use super::linefit::{LineFit, LineOrders};
 use super::model::{Model, Nondim, Race};
-use nalgebra::{DMatrix, DVector, Dyn, Matrix2, Matrix4, Vector4, LU};
+use nalgebra::{DMatrix, DVector, Dyn, Matrix2, LU};
 use rustfft::num_complex::Complex;
 
 type C64 = Complex<f64>;
+type C32 = Complex<f32>;
 
 /// Newton's stopping tolerance: `‖R‖₂ ≤ TOL · max(1, w)`.
 pub const TOL: f64 = 1e-10;
@@ -121,8 +131,14 @@ pub struct Torus {
     pos: Vec<C64>,
     buf: Vec<C64>,
     work: Vec<C64>,
+    /// The Krylov products' grid and the stiffness in single precision ([`Torus::jv32`]).
+    work32: Vec<C32>,
+    k32: Vec<[f32; 3]>,
+    k32_stale: bool,
     kmean: [f64; 3],
-    pre: Vec<Matrix4<f64>>,
+    /// Per line, the inverse of its 4×4 block as a complex 2×2 matrix `[[a, b], [b, c]]`
+    /// acting on `(x_c + i x_s, y_c + i y_s)` ([`Torus::build_preconditioner`]).
+    pre: Vec<[C64; 3]>,
     pre0: Matrix2<f64>,
     nblock: usize,
     block: Option<(Vec<usize>, LU<f64, Dyn, Dyn>)>,
@@ -131,6 +147,8 @@ pub struct Torus {
     /// The force grid (before its forward FFT) of the last `residual(.., true)`, at `force_at`.
     force_grid: Vec<C64>,
     force_at: Vec<f64>,
+    /// The residual of that evaluation.
+    last_r: Vec<f64>,
     /// GMRES iterations left ([`MAX_ROUTE_GMRES`] at the start).
     pub budget: usize,
 }
@@ -190,8 +208,11 @@ impl Torus {
             pos: vec![C64::default(); total],
             buf: vec![C64::default(); total],
             work: vec![C64::default(); total],
+            work32: Vec::new(),
+            k32: Vec::new(),
+            k32_stale: true,
             kmean: [0.0; 3],
-            pre: vec![Matrix4::identity(); l],
+            pre: vec![[C64::new(1.0, 0.0), C64::default(), C64::new(1.0, 0.0)]; l],
             pre0: Matrix2::identity(),
             nblock: BLOCK_PAIRS,
             block: None,
@@ -199,6 +220,7 @@ impl Torus {
             pre_stale: false,
             force_grid: vec![C64::default(); total],
             force_at: Vec::new(),
+            last_r: Vec::new(),
             budget: MAX_ROUTE_GMRES,
         }
     }
@@ -265,8 +287,7 @@ impl Torus {
     /// [`Torus::jv`] and the preconditioner is rebuilt.
     pub fn residual(&mut self, z: &[f64], r: &mut [f64], stiffness: bool) {
         self.synth(z, true);
-        self.buf.copy_from_slice(&self.pos);
-        self.aft.force(&mut self.buf, stiffness);
+        self.aft.force(&self.pos, &mut self.buf, stiffness);
         self.aft.cover_with(&self.pos, &mut self.buf, stiffness);
         if stiffness {
             self.force_grid.copy_from_slice(&self.buf);
@@ -294,18 +315,22 @@ impl Torus {
             ];
             self.pre_stale = true;
             self.block_stale = true;
+            self.k32_stale = true;
+            self.last_r.clear();
+            self.last_r.extend_from_slice(r);
         }
     }
 
-    /// The stiffness' Fourier coefficients `(Ŝxx, Ŝxy, Ŝyy)` at every grid index (normalised).
-    fn stiffness_spectrum(&mut self) -> (Vec<C64>, Vec<C64>) {
+    /// The stiffness' Fourier coefficients, packed (`kxx + i kyy`, `kxy`; unnormalised), exact
+    /// at the grid indices with `|q_a| ≤ reach[a]` on every axis.
+    fn stiffness_spectrum(&mut self, reach: Vec<usize>) -> (Vec<C64>, Vec<C64>) {
         let total = self.aft.total;
         let mut c1: Vec<C64> = (0..total)
             .map(|p| C64::new(self.aft.kxx[p], self.aft.kyy[p]))
             .collect();
         let mut c2: Vec<C64> = self.aft.kxy.iter().map(|&v| C64::new(v, 0.0)).collect();
         let band = self.aft.band();
-        self.aft.set_band(None);
+        self.aft.set_band(Some(reach));
         self.aft.fft(&mut c1, false);
         self.aft.fft(&mut c2, false);
         self.aft.set_band(band);
@@ -337,11 +362,22 @@ impl Torus {
             pairs.truncate(n);
         }
         pairs.sort_unstable();
-        let (c1, c2) = self.stiffness_spectrum();
+        // The block reads the spectrum at `k_r ± k_c` only: |q_a| ≤ 2·max |k_a| over its lines
+        // (the forward FFT pruned to that band is exact there, with the same operations).
+        let d = self.aft.dims.len();
+        let reach: Vec<usize> = (0..d)
+            .map(|a| {
+                2 * pairs
+                    .iter()
+                    .map(|&p| self.k[p / 2][a].unsigned_abs() as usize)
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        let (c1, c2) = self.stiffness_spectrum(reach);
         let tf = self.aft.total as f64;
         let aft = &self.aft;
         // Ŝxx, Ŝxy or Ŝyy (f = 0, 1, 2) at `q` (d ≤ 3 entries, the rest zero).
-        let d = aft.dims.len();
         let spec = |q: [i64; 3], f: usize| -> C64 {
             let i = aft.wrap_index(&q[..d]);
             if f == 1 {
@@ -397,27 +433,21 @@ impl Torus {
         self.pre0 = Matrix2::new(a, b, b, c)
             .try_inverse()
             .unwrap_or_else(Matrix2::identity);
+        // The line's block `[[a − ω², ζω, b, 0], [−ζω, a − ω², 0, b], [b, 0, c − ω², ζω],
+        // [0, b, −ζω, c − ω²]]` on `(x_c, x_s, y_c, y_s)` is, on `X = x_c + i x_s` and
+        // `Y = y_c + i y_s`, the complex symmetric `[[p, b], [b, q]]` with `p = a − ω² − iζω`,
+        // `q = c − ω² − iζω`: its inverse is `[[q, −b], [−b, p]] / (pq − b²)`.
         for (l, &w) in self.freq.iter().enumerate() {
             let (w2, zw) = (w * w, self.zeta * w);
-            let m = Matrix4::new(
-                a - w2,
-                zw,
-                b,
-                0.0,
-                -zw,
-                a - w2,
-                0.0,
-                b,
-                b,
-                0.0,
-                c - w2,
-                zw,
-                0.0,
-                b,
-                -zw,
-                c - w2,
-            );
-            self.pre[l] = m.try_inverse().unwrap_or_else(Matrix4::identity);
+            let p = C64::new(a - w2, -zw);
+            let q = C64::new(c - w2, -zw);
+            let det = p * q - b * b;
+            self.pre[l] = if det.norm_sqr() > 0.0 && det.is_finite() {
+                let inv = det.inv();
+                [q * inv, -b * inv, p * inv]
+            } else {
+                [C64::new(1.0, 0.0), C64::default(), C64::new(1.0, 0.0)]
+            };
         }
     }
 
@@ -446,6 +476,51 @@ impl Torus {
         }
     }
 
+    /// [`Torus::jv`] in single precision (f32 FFTs and stiffness; the coefficients in and
+    /// out and the linear part in f64): GMRES's Krylov products, whose accuracy need only
+    /// match the inexact Newton's forcing term (Newton's residual stays f64).
+    pub fn jv32(&mut self, v: &[f64], out: &mut [f64]) {
+        let total = self.aft.total;
+        if self.k32_stale {
+            self.k32_stale = false;
+            self.k32.clear();
+            self.k32.extend(
+                self.aft
+                    .kxx
+                    .iter()
+                    .zip(&self.aft.kxy)
+                    .zip(&self.aft.kyy)
+                    .map(|((&a, &b), &c)| [a as f32, b as f32, c as f32]),
+            );
+        }
+        let mut w = std::mem::take(&mut self.work32);
+        w.resize(total, C32::default());
+        self.aft.zero_spectrum(&mut w);
+        w[0] = C32::new(v[0] as f32, v[1] as f32);
+        for (l, (&i, &ni)) in self.idx.iter().zip(&self.nidx).enumerate() {
+            let c = &v[2 + 4 * l..6 + 4 * l];
+            let a = C64::new(0.5 * c[0], -0.5 * c[1]);
+            let b = C64::new(0.5 * c[2], -0.5 * c[3]);
+            let p = a + C64::new(-b.im, b.re);
+            let q = a.conj() + C64::new(b.im, b.re);
+            w[i] += C32::new(p.re as f32, p.im as f32);
+            w[ni] += C32::new(q.re as f32, q.im as f32);
+        }
+        self.aft.convolve32(&mut w, &self.k32);
+        let tf = total as f64;
+        let at = |i: usize| C64::new(f64::from(w[i].re), f64::from(w[i].im));
+        out[0] = at(0).re / tf;
+        out[1] = at(0).im / tf;
+        for l in 0..self.k.len() {
+            let g = [at(self.idx[l]), at(self.nidx[l])];
+            let f = Self::project(&g, 0, 1, tf);
+            let rr = &mut out[2 + 4 * l..6 + 4 * l];
+            rr.copy_from_slice(&f);
+            Self::linear(self.freq[l], self.zeta, &v[2 + 4 * l..6 + 4 * l], rr);
+        }
+        self.work32 = w;
+    }
+
     /// Rebuilds what the stiffness of the last `residual(.., true)` changed: the per-line
     /// blocks, and with `block` the dense block ([`Torus::ensure_block`]).
     fn ensure_pre(&mut self, block: bool) {
@@ -464,8 +539,9 @@ impl Torus {
         out[1] = m[1];
         for (l, p) in self.pre.iter().enumerate() {
             let s = &v[2 + 4 * l..6 + 4 * l];
-            let r = p * Vector4::new(s[0], s[1], s[2], s[3]);
-            out[2 + 4 * l..6 + 4 * l].copy_from_slice(r.as_slice());
+            let (x, y) = (C64::new(s[0], s[1]), C64::new(s[2], s[3]));
+            let (rx, ry) = (p[0] * x + p[1] * y, p[1] * x + p[2] * y);
+            out[2 + 4 * l..6 + 4 * l].copy_from_slice(&[rx.re, rx.im, ry.re, ry.im]);
         }
         if let Some((offs, lu)) = self.block.as_ref().filter(|_| block) {
             let rhs =
@@ -481,6 +557,26 @@ impl Torus {
     /// Solves `J·x = b` by right-preconditioned GMRES(m) to `‖b − Jx‖ ≤ eta·‖b‖`; returns the
     /// GMRES iterations and whether it met the tolerance.
     fn gmres(&mut self, b: &[f64], x: &mut [f64], eta: f64) -> (usize, bool) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports the features the function is compiled for.
+                return unsafe { self.gmres_avx2(b, x, eta) };
+            }
+        }
+        self.gmres_generic(b, x, eta)
+    }
+
+    /// [`Torus::gmres`] compiled for AVX2: the Gram–Schmidt's dot products (four partial
+    /// sums, one lane each) and updates four lanes wide; no FMA, so the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn gmres_avx2(&mut self, b: &[f64], x: &mut [f64], eta: f64) -> (usize, bool) {
+        self.gmres_generic(b, x, eta)
+    }
+
+    #[inline(always)]
+    fn gmres_generic(&mut self, b: &[f64], x: &mut [f64], eta: f64) -> (usize, bool) {
         self.ensure_pre(true);
         let n = b.len();
         let bn = norm(b);
@@ -512,7 +608,7 @@ impl Torus {
             let mut met = false;
             for j in 0..m {
                 self.precondition(&v[j], &mut tmp, true);
-                self.jv(&tmp, &mut tmp2);
+                self.jv32(&tmp, &mut tmp2);
                 its += 1;
                 let mut w = tmp2.clone();
                 for (i, vi) in v.iter().enumerate() {
@@ -574,7 +670,7 @@ impl Torus {
             // True residual for the restart.
             let mut rn = vec![0.0; n];
             // jv needs the stiffness of the Newton point, which residual() did not change.
-            self.jv(x, &mut rn);
+            self.jv32(x, &mut rn);
             for (ri, (bi, ji)) in r.iter_mut().zip(b.iter().zip(&rn)) {
                 *ri = bi - ji;
             }
@@ -600,7 +696,13 @@ impl Torus {
         let mut dz = vec![0.0; dim];
         let mut zt = vec![0.0; dim];
         let mut gm = 0;
-        self.residual(&z, &mut r, true);
+        if self.force_at == z && self.last_r.len() == dim {
+            // The last evaluation with the stiffness was at the start (a Richardson step's
+            // accepted point): its residual and stiffness, not a second evaluation.
+            r.copy_from_slice(&self.last_r);
+        } else {
+            self.residual(&z, &mut r, true);
+        }
         let mut rn = norm(&r);
         let mut it = 0;
         let bound = 1e6;
@@ -753,11 +855,13 @@ impl Torus {
     }
 }
 
+#[inline(always)]
 fn norm(v: &[f64]) -> f64 {
     dot(v, v).sqrt()
 }
 
 /// In four partial sums (vector instructions; one chain of additions is latency-bound).
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
