@@ -173,6 +173,39 @@ fn spectra_carry_the_labelled_lines() {
     }
 }
 
+/// The torus of the default set solved at `rpm`, and its solution's coefficients (the
+/// unknowns' layout: the means, then each line's four).
+fn torus_at_its_solution(m: &Model, rpm: f64, o: &TorusOptions) -> (torus::Torus, Vec<f64>) {
+    let s = torus::solve(m, rpm, o, None).unwrap();
+    assert!(s.converged);
+    let nd = Nondim::new(m, rpm);
+    let kin = bearing::engine::kinematics::Frequencies::new(&m.bearing, rpm);
+    let (roles, _) = torus::axes(&s.bases, kin.vc_hz, 8);
+    let t = torus::Torus::new(
+        &nd,
+        &nd.excitation,
+        &roles,
+        s.lines.k.clone(),
+        s.lines.freq.clone(),
+        &s.grid,
+    );
+    let mut z = vec![s.lines.mean[0], s.lines.mean[1]];
+    for c in &s.lines.coef {
+        z.extend_from_slice(c);
+    }
+    (t, z)
+}
+
+/// Pseudo-random numbers in [−0.5, 0.5) from `seed` (a 64-bit LCG: reproducible directions).
+fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+}
+
 /// `J·v` (pushed through the AFT with the grid's stiffness) against central differences of
 /// the residual, for a random direction at a point near the inner+unbalance orbit. The force
 /// is C¹ in the state away from contact onsets and pit edges are fixed in the grid's
@@ -188,32 +221,10 @@ fn jacobian_matches_finite_differences() {
         cutoff_vc: Some(6.0),
         band: false,
     };
-    let s = torus::solve(&m, rpm, &o, None).unwrap();
-    assert!(s.converged);
-    let nd = Nondim::new(&m, rpm);
-    let kin = bearing::engine::kinematics::Frequencies::new(&m.bearing, rpm);
-    let (roles, _) = torus::axes(&s.bases, kin.vc_hz, 8);
-    let mut t = torus::Torus::new(
-        &nd,
-        &nd.excitation,
-        &roles,
-        s.lines.k.clone(),
-        s.lines.freq.clone(),
-        &s.grid,
-    );
+    let (mut t, mut z) = torus_at_its_solution(&m, rpm, &o);
     let n = t.dim();
-    let mut z = vec![s.lines.mean[0], s.lines.mean[1]];
-    for c in &s.lines.coef {
-        z.extend_from_slice(c);
-    }
     // A point off the orbit (so R ≠ 0), and a pseudo-random direction.
-    let mut seed = 12345u64;
-    let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    };
+    let mut rnd = uniform(12345);
     for v in z.iter_mut() {
         *v += 1e-3 * rnd();
     }
@@ -355,31 +366,9 @@ fn single_precision_jv_matches_f64() {
         harmonics: 8,
         ..TorusOptions::default()
     };
-    let s = torus::solve(&m, rpm, &o, None).unwrap();
-    assert!(s.converged);
-    let nd = Nondim::new(&m, rpm);
-    let kin = bearing::engine::kinematics::Frequencies::new(&m.bearing, rpm);
-    let (roles, _) = torus::axes(&s.bases, kin.vc_hz, 8);
-    let mut t = torus::Torus::new(
-        &nd,
-        &nd.excitation,
-        &roles,
-        s.lines.k.clone(),
-        s.lines.freq.clone(),
-        &s.grid,
-    );
+    let (mut t, z) = torus_at_its_solution(&m, rpm, &o);
     let n = t.dim();
-    let mut z = vec![s.lines.mean[0], s.lines.mean[1]];
-    for c in &s.lines.coef {
-        z.extend_from_slice(c);
-    }
-    let mut seed = 777u64;
-    let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    };
+    let mut rnd = uniform(777);
     let mut r = vec![0.0; n];
     t.residual(&z, &mut r, true);
     let mut worst: f64 = 0.0;
