@@ -367,7 +367,7 @@ impl Grid {
 /// `(min, max)` of `v` ignoring NaN (`(∞, −∞)` when there is no other value), in four lanes
 /// of compare-and-select, which compile to vector min/max.
 #[inline(always)]
-fn range(v: &[f64]) -> (f64, f64) {
+pub(crate) fn range(v: &[f64]) -> (f64, f64) {
     let mut lo = [f64::INFINITY; 4];
     let mut hi = [f64::NEG_INFINITY; 4];
     let mut chunks = v.chunks_exact(4);

@@ -9,7 +9,7 @@
 //! the pit, as contact.rs `Coverage` does for d = 1 (§3). Two pits covering one ball in one
 //! cell add their corrections independently (exact unless both cover part of the same cell).
 
-use super::super::contact::ball;
+use super::super::contact::{ball, range};
 use super::super::excitation::{wrapped, Excitation};
 use super::super::model::{Nondim, Race};
 use rustfft::num_complex::Complex;
@@ -55,14 +55,6 @@ pub fn window_fraction(lo: f64, hi: f64, c: f64, half: f64) -> f64 {
         sum += (q.min(b) - p.max(a)).max(0.0);
     }
     (sum / (hi - lo)).min(1.0)
-}
-
-/// The smallest and largest of `v` (NaN ignored; infinite when `v` holds no number).
-fn range(v: &[f64]) -> (f64, f64) {
-    v.iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
-            (lo.min(a), hi.max(a))
-        })
 }
 
 /// The contact kernel's buffers for one run of points sharing a cage index.
@@ -526,11 +518,6 @@ impl Aft {
     }
 }
 
-/// In-place d-dimensional FFT (unnormalised), forward or inverse. The inverse runs the
-/// axes in order and skips a 1-D line when an axis still to come is outside the band there
-/// (its input is zero); the forward runs them in reverse and skips a line when an axis
-/// already done is outside the band (its output is never read). With a band the forward
-/// result is exact only inside the band.
 /// The grid's shape and band, as the transforms read them.
 struct Layout<'a> {
     dims: &'a [usize],
@@ -546,6 +533,17 @@ impl Layout<'_> {
         match self.band {
             Some(b) => j.min(self.dims[a] - j) <= b[a],
             None => true,
+        }
+    }
+
+    /// The indices `lo..hi` of axis `a` outside the band (an inverse transform's zero input
+    /// there), when there are any.
+    #[inline]
+    fn outside_band(&self, a: usize) -> Option<(usize, usize)> {
+        let n = self.dims[a];
+        match self.band {
+            Some(b) if 2 * b[a] + 1 < n => Some((b[a] + 1, n - b[a])),
+            _ => None,
         }
     }
 }
@@ -619,10 +617,7 @@ fn fft_pass<T: FftNum>(
     let outer = g.total / (n * stride);
     // The inverse's input along axis `a` is zero outside the band: written, not read
     // (so a synthesis zeroes only the band's box, [`Aft::zero_spectrum`]).
-    let zero = match g.band {
-        Some(b) if inverse && 2 * b[a] + 1 < n => Some((b[a] + 1, n - b[a])),
-        _ => None,
-    };
+    let zero = if inverse { g.outside_band(a) } else { None };
     // A line is (o, r): base o·n·stride + r, r < stride.
     let keep = |p: usize| -> bool {
         g.band.is_none()
@@ -715,10 +710,7 @@ fn convolve_generic(g: &Layout, f: &mut Ffts<f32>, data: &mut [C32], k: &[[f32; 
     }
     let n = g.dims[last];
     let (fwd, inv) = (f.plans[last].0.clone(), f.plans[last].1.clone());
-    let zero = match g.band {
-        Some(b) if 2 * b[last] + 1 < n => Some((b[last] + 1, n - b[last])),
-        _ => None,
-    };
+    let zero = g.outside_band(last);
     let nil = C32::new(0.0, 0.0);
     for (row, kr) in data.chunks_exact_mut(n).zip(k.chunks_exact(n)) {
         if let Some((lo, hi)) = zero {

@@ -246,13 +246,9 @@ impl Torus {
         self.aft.zero_spectrum(out);
         out[0] = C64::new(z[0], z[1]);
         for (l, (&i, &ni)) in self.idx.iter().zip(&self.nidx).enumerate() {
-            let c = &z[2 + 4 * l..6 + 4 * l];
-            let a = C64::new(0.5 * c[0], -0.5 * c[1]);
-            let b = C64::new(0.5 * c[2], -0.5 * c[3]);
-            let ib = C64::new(-b.im, b.re);
-            let ibc = C64::new(b.im, b.re);
-            out[i] += a + ib;
-            out[ni] += a.conj() + ibc;
+            let (p, q) = Self::line_spectrum(&z[2 + 4 * l..6 + 4 * l]);
+            out[i] += p;
+            out[ni] += q;
         }
         let mut data = std::mem::take(out);
         self.aft.fft(&mut data, true);
@@ -260,6 +256,30 @@ impl Torus {
             self.pos = data;
         } else {
             self.work = data;
+        }
+    }
+
+    /// The spectrum of `X + iY` at a line's wave vector `k` and at `−k` from its coefficients
+    /// `[x_c, x_s, y_c, y_s]` (the synthesis' inputs).
+    #[inline]
+    fn line_spectrum(c: &[f64]) -> (C64, C64) {
+        let a = C64::new(0.5 * c[0], -0.5 * c[1]);
+        let b = C64::new(0.5 * c[2], -0.5 * c[3]);
+        (a + C64::new(-b.im, b.re), a.conj() + C64::new(b.im, b.re))
+    }
+
+    /// `J·v`'s coefficients from the forward FFT `spec` of the stiffness times the synthesis
+    /// of `v` (the contact part), plus the linear part of each line.
+    fn jv_from_spectrum(&self, spec: impl Fn(usize) -> C64, v: &[f64], out: &mut [f64]) {
+        let total = self.aft.total as f64;
+        let g0 = spec(0);
+        out[0] = g0.re / total;
+        out[1] = g0.im / total;
+        for l in 0..self.k.len() {
+            let f = Self::project(&[spec(self.idx[l]), spec(self.nidx[l])], 0, 1, total);
+            let rr = &mut out[2 + 4 * l..6 + 4 * l];
+            rr.copy_from_slice(&f);
+            Self::linear(self.freq[l], self.zeta, &v[2 + 4 * l..6 + 4 * l], rr);
         }
     }
 
@@ -464,16 +484,8 @@ impl Torus {
         }
         let mut w = std::mem::take(&mut self.work);
         self.aft.fft(&mut w, false);
+        self.jv_from_spectrum(|i| w[i], v, out);
         self.work = w;
-        let total = self.aft.total as f64;
-        out[0] = self.work[0].re / total;
-        out[1] = self.work[0].im / total;
-        for l in 0..self.k.len() {
-            let f = Self::project(&self.work, self.idx[l], self.nidx[l], total);
-            let rr = &mut out[2 + 4 * l..6 + 4 * l];
-            rr.copy_from_slice(&f);
-            Self::linear(self.freq[l], self.zeta, &v[2 + 4 * l..6 + 4 * l], rr);
-        }
     }
 
     /// [`Torus::jv`] in single precision (f32 FFTs and stiffness; the coefficients in and
@@ -498,26 +510,12 @@ impl Torus {
         self.aft.zero_spectrum(&mut w);
         w[0] = C32::new(v[0] as f32, v[1] as f32);
         for (l, (&i, &ni)) in self.idx.iter().zip(&self.nidx).enumerate() {
-            let c = &v[2 + 4 * l..6 + 4 * l];
-            let a = C64::new(0.5 * c[0], -0.5 * c[1]);
-            let b = C64::new(0.5 * c[2], -0.5 * c[3]);
-            let p = a + C64::new(-b.im, b.re);
-            let q = a.conj() + C64::new(b.im, b.re);
+            let (p, q) = Self::line_spectrum(&v[2 + 4 * l..6 + 4 * l]);
             w[i] += C32::new(p.re as f32, p.im as f32);
             w[ni] += C32::new(q.re as f32, q.im as f32);
         }
         self.aft.convolve32(&mut w, &self.k32);
-        let tf = total as f64;
-        let at = |i: usize| C64::new(f64::from(w[i].re), f64::from(w[i].im));
-        out[0] = at(0).re / tf;
-        out[1] = at(0).im / tf;
-        for l in 0..self.k.len() {
-            let g = [at(self.idx[l]), at(self.nidx[l])];
-            let f = Self::project(&g, 0, 1, tf);
-            let rr = &mut out[2 + 4 * l..6 + 4 * l];
-            rr.copy_from_slice(&f);
-            Self::linear(self.freq[l], self.zeta, &v[2 + 4 * l..6 + 4 * l], rr);
-        }
+        self.jv_from_spectrum(|i| C64::new(f64::from(w[i].re), f64::from(w[i].im)), v, out);
         self.work32 = w;
     }
 
