@@ -55,18 +55,91 @@ fn stalled_jump_stops_once_settled_and_agrees_with_the_long_run() {
         &AttractorOptions {
             spectrum: false,
             trajectory_periods: 0,
+            periodic_lyapunov_from_monodromy: true,
             ..Default::default()
         },
     )
     .unwrap();
-    // The same class, and the same λ1: both Benettin runs follow the same settled orbit (a
-    // multiplier ≈ e^{λ1·T} ≈ 0.5 per period: converged to rounding within the first block)
-    // over 128 periods from the same tangent start, so they agree to far better than 1e-2
-    // relative, which still leaves λ1 on another attractor or a different window out.
+    // The same class, and the same λ1: both are the period-1 map's monodromy exponent of the
+    // same settled orbit (a multiplier ≈ e^{λ1·T} ≈ 0.5 per period: converged to rounding
+    // within the first block), so they agree to far better than 1e-2 relative, which still
+    // leaves λ1 on another attractor out; and the orbit is elliptic, so λ1 is the closed form
+    // −c/(2m) (the attractor module doc) to its own spread.
     assert_eq!(long.class, a.class);
+    let bound = -model.rotor.damping_n_s_per_m / (2.0 * model.rotor.mass_kg);
+    let (l, spread) = (a.lyapunov_per_s.unwrap(), a.lyapunov_spread.unwrap());
+    assert!(
+        (l - bound).abs() <= 1e-3 * bound.abs() + spread,
+        "λ1 {l} ± {spread} vs −c/(2m) = {bound}"
+    );
     let (l_long, l) = (long.lyapunov_per_s.unwrap(), a.lyapunov_per_s.unwrap());
     assert!(
         (l_long - l).abs() <= 1e-2 * l_long.abs(),
         "λ1 {l} vs the long run's {l_long}"
     );
+}
+
+/// Run up 1790→1820 rpm: past the ~1808 rpm fold the continuation stalls, and at 1820 rpm the
+/// jump's integration (rtol 1e-8) settles on a period-p section that HB cannot polish. Its
+/// section repeats there to within ~1e-6 δ0 but not under it — the size of that
+/// integrator's own period-map error where the rotor loses contact — so the 1e-6 settle test
+/// this replaced ran all 2500 periods; at 1e-5 the jump stops within a few hundred periods,
+/// and the characterisation from there finds the same class as from the end of the long run.
+#[test]
+fn a_jump_settles_above_its_integrators_error_and_agrees_with_the_long_run() {
+    let model = Model::study_defective();
+    let spec = SweepSpec {
+        model: model.clone(),
+        options: SolverOptions::default(),
+        from_rpm: 1790.0,
+        to_rpm: 1820.0,
+        step_rpm: 10.0,
+        direction: Direction::Up,
+    };
+    let cancel = AtomicBool::new(false);
+    let mut pts: Vec<SweepPoint> = Vec::new();
+    sweep::sweep(&spec, &mut |p: &SweepPoint| pts.push(p.clone()), &cancel).unwrap();
+    let p = pts
+        .iter()
+        .find(|p| (p.speed_rpm - 1820.0).abs() < 1e-9)
+        .unwrap();
+    assert!(!p.converged);
+    let why = p.reason.as_deref().unwrap();
+    assert!(why.contains("settled after"), "{why}");
+    let a = p.attractor.as_ref().unwrap();
+    assert!(a.transient_periods < 1000, "{a:?}");
+
+    // The long run from the same state: its last 100 section points repeat at some lag
+    // p ≤ 16 to within 1e-5, never within 1e-6.
+    let (mut it, mut y) = common::jump_integration(&model, 1820.0, &p.coefficients, p.harmonics);
+    let mut section = Vec::new();
+    for _ in 0..2500 {
+        it.period(&mut y, 4, None).unwrap();
+        section.push([y[0], y[1], y[2], y[3]]);
+    }
+    let last = &section[2400..];
+    let defect = (1..=16)
+        .map(|lag| {
+            (lag..last.len()).fold(0.0f64, |m, n| {
+                (0..4).fold(m, |m, i| m.max((last[n][i] - last[n - lag][i]).abs()))
+            })
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        defect > 1e-6 && defect <= 1e-5,
+        "section defect {defect:.2e}"
+    );
+    let long = attractor::characterise(
+        &model,
+        1820.0,
+        Some(attractor::section_from_state([y[0], y[1], y[2], y[3]])),
+        &AttractorOptions {
+            spectrum: false,
+            trajectory_periods: 0,
+            periodic_lyapunov_from_monodromy: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(long.class, a.class);
 }

@@ -91,9 +91,9 @@ fn capped_trial_lands_on_the_uncapped_newtons_orbit() {
 }
 
 /// At 1880 rpm the defective bearing's period-1 orbit is stable (largest multiplier ≈ 0.954):
-/// 400 periods of E12 from the HB orbit's state settle its Poincaré section to within the
-/// sweep's 1e-6 δ0 (the precondition, asserted). From there the settled characterisation (no
-/// transient blocks) and the full one (200-period minimum transient, then blocks) give the
+/// 400 periods of E12 from the HB orbit's state settle its Poincaré section to within 1e-6 δ0,
+/// under the sweep's 1e-5 (the precondition, asserted). From there the settled characterisation
+/// (no transient blocks) and the full one (200-period minimum transient, then blocks) give the
 /// same class and the same λ1: both Benettin runs follow the same settled orbit over 128
 /// periods from the same tangent start, the state differing by less than the 1e-6 left, and
 /// agree to far better than 1e-2 relative, which still leaves λ1 of another attractor out.
@@ -140,6 +140,42 @@ fn settled_characterisation_agrees_with_the_full_one() {
     // Only λ1's warm-up precedes the window.
     assert_eq!(quick.transient_periods, opts.lyapunov_warmup_periods);
     assert!(full.transient_periods >= quick.transient_periods + opts.transient_periods_min);
+}
+
+/// With the sweep's option `periodic_lyapunov_from_monodromy`, the settled characterisation
+/// of the same 1880 rpm start takes λ1 of its periodic window from the period map's monodromy
+/// like the full one (no Benettin warm-up, so no transient period at all), and both give the
+/// closed form of an elliptic orbit, λ1 = −c/(2m) (the attractor module doc), within their
+/// spread; Benettin's estimate of the same orbit scatters by ±0.4 1/s about it.
+#[test]
+fn settled_characterisation_takes_a_periodic_windows_exponent_from_its_monodromy() {
+    let model = Model::study_defective();
+    let rpm = 1880.0;
+    let sol = solve(&SolveSpec::new(model.clone(), rpm), None).unwrap();
+    let (mut it, mut y) = common::jump_integration(&model, rpm, &sol.coefficients, sol.harmonics);
+    for _ in 0..400 {
+        it.period(&mut y, 4, None).unwrap();
+    }
+    let opts = AttractorOptions {
+        spectrum: false,
+        trajectory_periods: 0,
+        periodic_lyapunov_from_monodromy: true,
+        ..Default::default()
+    };
+    let start = attractor::section_from_state([y[0], y[1], y[2], y[3]]);
+    let quick = attractor::characterise_settled(&model, rpm, start, &opts).unwrap();
+    let full = attractor::characterise(&model, rpm, Some(start), &opts).unwrap();
+    assert_eq!(quick.class, AttractorClass::Periodic { period: 1 });
+    assert_eq!(full.class, quick.class);
+    assert_eq!(quick.transient_periods, 0);
+    let bound = -model.rotor.damping_n_s_per_m / (2.0 * model.rotor.mass_kg);
+    for a in [&quick, &full] {
+        let (l, spread) = (a.lyapunov_per_s.unwrap(), a.lyapunov_spread.unwrap());
+        assert!(
+            (l - bound).abs() <= 1e-3 * bound.abs() + spread,
+            "λ1 {l} ± {spread} vs −c/(2m) = {bound}"
+        );
+    }
 }
 
 /// The settled characterisation validates its input like the full one.

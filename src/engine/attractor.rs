@@ -53,9 +53,8 @@
 //! `tol` (the window's own test): `transient_periods` then also no longer counts that block.
 //! A window that is not periodic after all is thrown away and the integration goes on from
 //! the state before it as without the option (Benettin, bit-identical). [`characterise_settled`]
-//! (a start the caller saw settle) keeps Benettin's λ1: tests/engine_lowspeed.rs compares
-//! that λ1 with Benettin's from the long run to 1e-2, which the exact value is not (−4.545
-//! against −4.334 ± 0.72 at 1070 rpm). Cost: `w` periods of
+//! (a start the caller saw settle) does the same with its window, which it integrates (there
+//! is no block before it). Cost: `w` periods of
 //! 4 states (none when the block is the window) and `p + 1` of 20, against `warmup + w`
 //! periods of 8 (2.3× a period of 4, measured on the defective sweep).
 //! A closed form to check it by: E12's damping is scalar and its stiffness symmetric, so with
@@ -698,11 +697,13 @@ pub fn characterise(
 /// [`characterise`] from `start` (a Poincaré section point) of an integration the caller has
 /// already seen settle: its Poincaré section repeating at some lag `p ≤ max_period` over at
 /// least one window within a distance at most `opts.tolerance` (the sweep's jump:
-/// [`super::sweep`]'s `SETTLED_SECTION`, 1e-6 δ0, 100× under [`DEFAULT_TOLERANCE`]). The
+/// [`super::sweep`]'s `SETTLED_SECTION`, 1e-5 δ0, 10× under [`DEFAULT_TOLERANCE`]). The
 /// transient criterion's first test is then already passed — a block periodic within `tol`
 /// ends the transient — so the minimum transient and the transient blocks are skipped and the
 /// window (with λ1's warm-up) starts at `start`: the same classification, `window_periods`
-/// periods of integration fewer. `transient_periods` counts only the warm-up.
+/// periods of integration fewer. `transient_periods` counts only λ1's warm-up (none when λ1
+/// comes from the monodromy of a periodic window,
+/// [`AttractorOptions::periodic_lyapunov_from_monodromy`]).
 pub fn characterise_settled(
     model: &Model,
     speed_rpm: f64,
@@ -840,13 +841,14 @@ fn run(
     let mut monodromy_window = None;
     if opts.lyapunov
         && opts.periodic_lyapunov_from_monodromy
-        && periodic_end
+        && (periodic_end || settled_start)
         && !nd.excitation.general
     {
         let saved = (flow.it.clone(), state, flow.samples.len());
         // Without spectrum and trajectory (no samples needed) the periodic block that ended
-        // the transient is the window itself.
-        let reuse = !opts.spectrum && opts.trajectory_periods == 0;
+        // the transient is the window itself (a settled start has no such block: its window
+        // is integrated).
+        let reuse = periodic_end && !opts.spectrum && opts.trajectory_periods == 0;
         let block = reuse.then(|| std::mem::take(&mut block));
         monodromy_window = periodic_window(&mut flow, &mut state, w, opts.max_period, tol, block);
         if reuse && monodromy_window.is_some() {

@@ -165,8 +165,8 @@ pub struct SweepAttractor {
     /// Why `unknown`, or a caveat.
     pub reason: Option<String>,
     /// VC periods discarded as transient: the characterisation's, plus those of the sweep's
-    /// jump integration it went on from when that one had already settled on a periodic
-    /// section (its minimum transient is then skipped).
+    /// jump integration it went on from (when that one had already settled on a periodic
+    /// section its transient is skipped; when not, those periods count towards its minimum).
     pub transient_periods: usize,
 }
 
@@ -185,23 +185,35 @@ fn sweep_attractor_options() -> AttractorOptions {
 
 /// The attractor reached at `p` from `start` (`[X, Y, X', Y']` in E12's time `s = Ωt`), or
 /// `None` when the characterisation fails (a non-finite state or a raised deadline flag).
-/// `settled`: the periods of the sweep's own integration that ended in `start` with its
-/// Poincaré section already periodic within [`SETTLED_SECTION`] (a jump that stopped early,
-/// [`NoLanding::settled`]); that integration was the transient, so the characterisation's
-/// transient is skipped ([`attractor::characterise_settled`]: its first transient block would
-/// only re-test the section periodic within the classification tolerance, 100× looser; the
-/// window is still classified by itself) and those periods count in `transient_periods`.
+/// `jump`: how the sweep's own integration that ended in `start` ended, when there was one
+/// ([`NoLanding`]).
+/// - Its Poincaré section already periodic within [`SETTLED_SECTION`] (a jump that stopped
+///   early, [`NoLanding::settled`]): that integration was the transient, so the
+///   characterisation's transient is skipped ([`attractor::characterise_settled`]: its first
+///   transient block would only re-test the section periodic within the classification
+///   tolerance, 10× looser; the window is still classified by itself).
+/// - Not settled: its periods count towards the characterisation's minimum transient (the
+///   periods always discarded; all [`JUMP_PERIODS`] of them are more than its 200), so the
+///   transient's blocks and their test start at once.
+///
+/// Either way those periods count in `transient_periods`.
 fn characterise_at(
     c: &Cont<'_>,
     p: f64,
     start: [f64; 4],
-    settled: Option<usize>,
+    jump: Option<&NoLanding>,
 ) -> Option<SweepAttractor> {
-    let opts = sweep_attractor_options();
+    let mut opts = sweep_attractor_options();
     let section = attractor::section_from_state(start);
-    let a = match settled {
-        Some(_) => attractor::characterise_settled(c.model, p, section, &opts),
-        None => attractor::characterise(c.model, p, Some(section), &opts),
+    let prior = jump.map_or(0, |j| j.periods);
+    let a = match jump {
+        Some(j) if j.settled.is_some() => {
+            attractor::characterise_settled(c.model, p, section, &opts)
+        }
+        _ => {
+            opts.transient_periods_min = opts.transient_periods_min.saturating_sub(prior);
+            attractor::characterise(c.model, p, Some(section), &opts)
+        }
     }
     .ok()?;
     Some(SweepAttractor {
@@ -210,7 +222,7 @@ fn characterise_at(
         lyapunov_spread: a.lyapunov_spread,
         second_frequency_hz: a.second_frequency_hz,
         reason: a.reason,
-        transient_periods: a.transient_periods + settled.unwrap_or(0),
+        transient_periods: a.transient_periods + prior,
     })
 }
 
@@ -1126,8 +1138,7 @@ fn run_pass(
                     reached = end.state;
                     // The attractor the run goes to, from where the jump's integration ended
                     // (its periods are the transient: the cost does not double).
-                    let att = reached
-                        .and_then(|st| characterise_at(c, p, st, end.settled.map(|_| end.periods)));
+                    let att = reached.and_then(|st| characterise_at(c, p, st, Some(&end)));
                     let why = match end.settled {
                         Some(q) => format!(
                             "a time integration from the last state settled after {} periods (its Poincaré section repeating at a lag of {q} periods within {SETTLED_SECTION:.0e} units of L over {JUMP_CHUNK} periods) on a motion HB Newton from it does not polish into a stable VC-periodic orbit (subharmonic response, or an orbit beyond K = {k})",
@@ -1338,11 +1349,16 @@ const JUMP_CHUNK: usize = 100;
 
 /// A jump's Poincaré section is settled when, over a whole chunk of [`JUMP_CHUNK`] periods, it
 /// repeats with some period `p ≤` [`JUMP_SECTION_MAX_PERIOD`] within this [units of L, max
-/// norm]: the jump's own stationarity test (`change ≤ 1e-6`) applied at lag `p`, and 100× below
-/// the attractor classification tolerance ([`attractor::DEFAULT_TOLERANCE`]). An integration
-/// settled there stays there: integrating on only adds periods of the same section, so when HB
-/// Newton from it found no stable VC-periodic orbit, it never will.
-const SETTLED_SECTION: f64 = 1e-6;
+/// norm]: 10× below the attractor classification tolerance ([`attractor::DEFAULT_TOLERANCE`])
+/// and ~8× above the error of the jump's own integrator, whose period map at rtol 1e-8 is off
+/// by up to 1.3e-6 δ0 where the rotor loses contact (the attractor module doc;
+/// tests/engine_attractor.rs). At 1e-6, under that error, the test could not pass there: on
+/// the defective 1000→6000 rpm up_down sweep six jumps (1810–1830 and 1850 up, 1300 and 1010
+/// down) ran all [`JUMP_PERIODS`] and then the characterisation's own transient, and at 1e-5
+/// every point's route, orbit and class came out the same (README, tenth round). An
+/// integration settled there stays there: integrating on only adds periods of the same
+/// section, so when HB Newton from it found no stable VC-periodic orbit, it never will.
+const SETTLED_SECTION: f64 = 1e-5;
 
 /// Largest section period a jump's early stop looks for (the attractor classification's
 /// `max_period`).
