@@ -83,8 +83,10 @@ fn stalled_jump_stops_once_settled_and_agrees_with_the_long_run() {
 /// jump's integration (rtol 1e-8) settles on a period-p section that HB cannot polish. Its
 /// section repeats there to within ~1e-6 δ0 but not under it — the size of that
 /// integrator's own period-map error where the rotor loses contact — so the 1e-6 settle test
-/// this replaced ran all 2500 periods; at 1e-5 the jump stops within a few hundred periods,
-/// and the characterisation from there finds the same class as from the end of the long run.
+/// this replaced ran all 2500 periods; now the jump stops within a few hundred periods (by
+/// the 1e-5 test or, first, by a chunk periodic within the classification tolerance: the next
+/// test), and the characterisation from there finds the same class as from the end of the
+/// long run.
 #[test]
 fn a_jump_settles_above_its_integrators_error_and_agrees_with_the_long_run() {
     let model = Model::study_defective();
@@ -117,14 +119,7 @@ fn a_jump_settles_above_its_integrators_error_and_agrees_with_the_long_run() {
         it.period(&mut y, 4, None).unwrap();
         section.push([y[0], y[1], y[2], y[3]]);
     }
-    let last = &section[2400..];
-    let defect = (1..=16)
-        .map(|lag| {
-            (lag..last.len()).fold(0.0f64, |m, n| {
-                (0..4).fold(m, |m, i| m.max((last[n][i] - last[n - lag][i]).abs()))
-            })
-        })
-        .fold(f64::INFINITY, f64::min);
+    let defect = lag_defect(&section[2400..]);
     assert!(
         defect > 1e-6 && defect <= 1e-5,
         "section defect {defect:.2e}"
@@ -142,4 +137,74 @@ fn a_jump_settles_above_its_integrators_error_and_agrees_with_the_long_run() {
     )
     .unwrap();
     assert_eq!(long.class, a.class);
+}
+
+/// Run up 1000→1130 rpm: at 1130 rpm the continuation stalls and the jump's section wanders at
+/// lag 1 by ~7e-5 δ0 for all its 2500 periods — above the 1e-5 settle test, under the
+/// classification tolerance 1e-4 — so the jump now ends at its first failed landing test after
+/// 200 periods on which the attractor's transient criterion ends the transient (a chunk
+/// periodic within the tolerance), instead of running all 2500, and the characterisation from
+/// there finds the class the one from the end of the long run finds.
+#[test]
+fn a_jump_ends_on_a_chunk_periodic_within_the_tolerance_and_agrees_with_the_long_run() {
+    let model = Model::study_defective();
+    let spec = SweepSpec {
+        model: model.clone(),
+        options: SolverOptions::default(),
+        from_rpm: 1000.0,
+        to_rpm: 1130.0,
+        step_rpm: 10.0,
+        direction: Direction::Up,
+    };
+    let cancel = AtomicBool::new(false);
+    let mut pts: Vec<SweepPoint> = Vec::new();
+    sweep::sweep(&spec, &mut |p: &SweepPoint| pts.push(p.clone()), &cancel).unwrap();
+    let p = pts
+        .iter()
+        .find(|p| (p.speed_rpm - 1130.0).abs() < 1e-9)
+        .unwrap();
+    assert!(!p.converged);
+    let why = p.reason.as_deref().unwrap();
+    assert!(
+        why.contains("by the attractor's transient criterion"),
+        "{why}"
+    );
+    let a = p.attractor.as_ref().unwrap();
+    assert!(a.transient_periods < 1000, "{a:?}");
+
+    let (mut it, mut y) = common::jump_integration(&model, 1130.0, &p.coefficients, p.harmonics);
+    let mut section = Vec::new();
+    for _ in 0..2500 {
+        it.period(&mut y, 4, None).unwrap();
+        section.push([y[0], y[1], y[2], y[3]]);
+    }
+    let defect = lag_defect(&section[2400..]);
+    assert!(
+        defect > 1e-5 && defect <= 1e-4,
+        "section defect {defect:.2e}"
+    );
+    let long = attractor::characterise(
+        &model,
+        1130.0,
+        Some(attractor::section_from_state([y[0], y[1], y[2], y[3]])),
+        &AttractorOptions {
+            spectrum: false,
+            trajectory_periods: 0,
+            periodic_lyapunov_from_monodromy: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(long.class, a.class);
+}
+
+/// The smallest period defect of `pts` over the lags 1..=16 (max norm).
+fn lag_defect(pts: &[[f64; 4]]) -> f64 {
+    (1..=16)
+        .map(|lag| {
+            (lag..pts.len()).fold(0.0f64, |m, n| {
+                (0..4).fold(m, |m, i| m.max((pts[n][i] - pts[n - lag][i]).abs()))
+            })
+        })
+        .fold(f64::INFINITY, f64::min)
 }

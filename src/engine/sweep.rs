@@ -25,7 +25,7 @@
 //! merged period-2ν solution is never reported as one). Every switch is in the summary's
 //! `period_switches` with its trigger.
 
-use super::attractor::{self, AttractorClass, AttractorOptions};
+use super::attractor::{self, AttractorClass, AttractorOptions, BlockTest};
 use super::contact::Grid;
 use super::error::{EngineError, Result};
 use super::hb::lu::Lu;
@@ -1144,6 +1144,11 @@ fn run_pass(
                             "a time integration from the last state settled after {} periods (its Poincaré section repeating at a lag of {q} periods within {SETTLED_SECTION:.0e} units of L over {JUMP_CHUNK} periods) on a motion HB Newton from it does not polish into a stable VC-periodic orbit (subharmonic response, or an orbit beyond K = {k})",
                             end.periods
                         ),
+                        None if end.chunk_periodic => format!(
+                            "a time integration from the last state settled after {} periods by the attractor's transient criterion (its last {JUMP_CHUNK} Poincaré points repeating at a lag of at most {JUMP_SECTION_MAX_PERIOD} periods within the classification tolerance, {:.0e} units of L) on a motion HB Newton from it does not polish into a stable VC-periodic orbit",
+                            end.periods,
+                            attractor::DEFAULT_TOLERANCE
+                        ),
                         None => format!(
                             "a time integration from the last state did not settle within {JUMP_PERIODS} periods (quasi-periodic, subharmonic or chaotic response)"
                         ),
@@ -1373,6 +1378,11 @@ struct NoLanding {
     /// `Some(p)` when the integration stopped early on a section of period `p` settled within
     /// [`SETTLED_SECTION`]; `None` after [`JUMP_PERIODS`] periods or a failure.
     settled: Option<usize>,
+    /// Whether the integration stopped early by the attractor's transient criterion, its
+    /// first test ([`attractor::block_test`] on the last chunk of section points: periodic
+    /// within the classification tolerance), after at least the characterisation's minimum
+    /// transient.
+    chunk_periodic: bool,
 }
 
 /// Periods between the tests of whether a jump's last [`JUMP_CHUNK`] section points have
@@ -1385,6 +1395,18 @@ const JUMP_SETTLE_STRIDE: usize = 10;
 /// why there is none: the state the integration reached (`None` if it failed) when it found no
 /// stable orbit within [`JUMP_PERIODS`] periods, or as soon as its section settled on a period-p
 /// cycle ([`SETTLED_SECTION`]) that Newton does not turn into one.
+///
+/// It also ends, once it has run the characterisation's minimum transient (200 periods), at a
+/// landing test that fails on a chunk the attractor's transient criterion ends the transient
+/// on: its [`JUMP_CHUNK`] section points periodic at a lag ≤ [`JUMP_SECTION_MAX_PERIOD`]
+/// within the classification tolerance ([`attractor::block_test`]). The characterisation the
+/// sweep then runs from there would have stopped its own transient on that chunk; it tests its
+/// own blocks again (at its tighter rtol 1e-10), with those periods counted towards its
+/// minimum. Where the section wanders by more than [`SETTLED_SECTION`] but under the
+/// tolerance (7e-5 δ0 at lag 1 over all 2500 periods at 1130 rpm up, tests/engine_lowspeed.rs)
+/// the jump used to run all [`JUMP_PERIODS`] for nothing. Only this first test of the
+/// criterion is used: its second (block statistics stationary within 10 %) ended the 4073 rpm
+/// down jump after 200 periods, which lands on a stable orbit after 1400.
 ///
 /// Newton is tried from the projection of the transient's last period every [`JUMP_CHUNK`]
 /// periods, and whenever the section is found settled (tested every [`JUMP_SETTLE_STRIDE`]
@@ -1411,9 +1433,13 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
         state: None,
         periods,
         settled: None,
+        chunk_periodic: false,
     };
     // Every section point of the transient (at most JUMP_PERIODS of 4 numbers).
     let mut section: Vec<[f64; 4]> = Vec::with_capacity(JUMP_CHUNK);
+    // The attractor's transient criterion on each chunk after a failed landing test.
+    let transient = sweep_attractor_options();
+    let mut chunk_stats = None;
     for periods in 1..=JUMP_PERIODS {
         let prev = y;
         // The healthy force is smooth in time: DOP853 takes far fewer evaluations per period
@@ -1467,7 +1493,26 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
                 state: Some([y[0], y[1], y[2], y[3]]),
                 periods,
                 settled,
+                chunk_periodic: false,
             });
+        }
+        if periods.is_multiple_of(JUMP_CHUNK) {
+            let (test, stats) = attractor::block_test(
+                &section[periods - JUMP_CHUNK..],
+                chunk_stats.as_ref(),
+                JUMP_SECTION_MAX_PERIOD,
+                transient.tolerance,
+                transient.settle_relative,
+            );
+            chunk_stats = Some(stats);
+            if test == BlockTest::Periodic && periods >= transient.transient_periods_min {
+                return Err(NoLanding {
+                    state: Some([y[0], y[1], y[2], y[3]]),
+                    periods,
+                    settled: None,
+                    chunk_periodic: true,
+                });
+            }
         }
     }
     // The transient did not settle on a stable VC-periodic orbit (quasi-periodic,
@@ -1477,6 +1522,7 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
         state: Some([y[0], y[1], y[2], y[3]]),
         periods: JUMP_PERIODS,
         settled: None,
+        chunk_periodic: false,
     })
 }
 
