@@ -8,21 +8,18 @@
 mod common;
 
 use bearing::engine::attractor::{self, AttractorClass, AttractorOptions};
-use bearing::engine::sweep::{self, Direction, SweepPoint, SweepSpec};
+use bearing::engine::sweep::{self, Direction, SweepAttractor, SweepPoint, SweepSpec};
 use bearing::engine::{Model, SolverOptions};
 use std::sync::atomic::AtomicBool;
 
-/// The study's defective bearing, run up 1040→1080 rpm: the branch folds at ~1065 rpm, the
-/// continuation stalls, and at 1070 rpm neither Newton from the last point nor the jump lands
-/// on a stable VC-periodic orbit at K = 8, while the integration settles on a period-1 section.
-#[test]
-fn stalled_jump_stops_once_settled_and_agrees_with_the_long_run() {
-    let model = Model::study_defective();
+/// The failed point at `rpm` of the study's defective bearing swept up from `from_rpm` at
+/// 10 rpm steps (it must not converge), with its attractor.
+fn stalled_point(from_rpm: f64, rpm: f64) -> (SweepPoint, SweepAttractor) {
     let spec = SweepSpec {
-        model: model.clone(),
+        model: Model::study_defective(),
         options: SolverOptions::default(),
-        from_rpm: 1040.0,
-        to_rpm: 1080.0,
+        from_rpm,
+        to_rpm: rpm,
         step_rpm: 10.0,
         direction: Direction::Up,
     };
@@ -30,27 +27,42 @@ fn stalled_jump_stops_once_settled_and_agrees_with_the_long_run() {
     let mut pts: Vec<SweepPoint> = Vec::new();
     sweep::sweep(&spec, &mut |p: &SweepPoint| pts.push(p.clone()), &cancel).unwrap();
     let p = pts
-        .iter()
-        .find(|p| (p.speed_rpm - 1070.0).abs() < 1e-9)
+        .into_iter()
+        .find(|p| (p.speed_rpm - rpm).abs() < 1e-9)
         .unwrap();
     assert!(!p.converged);
-    let why = p.reason.as_deref().unwrap();
-    assert!(why.contains("settled after"), "{why}");
-    let a = p.attractor.as_ref().unwrap();
-    assert_eq!(a.class, AttractorClass::Periodic { period: 1 }, "{a:?}");
-    // The early stop is the point of the change: far fewer periods than the 2500 of the long
-    // run plus its 360 of characterisation.
+    let a = p.attractor.clone().unwrap();
+    // The early stop is the point of the changes: far fewer periods than the 2500 of the long
+    // run plus its characterisation.
     assert!(a.transient_periods < 1000, "{a:?}");
+    (p, a)
+}
 
-    // The long run: the jump's integration (rtol 1e-8, from the state at s = 0 of the last
-    // converged orbit, whose coefficients the failed point carries) for the full 2500 periods.
-    let (mut it, mut y) = common::jump_integration(&model, 1070.0, &p.coefficients, p.harmonics);
+/// The long run the sweep used to do from `p`: the jump's integration (rtol 1e-8, from the
+/// state at s = 0 of the last converged orbit, whose coefficients the failed point carries)
+/// for all 2500 periods, then the characterisation with the sweep's options. Returns that
+/// characterisation's class and λ1 (with its spread), and the smallest period defect (lags
+/// 1..=16, max norm) of the integration's last 100 section points.
+fn long_run(p: &SweepPoint) -> (AttractorClass, f64, f64, f64) {
+    let model = Model::study_defective();
+    let (mut it, mut y) =
+        common::jump_integration(&model, p.speed_rpm, &p.coefficients, p.harmonics);
+    let mut section = Vec::new();
     for _ in 0..2500 {
         it.period(&mut y, 4, None).unwrap();
+        section.push([y[0], y[1], y[2], y[3]]);
     }
+    let last = &section[2400..];
+    let defect = (1..=16)
+        .map(|lag| {
+            (lag..last.len()).fold(0.0f64, |m, n| {
+                (0..4).fold(m, |m, i| m.max((last[n][i] - last[n - lag][i]).abs()))
+            })
+        })
+        .fold(f64::INFINITY, f64::min);
     let long = attractor::characterise(
         &model,
-        1070.0,
+        p.speed_rpm,
         Some(attractor::section_from_state([y[0], y[1], y[2], y[3]])),
         &AttractorOptions {
             spectrum: false,
@@ -60,19 +72,41 @@ fn stalled_jump_stops_once_settled_and_agrees_with_the_long_run() {
         },
     )
     .unwrap();
-    // The same class, and the same λ1: both are the period-1 map's monodromy exponent of the
-    // same settled orbit (a multiplier ≈ e^{λ1·T} ≈ 0.5 per period: converged to rounding
-    // within the first block), so they agree to far better than 1e-2 relative, which still
-    // leaves λ1 on another attractor out; and the orbit is elliptic, so λ1 is the closed form
-    // −c/(2m) (the attractor module doc) to its own spread.
-    assert_eq!(long.class, a.class);
-    let bound = -model.rotor.damping_n_s_per_m / (2.0 * model.rotor.mass_kg);
-    let (l, spread) = (a.lyapunov_per_s.unwrap(), a.lyapunov_spread.unwrap());
+    (
+        long.class,
+        long.lyapunov_per_s.unwrap(),
+        long.lyapunov_spread.unwrap(),
+        defect,
+    )
+}
+
+/// λ1 of an elliptic periodic orbit, −c/(2m) (the attractor module doc), within `spread`.
+fn assert_elliptic(l: f64, spread: f64) {
+    let m = Model::study_defective();
+    let bound = -m.rotor.damping_n_s_per_m / (2.0 * m.rotor.mass_kg);
     assert!(
         (l - bound).abs() <= 1e-3 * bound.abs() + spread,
         "λ1 {l} ± {spread} vs −c/(2m) = {bound}"
     );
-    let (l_long, l) = (long.lyapunov_per_s.unwrap(), a.lyapunov_per_s.unwrap());
+}
+
+/// The study's defective bearing, run up 1040→1070 rpm: the branch folds at ~1065 rpm, the
+/// continuation stalls, and at 1070 rpm neither Newton from the last point nor the jump lands
+/// on a stable VC-periodic orbit at K = 8, while the integration settles on a period-1 section.
+#[test]
+fn stalled_jump_stops_once_settled_and_agrees_with_the_long_run() {
+    let (p, a) = stalled_point(1040.0, 1070.0);
+    let why = p.reason.as_deref().unwrap();
+    assert!(why.contains("settled after"), "{why}");
+    assert_eq!(a.class, AttractorClass::Periodic { period: 1 }, "{a:?}");
+    // The same class, and the same λ1: both are the period-1 map's monodromy exponent of the
+    // same settled orbit (a multiplier ≈ e^{λ1·T} ≈ 0.5 per period: converged to rounding
+    // within the first block), so they agree to far better than 1e-2 relative, which still
+    // leaves λ1 on another attractor out; and the orbit is elliptic, so λ1 is the closed form.
+    let (class, l_long, _, _) = long_run(&p);
+    assert_eq!(class, a.class);
+    let (l, spread) = (a.lyapunov_per_s.unwrap(), a.lyapunov_spread.unwrap());
+    assert_elliptic(l, spread);
     assert!(
         (l_long - l).abs() <= 1e-2 * l_long.abs(),
         "λ1 {l} vs the long run's {l_long}"
@@ -89,54 +123,15 @@ fn stalled_jump_stops_once_settled_and_agrees_with_the_long_run() {
 /// long run.
 #[test]
 fn a_jump_settles_above_its_integrators_error_and_agrees_with_the_long_run() {
-    let model = Model::study_defective();
-    let spec = SweepSpec {
-        model: model.clone(),
-        options: SolverOptions::default(),
-        from_rpm: 1790.0,
-        to_rpm: 1820.0,
-        step_rpm: 10.0,
-        direction: Direction::Up,
-    };
-    let cancel = AtomicBool::new(false);
-    let mut pts: Vec<SweepPoint> = Vec::new();
-    sweep::sweep(&spec, &mut |p: &SweepPoint| pts.push(p.clone()), &cancel).unwrap();
-    let p = pts
-        .iter()
-        .find(|p| (p.speed_rpm - 1820.0).abs() < 1e-9)
-        .unwrap();
-    assert!(!p.converged);
+    let (p, a) = stalled_point(1790.0, 1820.0);
     let why = p.reason.as_deref().unwrap();
     assert!(why.contains("settled after"), "{why}");
-    let a = p.attractor.as_ref().unwrap();
-    assert!(a.transient_periods < 1000, "{a:?}");
-
-    // The long run from the same state: its last 100 section points repeat at some lag
-    // p ≤ 16 to within 1e-5, never within 1e-6.
-    let (mut it, mut y) = common::jump_integration(&model, 1820.0, &p.coefficients, p.harmonics);
-    let mut section = Vec::new();
-    for _ in 0..2500 {
-        it.period(&mut y, 4, None).unwrap();
-        section.push([y[0], y[1], y[2], y[3]]);
-    }
-    let defect = lag_defect(&section[2400..]);
+    let (class, _, _, defect) = long_run(&p);
     assert!(
         defect > 1e-6 && defect <= 1e-5,
         "section defect {defect:.2e}"
     );
-    let long = attractor::characterise(
-        &model,
-        1820.0,
-        Some(attractor::section_from_state([y[0], y[1], y[2], y[3]])),
-        &AttractorOptions {
-            spectrum: false,
-            trajectory_periods: 0,
-            periodic_lyapunov_from_monodromy: true,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    assert_eq!(long.class, a.class);
+    assert_eq!(class, a.class);
 }
 
 /// Run up 1000→1130 rpm: at 1130 rpm the continuation stalls and the jump's section wanders at
@@ -144,67 +139,21 @@ fn a_jump_settles_above_its_integrators_error_and_agrees_with_the_long_run() {
 /// classification tolerance 1e-4 — so the jump now ends at its first failed landing test after
 /// 200 periods on which the attractor's transient criterion ends the transient (a chunk
 /// periodic within the tolerance), instead of running all 2500, and the characterisation from
-/// there finds the class the one from the end of the long run finds.
+/// there finds the class the one from the end of the long run finds, with the same exact λ1.
 #[test]
 fn a_jump_ends_on_a_chunk_periodic_within_the_tolerance_and_agrees_with_the_long_run() {
-    let model = Model::study_defective();
-    let spec = SweepSpec {
-        model: model.clone(),
-        options: SolverOptions::default(),
-        from_rpm: 1000.0,
-        to_rpm: 1130.0,
-        step_rpm: 10.0,
-        direction: Direction::Up,
-    };
-    let cancel = AtomicBool::new(false);
-    let mut pts: Vec<SweepPoint> = Vec::new();
-    sweep::sweep(&spec, &mut |p: &SweepPoint| pts.push(p.clone()), &cancel).unwrap();
-    let p = pts
-        .iter()
-        .find(|p| (p.speed_rpm - 1130.0).abs() < 1e-9)
-        .unwrap();
-    assert!(!p.converged);
+    let (p, a) = stalled_point(1000.0, 1130.0);
     let why = p.reason.as_deref().unwrap();
     assert!(
         why.contains("by the attractor's transient criterion"),
         "{why}"
     );
-    let a = p.attractor.as_ref().unwrap();
-    assert!(a.transient_periods < 1000, "{a:?}");
-
-    let (mut it, mut y) = common::jump_integration(&model, 1130.0, &p.coefficients, p.harmonics);
-    let mut section = Vec::new();
-    for _ in 0..2500 {
-        it.period(&mut y, 4, None).unwrap();
-        section.push([y[0], y[1], y[2], y[3]]);
-    }
-    let defect = lag_defect(&section[2400..]);
+    let (class, l_long, spread_long, defect) = long_run(&p);
     assert!(
         defect > 1e-5 && defect <= 1e-4,
         "section defect {defect:.2e}"
     );
-    let long = attractor::characterise(
-        &model,
-        1130.0,
-        Some(attractor::section_from_state([y[0], y[1], y[2], y[3]])),
-        &AttractorOptions {
-            spectrum: false,
-            trajectory_periods: 0,
-            periodic_lyapunov_from_monodromy: true,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    assert_eq!(long.class, a.class);
-}
-
-/// The smallest period defect of `pts` over the lags 1..=16 (max norm).
-fn lag_defect(pts: &[[f64; 4]]) -> f64 {
-    (1..=16)
-        .map(|lag| {
-            (lag..pts.len()).fold(0.0f64, |m, n| {
-                (0..4).fold(m, |m, i| m.max((pts[n][i] - pts[n - lag][i]).abs()))
-            })
-        })
-        .fold(f64::INFINITY, f64::min)
+    assert_eq!(class, a.class);
+    assert_elliptic(l_long, spread_long);
+    assert_elliptic(a.lyapunov_per_s.unwrap(), a.lyapunov_spread.unwrap());
 }
