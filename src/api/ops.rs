@@ -204,15 +204,18 @@ pub struct SweepAttractorJson {
     pub class: String,
     /// `p` of a periodic class (VC periods).
     pub period: Option<usize>,
-    /// Largest Lyapunov exponent λ1 [1/s] (Benettin).
+    /// Largest Lyapunov exponent λ1 [1/s]: of a periodic class, exact, from the monodromy of
+    /// its period-p map; otherwise Benettin's estimate.
     pub lyapunov_per_s: Option<f64>,
-    /// The spread of λ1's running estimate [1/s]; chaotic means λ1 > 0 beyond it.
+    /// The spread of λ1 [1/s]: of Benettin's running estimate (chaotic means λ1 > 0 beyond
+    /// it), or of the monodromy value between two section points.
     pub lyapunov_spread: Option<f64>,
     /// The second frequency of a torus [Hz].
     pub second_frequency_hz: Option<f64>,
     /// Why `unknown`, or a caveat.
     pub reason: Option<String>,
-    /// VC periods discarded as transient.
+    /// VC periods discarded as transient, the sweep's own integration before the
+    /// characterisation (a jump that found no orbit to land on) included.
     pub transient_periods: usize,
 }
 
