@@ -665,59 +665,10 @@ pub fn validate_start(field: &str, s: &[f64; 4]) -> Result<()> {
     Ok(())
 }
 
-/// A transient block's statistics (module doc, "Transient criterion"): the centroid of its
-/// Poincaré points, their RMS radius about it, and its period defect.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct BlockStats {
-    centroid: [f64; 4],
-    radius: f64,
-    defect: f64,
-}
-
-/// How a transient block leaves the transient criterion.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum BlockTest {
-    /// Periodic within the tolerance: a periodic orbit reached.
-    Periodic,
-    /// Centroid and radius moved by at most `settle_relative` of the radius since the
-    /// previous block, and the defect did not shrink by more than that fraction.
-    Stationary,
-    /// Neither: the transient goes on.
-    Moving,
-}
-
-/// The transient criterion (module doc) on `pts`, one block of section points, after the
-/// statistics of the block before it (`None` for the first): the test, and this block's
-/// statistics for the next one.
-pub(crate) fn block_test(
-    pts: &[[f64; 4]],
-    prev: Option<&BlockStats>,
-    max_p: usize,
-    tol: f64,
-    settle_relative: f64,
-) -> (BlockTest, BlockStats) {
+fn block_stats(pts: &[[f64; 4]], max_p: usize, tol: f64) -> ([f64; 4], f64, f64) {
     let c = centroid(pts);
     let r = rms_radius(pts, &c);
-    let e = period_defect(pts, max_p, tol).1;
-    let stats = BlockStats {
-        centroid: c,
-        radius: r,
-        defect: e,
-    };
-    if e <= tol {
-        return (BlockTest::Periodic, stats);
-    }
-    let Some(q) = prev else {
-        return (BlockTest::Moving, stats);
-    };
-    let scale = r.max(q.radius).max(tol);
-    let moved = dist(&c, &q.centroid).max((r - q.radius).abs());
-    let test = if moved <= settle_relative * scale && e >= (1.0 - settle_relative) * q.defect {
-        BlockTest::Stationary
-    } else {
-        BlockTest::Moving
-    };
-    (test, stats)
+    (c, r, period_defect(pts, max_p, tol).1)
 }
 
 /// The attractor reached from `start` (`(X, X', Y, Y')`; `None` = the static state) at
@@ -839,7 +790,7 @@ fn run(
         }
         periods += 1;
     }
-    let mut prev: Option<BlockStats> = None;
+    let mut prev: Option<([f64; 4], f64, f64)> = None;
     let mut settled = settled_start;
     // Whether the transient ended on a block periodic within `tol` (not a caller's settled
     // start: see the module doc).
@@ -859,26 +810,21 @@ fn run(
             periods += 1;
             block.push(section_from_state(state));
         }
-        let (test, stats) = block_test(
-            &block,
-            prev.as_ref(),
-            opts.max_period,
-            tol,
-            opts.settle_relative,
-        );
-        match test {
-            BlockTest::Periodic => {
-                settled = true;
-                periodic_end = true;
-                break;
-            }
-            BlockTest::Stationary => {
-                settled = true;
-                break;
-            }
-            BlockTest::Moving => {}
+        let (c, r, e) = block_stats(&block, opts.max_period, tol);
+        if e <= tol {
+            settled = true;
+            periodic_end = true;
+            break;
         }
-        prev = Some(stats);
+        if let Some((pc, pr, pe)) = prev {
+            let scale = r.max(pr).max(tol);
+            let moved = dist(&c, &pc).max((r - pr).abs());
+            if moved <= opts.settle_relative * scale && e >= (1.0 - opts.settle_relative) * pe {
+                settled = true;
+                break;
+            }
+        }
+        prev = Some((c, r, e));
         if periods >= opts.transient_periods_max {
             break;
         }

@@ -25,7 +25,7 @@
 //! merged period-2ν solution is never reported as one). Every switch is in the summary's
 //! `period_switches` with its trigger.
 
-use super::attractor::{self, AttractorClass, AttractorOptions, BlockTest};
+use super::attractor::{self, AttractorClass, AttractorOptions};
 use super::contact::Grid;
 use super::error::{EngineError, Result};
 use super::hb::lu::Lu;
@@ -1379,9 +1379,8 @@ struct NoLanding {
     /// [`SETTLED_SECTION`]; `None` after [`JUMP_PERIODS`] periods or a failure.
     settled: Option<usize>,
     /// Whether the integration stopped early by the attractor's transient criterion, its
-    /// first test ([`attractor::block_test`] on the last chunk of section points: periodic
-    /// within the classification tolerance), after at least the characterisation's minimum
-    /// transient.
+    /// first test (the last chunk of section points periodic within the classification
+    /// tolerance), after at least the characterisation's minimum transient.
     chunk_periodic: bool,
 }
 
@@ -1399,7 +1398,8 @@ const JUMP_SETTLE_STRIDE: usize = 10;
 /// It also ends, once it has run the characterisation's minimum transient (200 periods), at a
 /// landing test that fails on a chunk the attractor's transient criterion ends the transient
 /// on: its [`JUMP_CHUNK`] section points periodic at a lag ≤ [`JUMP_SECTION_MAX_PERIOD`]
-/// within the classification tolerance ([`attractor::block_test`]). The characterisation the
+/// within the classification tolerance (the settle test's own lag search, whose smallest
+/// defect over the lags it reuses). The characterisation the
 /// sweep then runs from there would have stopped its own transient on that chunk; it tests its
 /// own blocks again (at its tighter rtol 1e-10), with those periods counted towards its
 /// minimum. Where the section wanders by more than [`SETTLED_SECTION`] but under the
@@ -1437,9 +1437,9 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
     };
     // Every section point of the transient (at most JUMP_PERIODS of 4 numbers).
     let mut section: Vec<[f64; 4]> = Vec::with_capacity(JUMP_CHUNK);
-    // The attractor's transient criterion on each chunk after a failed landing test.
+    // The characterisation's minimum transient and classification tolerance (the chunk
+    // test below).
     let transient = sweep_attractor_options();
-    let mut chunk_stats = None;
     for periods in 1..=JUMP_PERIODS {
         let prev = y;
         // The healthy force is smooth in time: DOP853 takes far fewer evaluations per period
@@ -1453,16 +1453,17 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
         }
         let change = (0..4).fold(0.0f64, |m, i| m.max((y[i] - prev[i]).abs()));
         section.push([y[0], y[1], y[2], y[3]]);
-        let settled = if periods >= JUMP_CHUNK && periods.is_multiple_of(JUMP_SETTLE_STRIDE) {
-            attractor::period_defect(
-                &section[periods - JUMP_CHUNK..],
-                JUMP_SECTION_MAX_PERIOD,
-                SETTLED_SECTION,
-            )
-            .0
-        } else {
-            None
-        };
+        // `defect`: when not settled, the smallest over all the lags (the chunk test's).
+        let (settled, defect) =
+            if periods >= JUMP_CHUNK && periods.is_multiple_of(JUMP_SETTLE_STRIDE) {
+                attractor::period_defect(
+                    &section[periods - JUMP_CHUNK..],
+                    JUMP_SECTION_MAX_PERIOD,
+                    SETTLED_SECTION,
+                )
+            } else {
+                (None, f64::INFINITY)
+            };
         if !(periods.is_multiple_of(JUMP_CHUNK) || settled.is_some()) {
             continue;
         }
@@ -1496,23 +1497,16 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
                 chunk_periodic: false,
             });
         }
-        if periods.is_multiple_of(JUMP_CHUNK) {
-            let (test, stats) = attractor::block_test(
-                &section[periods - JUMP_CHUNK..],
-                chunk_stats.as_ref(),
-                JUMP_SECTION_MAX_PERIOD,
-                transient.tolerance,
-                transient.settle_relative,
-            );
-            chunk_stats = Some(stats);
-            if test == BlockTest::Periodic && periods >= transient.transient_periods_min {
-                return Err(NoLanding {
-                    state: Some([y[0], y[1], y[2], y[3]]),
-                    periods,
-                    settled: None,
-                    chunk_periodic: true,
-                });
-            }
+        if periods.is_multiple_of(JUMP_CHUNK)
+            && periods >= transient.transient_periods_min
+            && defect <= transient.tolerance
+        {
+            return Err(NoLanding {
+                state: Some([y[0], y[1], y[2], y[3]]),
+                periods,
+                settled: None,
+                chunk_periodic: true,
+            });
         }
     }
     // The transient did not settle on a stable VC-periodic orbit (quasi-periodic,
