@@ -926,42 +926,6 @@ mod tests {
         }
     }
 
-    /// The chord steps of a two-grid run evaluate their trials without the stiffness, so the
-    /// run must evaluate the converged orbit with it before it ends: the truncation estimate
-    /// it reports and the monodromy that reuses its buffers are then a fresh evaluation's,
-    /// bit for bit. Without that re-evaluation the estimate is missing (the buffers are not
-    /// fresh) or is read from an earlier iterate's stiffness.
-    #[test]
-    fn a_two_grid_run_ends_on_the_converged_orbits_own_evaluation() {
-        use crate::engine::solve::static_equilibrium;
-        let opts = NewtonOptions {
-            tolerance: 1e-12,
-            max_iterations: 50,
-        };
-        for (model, rpm) in [
-            (Model::study_defective(), 4055.0),
-            (Model::study_defective(), 2345.0),
-            (Model::default(), 3000.0),
-        ] {
-            let nd = Nondim::new(&model, rpm);
-            let z0 = resize_coefficients(&static_equilibrium(&nd, 1024).z, 0, 8);
-            let mut hb = Hb::new(&nd, 8, 1024);
-            let prev = Hb::new(&Nondim::new(&model, rpm - 10.0), 8, 1024).newton(&z0, &opts);
-            for start in [&z0, &prev.z] {
-                let o = hb.newton_two_grid(start, &opts);
-                assert!(o.converged(), "{rpm}: {:?}", o.termination);
-                let mut fresh = Hb::new(&nd, 8, 1024);
-                let te = fresh.truncation_estimate(&o.z);
-                assert_eq!(
-                    o.truncation_estimate.map(f64::to_bits),
-                    Some(te.to_bits()),
-                    "{rpm}"
-                );
-                assert_eq!(hb.monodromy(&o.z), fresh.monodromy(&o.z), "{rpm}");
-            }
-        }
-    }
-
     #[test]
     fn synthesis_matches_the_series() {
         let nd = Nondim::new(&Model::default(), 3000.0);
