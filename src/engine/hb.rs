@@ -718,22 +718,12 @@ impl Hb {
         let mut reused = seeded;
         // A seed (a coarse grid's Jacobian) is kept while it cuts the residual tenfold.
         let keep = if seeded { 0.1 } else { 1e-3 };
-        // The last accepted step's contraction `‖R‖` new/old (a seed's first step: its
-        // typical 1e-3, the coarse grid's aliasing).
-        let mut ratio = 1e-3;
         let mut it = 0;
         loop {
             if !rn.is_finite() {
                 return (done(z, Termination::Diverged, it, rn), None);
             }
             if rn <= tol {
-                if !self.fresh {
-                    // A reused step's trial skipped the stiffness (below) and converged
-                    // after all: the orbit's evaluation with it, for the truncation estimate
-                    // and the stability that reuse the buffers (the same residual, bit for
-                    // bit).
-                    self.residual(&z, &mut r, true);
-                }
                 let te = self.fresh.then(|| self.truncation_from_buffers());
                 let mut o = done(z, Termination::Converged, it, rn);
                 o.truncation_estimate = te;
@@ -762,12 +752,6 @@ impl Hb {
             let mut alpha = if snorm > cap { cap / snorm } else { 1.0 };
             let mut accepted = false;
             let tries = if reused { 1 } else { 21 };
-            // A reused factorisation's step that will not be the last (the last step's
-            // contraction does not bring the residual under the tolerance) needs no
-            // stiffness: no Jacobian follows it while the steps keep contracting. The force
-            // and so the residual are the same bits either way; only the stiffness products
-            // and the force's harmonics above K are skipped.
-            let stiff = !reused || rn * ratio <= tol;
             for _ in 0..tries {
                 for i in 0..dim {
                     z_try[i] = z[i] - alpha * step[i];
@@ -775,7 +759,7 @@ impl Hb {
                 // The trial keeps its stiffness samples: an accepted trial (nearly all) then
                 // costs one force evaluation per iteration, and the Jacobian is only
                 // assembled when another iteration follows.
-                self.residual(&z_try, &mut r_try, stiff);
+                self.residual(&z_try, &mut r_try, true);
                 let rt = norm(&r_try);
                 let need = if reused { 0.5 } else { 1.0 - 1e-4 * alpha };
                 if rt.is_finite() && rt <= need * rn {
@@ -805,7 +789,6 @@ impl Hb {
             std::mem::swap(&mut r, &mut r_try);
             let old = rn;
             rn = norm(&r);
-            ratio = rn / old;
             if z.iter().any(|v| v.abs() > bound) {
                 return (done(z, Termination::Diverged, it, rn), None);
             }
@@ -813,9 +796,6 @@ impl Hb {
                 if rn <= keep * old {
                     reused = true;
                 } else {
-                    if !self.fresh {
-                        self.residual(&z, &mut r, true);
-                    }
                     self.assemble_jacobian(&mut jac);
                     have_lu = false;
                 }
