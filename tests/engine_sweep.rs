@@ -130,6 +130,53 @@ fn resonances_and_linear_estimates() {
     assert!((y.mean_stiffness_n_per_m / 5.0e7 - 1.0).abs() < 0.03);
 }
 
+/// The refined peak is the amplitude's maximum on the branch to the refinement's bound: a scan
+/// of |Y2| by fixed-speed solves every 0.002 rpm over ±0.2 rpm around the reported 2345 rpm
+/// peak puts its largest value within 0.025 rpm (the bound) + one scan step of the reported
+/// speed, and the reported amplitude is at least the scan's lowest within 0.025 rpm of the
+/// scan's maximum (what a speed within the bound guarantees on a single peak).
+#[test]
+fn the_refined_peak_is_the_branch_maximum() {
+    let model = Model::default();
+    let (_, s) = run(model.clone(), 2000.0, 2700.0, 25.0, Direction::Up);
+    let r = s
+        .resonances
+        .iter()
+        .find(|r| r.direction == 1 && r.harmonic == 2)
+        .expect("the Y2 peak");
+    let y2 = |z: &[f64], k: usize| {
+        let per = 2 * k + 1;
+        z[per + 3].hypot(z[per + 4])
+    };
+    let scan: Vec<(f64, f64)> = (0..=200)
+        .map(|i| {
+            let p = r.speed_rpm - 0.2 + 0.002 * i as f64;
+            let sol = solve(&SolveSpec::new(model.clone(), p), None).unwrap();
+            assert!(sol.converged, "{p}");
+            (p, y2(&sol.coefficients, sol.harmonics))
+        })
+        .collect();
+    let best = scan
+        .iter()
+        .copied()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    let floor = scan
+        .iter()
+        .filter(|q| (q.0 - best.0).abs() <= 0.025)
+        .fold(f64::INFINITY, |m, q| m.min(q.1));
+    println!(
+        "reported {:.4} rpm |Y2| {:.10}; scan {:.4} rpm |Y2| {:.10}, {floor:.10} within 0.025 rpm",
+        r.speed_rpm, r.amplitude, best.0, best.1
+    );
+    assert!((best.0 - r.speed_rpm).abs() <= 0.025 + 0.002, "{best:?}");
+    assert!(
+        r.amplitude >= floor * (1.0 - 1e-10),
+        "{} < {floor}",
+        r.amplitude
+    );
+}
+
 /// The defective bearing: every requested speed is answered; a converged unstable point says
 /// why (with a time integration confirming it leaves the orbit), a non-converged one says why;
 /// and converged stable points are real attractors — the RK transient from them stays on them.

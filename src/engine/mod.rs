@@ -24,6 +24,7 @@
 //! - [`quasi_stability`]: the Lyapunov exponent along a multi-base answer, E29
 //! - [`torus_sweep`]: run-up/run-down of a multi-base model (jumps, hysteresis, line resonances)
 //! - [`bifurcation`]: multistart search for coexisting attractors, bifurcation diagram E33
+//! - [`maximise`]: Brent's one-dimensional maximisation (the resonance peaks' refinement)
 //! - [`cancel`]: cooperative cancellation of the long loops (a job's deadline)
 //! - [`error`]: the one error type
 
@@ -40,6 +41,7 @@ pub mod identify;
 pub mod kinematics;
 pub mod label;
 pub mod linefit;
+pub mod maximise;
 pub mod model;
 pub mod period;
 pub mod quasi_stability;

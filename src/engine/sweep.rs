@@ -30,6 +30,7 @@ use super::contact::Grid;
 use super::error::{EngineError, Result};
 use super::hb::lu::Lu;
 use super::hb::{norm, Hb, NewtonOptions};
+use super::maximise;
 use super::model::{validate_speed, Model, Nondim, SolverOptions};
 use super::period::{self, Doubled};
 use super::rk::{self, RkOptions};
@@ -1521,7 +1522,7 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
 }
 
 /// Local maxima of each harmonic's amplitude along the stable part of the path (per branch),
-/// refined by golden-section search in speed between the neighbouring path points (Newton at
+/// refined by Brent's method in speed between the neighbouring path points (Newton at
 /// fixed speed from the path, so the refinement stays on the branch). A maximum at a branch
 /// end — the fold before a jump down, or the landing after a jump up — is the peak a run-up or
 /// run-down really shows, and is reported there (`at_fold`). Each peak is matched to the
@@ -1630,7 +1631,7 @@ fn refine_peak(
     h: usize,
 ) -> Option<(f64, f64)> {
     let k = c.k;
-    let (mut lo, mut hi) = (q0.p.min(q2.p), q0.p.max(q2.p));
+    let (lo, hi) = (q0.p.min(q2.p), q0.p.max(q2.p));
     // Each probe's Newton starts from the path interpolated there, shifted by the last
     // probe's own correction to it where that probe is nearer than the middle point.
     let path_at = |p: f64| {
@@ -1658,26 +1659,12 @@ fn refine_peak(
         near = Some((p, o.z.iter().zip(&base).map(|(a, b)| a - b).collect()));
         Some(amplitude(&o.z, k, d, h))
     };
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let mut x1 = hi - g * (hi - lo);
-    let mut x2 = lo + g * (hi - lo);
-    let mut f1 = eval(c, x1)?;
-    let mut f2 = eval(c, x2)?;
-    while hi - lo > 0.05 {
-        if f1 > f2 {
-            hi = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = hi - g * (hi - lo);
-            f1 = eval(c, x1)?;
-        } else {
-            lo = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = lo + g * (hi - lo);
-            f2 = eval(c, x2)?;
-        }
-    }
-    let p = 0.5 * (lo + hi);
-    Some((p, eval(c, p)?))
+    // Brent from the path's own maximum, to within 2·PEAK_TOLERANCE_RPM of the peak (the
+    // golden section it replaces stopped at a 0.05 rpm bracket and took its middle: the same
+    // bound, in ~half the probes).
+    let (p, amp, _) = maximise::brent_max(lo, hi, q1.p, 0.5 * PEAK_TOLERANCE_RPM, |p| eval(c, p))?;
+    Some((p, amp))
 }
+
+/// A refined peak speed is within this of the amplitude's maximum on the branch [rpm].
+const PEAK_TOLERANCE_RPM: f64 = 0.025;
