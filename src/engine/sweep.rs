@@ -1659,9 +1659,10 @@ fn refine_peak(
         near = Some((p, o.z.iter().zip(&base).map(|(a, b)| a - b).collect()));
         Some(amplitude(&o.z, k, d, h))
     };
-    // Brent from the path's own maximum, to within 2·PEAK_TOLERANCE_RPM of the peak (the
-    // golden section it replaces stopped at a 0.05 rpm bracket and took its middle: the same
-    // bound, in ~half the probes).
+    // Brent from the path's own maximum, to within PEAK_TOLERANCE_RPM of the peak (its stop
+    // leaves the maximiser within 2·tol of the answer, so tol is half the bound; the golden
+    // section it replaces stopped at a 0.05 rpm bracket and took its middle: the same bound,
+    // in ~half the probes).
     let (p, amp, _) = maximise::brent_max(lo, hi, q1.p, 0.5 * PEAK_TOLERANCE_RPM, |p| eval(c, p))?;
     Some((p, amp))
 }
