@@ -144,16 +144,12 @@ fn the_refined_peak_is_the_branch_maximum() {
         .iter()
         .find(|r| r.direction == 1 && r.harmonic == 2)
         .expect("the Y2 peak");
-    let y2 = |z: &[f64], k: usize| {
-        let per = 2 * k + 1;
-        z[per + 3].hypot(z[per + 4])
-    };
     let scan: Vec<(f64, f64)> = (0..=200)
         .map(|i| {
             let p = r.speed_rpm - 0.2 + 0.002 * i as f64;
             let sol = solve(&SolveSpec::new(model.clone(), p), None).unwrap();
             assert!(sol.converged, "{p}");
-            (p, y2(&sol.coefficients, sol.harmonics))
+            (p, sol.amplitudes(1)[1])
         })
         .collect();
     let best = scan

@@ -15,14 +15,13 @@ const MAX_EVALUATIONS: usize = 100;
 /// The maximum of `f` on `[lo, hi]` from `x0` inside it: `(x, f(x))` with `x` within `2·tol`
 /// of the maximiser for a unimodal `f` (Brent's stop: the bracket around `x` is at most
 /// `2·tol` on either side). `None` as soon as an evaluation is `None` (a solve that failed).
-/// Also returns the number of evaluations.
 pub fn brent_max(
     lo: f64,
     hi: f64,
     x0: f64,
     tol: f64,
     mut f: impl FnMut(f64) -> Option<f64>,
-) -> Option<(f64, f64, usize)> {
+) -> Option<(f64, f64)> {
     let (mut a, mut b) = (lo.min(hi), lo.max(hi));
     let mut x = x0.clamp(a, b);
     // Minimises g = −f; v, w, x are the three best points so far (x the best).
@@ -31,9 +30,9 @@ pub fn brent_max(
     let (mut w, mut v, mut gw, mut gv) = (x, x, gx, gx);
     // d: the last step; e: the step before it (a parabolic step must be under half of it).
     let (mut d, mut e) = (0.0f64, 0.0f64);
+    let tol2 = 2.0 * tol;
     while count < MAX_EVALUATIONS {
         let xm = 0.5 * (a + b);
-        let tol2 = 2.0 * tol;
         if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
             break;
         }
@@ -95,7 +94,7 @@ pub fn brent_max(
             }
         }
     }
-    Some((x, -gx, count))
+    Some((x, -gx))
 }
 
 #[cfg(test)]
@@ -149,7 +148,12 @@ mod tests {
                 .map(|j| 3507.0 + 1e-4 * j as f64)
                 .max_by(|a, b| f(*a).total_cmp(&f(*b)))
                 .unwrap();
-            let (x, fx, n) = brent_max(3507.0, 3527.0, 3517.0, tol, |p| Some(f(p))).unwrap();
+            let mut n = 0;
+            let (x, fx) = brent_max(3507.0, 3527.0, 3517.0, tol, |p| {
+                n += 1;
+                Some(f(p))
+            })
+            .unwrap();
             let (xg, ng) = golden(3507.0, 3527.0, tol, f);
             assert!((x - truth).abs() <= 2.0 * tol, "peak {i}: {x} vs {truth}");
             assert!(
@@ -175,7 +179,7 @@ mod tests {
         });
         assert!(r.is_none());
         assert_eq!(calls, 3);
-        let (x, _, _) = brent_max(0.0, 10.0, 5.0, 1e-3, Some).unwrap();
+        let (x, _) = brent_max(0.0, 10.0, 5.0, 1e-3, Some).unwrap();
         assert!(x >= 10.0 - 2e-3, "{x}");
     }
 }

@@ -131,7 +131,8 @@ fn refine_peak(
     // The last probe: its speed and its correction to the interpolated path.
     let mut near: Option<(f64, Vec<f64>)> = None;
     let mut eval = |c: &mut Cont<'_>, p: f64| -> Option<f64> {
-        let mut guess = path_at(p);
+        let base = path_at(p);
+        let mut guess = base.clone();
         if let Some((_, dz)) = near
             .as_ref()
             .filter(|(pn, _)| (pn - p).abs() <= (q1.p - p).abs())
@@ -142,7 +143,6 @@ fn refine_peak(
         if !o.converged() {
             return None;
         }
-        let base = path_at(p);
         near = Some((p, o.z.iter().zip(&base).map(|(a, b)| a - b).collect()));
         Some(amplitude(&o.z, k, d, h))
     };
@@ -150,8 +150,7 @@ fn refine_peak(
     // leaves the maximiser within 2·tol of the answer, so tol is half the bound; the golden
     // section it replaces stopped at a 0.05 rpm bracket and took its middle: the same bound,
     // in ~half the probes).
-    let (p, amp, _) = maximise::brent_max(lo, hi, q1.p, 0.5 * PEAK_TOLERANCE_RPM, |p| eval(c, p))?;
-    Some((p, amp))
+    maximise::brent_max(lo, hi, q1.p, 0.5 * PEAK_TOLERANCE_RPM, |p| eval(c, p))
 }
 
 /// A refined peak speed is within this of the amplitude's maximum on the branch [rpm].
