@@ -8,11 +8,13 @@
 # neighbour, and warm from the neighbour's first-order predictor (`slope`, the server cache's
 # start), each as the difference of `benches/solve_profile.rs` run with 30 and with 10
 # repeats, divided by 20 (set-up and the neighbour's own solve cancel). Then the whole
-# `bearing sweep --local --from 1500 --to 6000 --step 10` process.
+# `bearing sweep --local --from 1500 --to 6000 --step 10` process, and the whole
+# `bearing attractor --local --defect --rpm 1510` process (a torus: 488 transient periods and
+# the 128-period window with λ1, all DOP5 integration; the defective sweep's largest cost).
 #
 # Knobs (env): SP (a prebuilt solve_profile bench binary), BIN (a prebuilt `bearing`); both
 # default to a build of this checkout. To compare two commits, build each and pass its
-# binaries. Needs valgrind (Debian package `valgrind`); under a minute once built.
+# binaries. Needs valgrind (Debian package `valgrind`); about two minutes once built.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v valgrind >/dev/null || { echo "valgrind is not installed (apt-get install valgrind)" >&2; exit 2; }
@@ -42,3 +44,5 @@ for mode in cold warm slope; do
 done
 s=$(count "$OUT/sweep" "$BIN" sweep --local --from 1500 --to 6000 --step 10)
 printf 'healthy sweep 1500-6000 rpm step 10 %9d (%d per point of 451)\n' "$s" $((s / 451))
+a=$(count "$OUT/attractor" "$BIN" attractor --local --defect --rpm 1510)
+printf 'defective 1510 rpm characterisation %9d\n' "$a"

@@ -398,14 +398,18 @@ fn attractor_and_bifurcation_commands() {
     );
     assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
 
+    // 1310–1330 rpm: period 2 at every speed also under 1e-12 relative changes of the defect
+    // span. From 1300 rpm the diagram's first speed ends on the period-2 orbit or on a chaotic
+    // transient (λ1 ≈ 34 1/s) depending on the last bits of the integration, so a range
+    // starting there tests round-off, not the command.
     let (csv, svg) = (tmp("bifurcation.csv"), tmp("bifurcation.svg"));
     let o = bearing(&[
         "bifurcation",
         "--local",
         "--from",
-        "1300",
+        "1310",
         "--to",
-        "1320",
+        "1330",
         "--step",
         "10",
         "--defect",
@@ -428,7 +432,7 @@ fn attractor_and_bifurcation_commands() {
         rows.lines()
             .nth(1)
             .unwrap()
-            .starts_with("1300,up,period-p,2,"),
+            .starts_with("1310,up,period-p,2,"),
         "{rows}"
     );
     let text = std::fs::read_to_string(&svg).unwrap();

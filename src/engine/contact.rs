@@ -402,6 +402,35 @@ pub struct PointForce {
     avx2: bool,
 }
 
+/// The sine and cosine of the cage angle at one instant ([`PointForce::cage`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CageAngle {
+    /// Its sine.
+    pub sin: f64,
+    /// Its cosine.
+    pub cos: f64,
+}
+
+/// The largest angle [`sin_cos_small`] takes.
+pub const SMALL_ANGLE: f64 = 0.1;
+
+/// `(sin b, cos b)` for `|b| ≤` [`SMALL_ANGLE`] by their Taylor series, to `b⁹` and `b⁸`:
+/// the first terms left out, `b¹¹/11!` and `b¹⁰/10!`, are at most 2.5e-19 and 2.8e-17 at
+/// `b = 0.1`, below half an ulp of the values (6.9e-18 for `sin b` near 0.1, 5.6e-17 for
+/// `cos b ≥ 0.995`), so the result is libm's to the polynomials' round-off, an ulp or two
+/// (test below). A polynomial in `b²` instead of `sin_cos`'s range reduction: a few
+/// multiply-adds.
+#[inline]
+pub fn sin_cos_small(b: f64) -> (f64, f64) {
+    let b2 = b * b;
+    let s = b
+        * (1.0
+            + b2 * (-1.0 / 6.0
+                + b2 * (1.0 / 120.0 + b2 * (-1.0 / 5040.0 + b2 * (1.0 / 362_880.0)))));
+    let c = 1.0 + b2 * (-0.5 + b2 * (1.0 / 24.0 + b2 * (-1.0 / 720.0 + b2 * (1.0 / 40_320.0))));
+    (s, c)
+}
+
 /// Force and stiffness at one instant.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct PointOut {
@@ -440,7 +469,43 @@ impl PointForce {
     /// pit for the current segment. With `stiffness`, also the local stiffness.
     #[inline]
     pub fn eval(&self, s: f64, x: f64, y: f64, in_defect: u64, stiffness: bool) -> PointOut {
-        let (sa, ca) = (s / self.rate).sin_cos();
+        self.eval_at(self.cage(s), x, y, in_defect, stiffness)
+    }
+
+    /// The sine and cosine of the cage angle `s/(Nb/ν)` at time `s` (E7).
+    #[inline]
+    pub fn cage(&self, s: f64) -> CageAngle {
+        let (sin, cos) = (s / self.rate).sin_cos();
+        CageAngle { sin, cos }
+    }
+
+    /// The cage angle at `s + ds` from `at`, its value at `s`: rotated by the small angle
+    /// `ds/(Nb/ν)` ([`sin_cos_small`]) when that is at most [`SMALL_ANGLE`], else `None` (the
+    /// caller takes [`PointForce::cage`] at `s + ds`). An integrator's stages lie a fraction
+    /// of a step after the step's start, so one `sin_cos` a step serves all of them.
+    #[inline]
+    pub fn cage_after(&self, at: CageAngle, ds: f64) -> Option<CageAngle> {
+        let b = ds / self.rate;
+        (b.abs() <= SMALL_ANGLE).then(|| {
+            let (sb, cb) = sin_cos_small(b);
+            CageAngle {
+                sin: at.sin * cb + at.cos * sb,
+                cos: at.cos * cb - at.sin * sb,
+            }
+        })
+    }
+
+    /// [`PointForce::eval`] at the cage angle `at` ([`PointForce::cage`]).
+    #[inline]
+    pub fn eval_at(
+        &self,
+        at: CageAngle,
+        x: f64,
+        y: f64,
+        in_defect: u64,
+        stiffness: bool,
+    ) -> PointOut {
+        let (sa, ca) = (at.sin, at.cos);
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
             // SAFETY: the CPU supports AVX2 (checked in `new`).
@@ -867,6 +932,44 @@ mod tests {
                     (a - b).abs() <= 1e-12 * (1.0 + a.abs()),
                     "sample {s}: {a} vs {b}"
                 );
+            }
+        }
+    }
+
+    /// The small-angle series agrees with libm's `sin_cos` to 2 ulp of the values over its
+    /// whole range (the series' truncation is below half an ulp, so what is left is the
+    /// polynomials' round-off; without its last term, either series misses by ≥ 2.7e-15 at
+    /// `b = 0.1`, and a term more would change nothing the test can see); the cage angle rotated by it agrees with the directly computed one at the
+    /// later time to 4e-16 (two roundings in the rotation on values ≤ 1) plus two ulp of the
+    /// angle (`(s + ds)/rate` is rounded differently from `s/rate + ds/rate`), and beyond
+    /// [`SMALL_ANGLE`] the rotation is refused.
+    #[test]
+    fn the_small_angle_series_and_the_rotated_cage_angle_match_libm() {
+        for i in -1000..=1000 {
+            let b = SMALL_ANGLE * i as f64 / 1000.0;
+            let (s, c) = sin_cos_small(b);
+            let (s0, c0) = b.sin_cos();
+            assert!(
+                (s - s0).abs() <= 2.0 * f64::EPSILON * s0.abs(),
+                "sin {b}: {s} vs {s0}"
+            );
+            assert!((c - c0).abs() <= 2.0 * f64::EPSILON, "cos {b}: {c} vs {c0}");
+        }
+        let nd = Nondim::new(&Model::study_defective(), 1500.0);
+        let pf = PointForce::new(&nd);
+        for i in 0..200 {
+            let s = TAU * i as f64 / 200.0 * 2.3;
+            let at = pf.cage(s);
+            for ds in [0.0, 1e-6, 3e-3, 0.05, 0.2, -0.04] {
+                let want = pf.cage(s + ds);
+                let tol = 4e-16 + 2.0 * f64::EPSILON * ((s + ds) / pf.rate).abs();
+                match pf.cage_after(at, ds) {
+                    Some(got) => {
+                        assert!((got.sin - want.sin).abs() <= tol, "{s} {ds}");
+                        assert!((got.cos - want.cos).abs() <= tol, "{s} {ds}");
+                    }
+                    None => assert!((ds / pf.rate).abs() > SMALL_ANGLE),
+                }
             }
         }
     }

@@ -15,8 +15,13 @@
 //! closed form (excitation.rs). Its "period" is still one VC period `2π` of `s`, so the period
 //! map is the once-per-VC-period section. The study's form keeps its own path: the same edges,
 //! masks and numbers as always.
+//!
+//! A step takes the cage angle's `sin_cos` once, at its start; its stages, a fraction of the
+//! step later, rotate it by their small angle ([`PointForce::cage_after`], within ~2 ulp of
+//! `sin_cos`). That was the integration's largest single cost after the contact forces:
+//! libm's `sin_cos` at every right-hand side, ~17 % of a characterisation's time.
 
-use super::contact::{defect_edges, PointForce};
+use super::contact::{defect_edges, CageAngle, PointForce};
 use super::excitation::Excitation;
 use super::hb::project;
 use super::model::Nondim;
@@ -143,11 +148,43 @@ impl Integrator {
         self.periods = periods;
     }
 
-    fn rhs(&mut self, s: f64, y: &[f64; MAXD], dim: usize, mask: u64, dy: &mut [f64; MAXD]) {
+    /// The cage angle at time `s`, for [`Integrator::rhs`] ([`PointForce::cage`]); the general
+    /// excitation reads the time itself, so it gets a placeholder.
+    fn cage(&self, s: f64) -> CageAngle {
+        match self.general {
+            None => self.pf.cage(s),
+            Some(_) => CageAngle { sin: 0.0, cos: 1.0 },
+        }
+    }
+
+    /// The cage angle a time `ds` after the step's start `s`, where it is `base`: rotated from
+    /// it ([`PointForce::cage_after`]; ~2 ulp from [`Integrator::cage`] at `s + ds`), or
+    /// computed afresh where `ds` is too large a rotation for the series.
+    fn cage_after(&self, base: CageAngle, s: f64, ds: f64) -> CageAngle {
+        match self.general {
+            None => self
+                .pf
+                .cage_after(base, ds)
+                .unwrap_or_else(|| self.pf.cage(s + ds)),
+            Some(_) => base,
+        }
+    }
+
+    /// E12 (and with `dim > 4` its variational equations) at time `s`, where the cage angle is
+    /// `cage` ([`Integrator::cage`], [`Integrator::cage_after`]).
+    fn rhs(
+        &mut self,
+        s: f64,
+        cage: CageAngle,
+        y: &[f64; MAXD],
+        dim: usize,
+        mask: u64,
+        dy: &mut [f64; MAXD],
+    ) {
         self.evaluations += 1;
         let var = dim > 4;
         let (o, (ux, uy)) = match &self.general {
-            None => (self.pf.eval(s, y[0], y[1], mask, var), (0.0, 0.0)),
+            None => (self.pf.eval_at(cage, y[0], y[1], mask, var), (0.0, 0.0)),
             Some(ex) => {
                 let t = self.t0 + s;
                 let o = ex.contact(t, y[0], y[1], &self.red, self.nd.gap, self.nd.kappa, var);
@@ -197,6 +234,8 @@ impl Integrator {
         let mut k = [[0.0; MAXD]; 7];
         let mut tmp = [0.0; MAXD];
         let mut need_k1 = true;
+        // The cage angle at the step's start: one `sin_cos` a step, its stages rotated from it.
+        let mut base = self.cage(s);
         let mut guard = 0u32;
         while s < s1 {
             guard += 1;
@@ -207,9 +246,10 @@ impl Integrator {
             let h = if last { s1 - s } else { self.h };
             if need_k1 {
                 let (k0, _) = k.split_at_mut(1);
-                self.rhs(s, y, dim, mask, &mut k0[0]);
+                self.rhs(s, base, y, dim, mask, &mut k0[0]);
                 need_k1 = false;
             }
+            let mut at = base;
             for st in 1..7 {
                 for i in 0..dim {
                     let mut acc = y[i];
@@ -218,10 +258,14 @@ impl Integrator {
                     }
                     tmp[i] = acc;
                 }
+                // Stages 6 and 7 share C = 1 and so the angle.
+                if C[st] != C[st - 1] {
+                    at = self.cage_after(base, s, C[st] * h);
+                }
                 // Straight into the stage's row (no temporary and copy: rhs writes every
                 // component it computes, and only the first `dim` are read).
                 let (_, rest) = k.split_at_mut(st);
-                self.rhs(s + C[st] * h, &tmp, dim, mask, &mut rest[0]);
+                self.rhs(s + C[st] * h, at, &tmp, dim, mask, &mut rest[0]);
             }
             // tmp now holds the 5th-order solution (stage 7 is evaluated at it: FSAL).
             let mut err = 0.0;
@@ -251,6 +295,9 @@ impl Integrator {
             };
             if err <= 1.0 {
                 s = if last { s1 } else { s + h };
+                if !last {
+                    base = self.cage(s);
+                }
                 y[..dim].copy_from_slice(&tmp[..dim]);
                 let (first, rest) = k.split_at_mut(1);
                 first[0][..dim].copy_from_slice(&rest[5][..dim]);

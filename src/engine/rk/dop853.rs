@@ -259,9 +259,11 @@ impl Integrator {
         let mut s = 0.0;
         let mut k = [[0.0; MAXD]; 13];
         let mut tmp = [0.0; MAXD];
+        // The cage angle at the step's start: one `sin_cos` a step, its stages rotated from it.
+        let mut base = self.cage(s);
         {
             let (k0, _) = k.split_at_mut(1);
-            self.rhs(s, y, D, mask, &mut k0[0]);
+            self.rhs(s, base, y, D, mask, &mut k0[0]);
         }
         let mut guard = 0u32;
         let mut rejected = false;
@@ -288,8 +290,9 @@ impl Integrator {
                 for i in 0..D {
                     tmp[i] = y[i] + h * acc[i];
                 }
+                let at = self.cage_after(base, s, C8[st] * h);
                 let (_, rest) = k.split_at_mut(st);
-                self.rhs(s + C8[st] * h, &tmp, D, mask, &mut rest[0]);
+                self.rhs(s + C8[st] * h, at, &tmp, D, mask, &mut rest[0]);
             }
             let (mut acc, mut a5, mut a3) = ([0.0; D], [0.0; D], [0.0; D]);
             for p in 0..12 {
@@ -331,8 +334,9 @@ impl Integrator {
                 s = if last { s1 } else { s + h };
                 y[..D].copy_from_slice(&ynew[..D]);
                 if !last {
+                    base = self.cage(s);
                     let (first, _) = k.split_at_mut(1);
-                    self.rhs(s, y, D, mask, &mut first[0]);
+                    self.rhs(s, base, y, D, mask, &mut first[0]);
                 }
                 let fac = if rejected { fac.min(1.0) } else { fac };
                 rejected = false;
