@@ -136,12 +136,13 @@ fn a_jump_settles_above_its_integrators_error_and_agrees_with_the_long_run() {
 
 /// Run up 1040→1130 rpm (from 1040, as the first test: the run from 1000 lands its 1065 rpm
 /// jump on one of two stable K = 8 orbits ~1 % apart by the last bits of the integration, and
-/// on one of them the branch passes 1130 rpm without stalling): at 1130 rpm the continuation stalls and the jump's section wanders at
-/// lag 1 by ~7e-5 δ0 for all its 2500 periods — above the 1e-5 settle test, under the
-/// classification tolerance 1e-4 — so the jump now ends at its first failed landing test after
-/// 200 periods on which the attractor's transient criterion ends the transient (a chunk
-/// periodic within the tolerance), instead of running all 2500, and the characterisation from
-/// there finds the class the one from the end of the long run finds, with the same exact λ1.
+/// on one of them the branch passes 1130 rpm without stalling): at 1130 rpm the continuation
+/// stalls and the jump's section wanders at lag 1 by ~7e-5 δ0 for all its 2500 periods —
+/// above the 1e-5 settle test, under the classification tolerance 1e-4 — so the jump now ends
+/// at its first failed landing test after 200 periods on which the attractor's transient
+/// criterion ends the transient (a chunk periodic within the tolerance), instead of running
+/// all 2500, and the characterisation from there finds the class the one from the end of the
+/// long run finds, with the same exact λ1.
 #[test]
 fn a_jump_ends_on_a_chunk_periodic_within_the_tolerance_and_agrees_with_the_long_run() {
     let (p, a) = stalled_point(1040.0, 1130.0);

@@ -939,10 +939,11 @@ mod tests {
     /// The small-angle series agrees with libm's `sin_cos` to 2 ulp of the values over its
     /// whole range (the series' truncation is below half an ulp, so what is left is the
     /// polynomials' round-off; without its last term, either series misses by ≥ 2.7e-15 at
-    /// `b = 0.1`, and a term more would change nothing the test can see); the cage angle rotated by it agrees with the directly computed one at the
-    /// later time to 4e-16 (two roundings in the rotation on values ≤ 1) plus two ulp of the
-    /// angle (`(s + ds)/rate` is rounded differently from `s/rate + ds/rate`), and beyond
-    /// [`SMALL_ANGLE`] the rotation is refused.
+    /// `b = 0.1`, and a term more would change nothing the test can see); the cage angle
+    /// rotated by it agrees with the directly computed one at the later time to 4e-16 (two
+    /// roundings in the rotation on values ≤ 1) plus two ulp of the angle (`(s + ds)/rate` is
+    /// rounded differently from `s/rate + ds/rate`), and beyond [`SMALL_ANGLE`] the rotation
+    /// is refused.
     #[test]
     fn the_small_angle_series_and_the_rotated_cage_angle_match_libm() {
         for i in -1000..=1000 {
