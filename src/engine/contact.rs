@@ -9,7 +9,7 @@
 //! - [`PointForce`] evaluates at any time for the integrator, with the set of balls inside the
 //!   defect fixed per integration segment; [`defect_edges`] gives the segment boundaries.
 
-use super::model::{NdDefect, Nondim};
+use super::model::{NdDefect, Nondim, MAX_BALLS};
 use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -203,6 +203,11 @@ impl Samples {
 impl Grid {
     /// The evaluator for `nd` on `n` samples.
     pub fn new(nd: &Nondim, n: usize) -> Grid {
+        assert!(
+            nd.balls <= MAX_BALLS as usize,
+            "{} balls: the model's validation allows at most {MAX_BALLS}",
+            nd.balls
+        );
         let trig = Trig::shared_period(nd.balls, n, nd.period);
         let coverage = nd
             .defect
@@ -255,12 +260,7 @@ impl Grid {
         let t = &*self.trig;
         let n = t.n;
         let (x, y) = (&x[..n], &y[..n]);
-        let gap = self.gap;
-        // κ is folded into the per-ball force and stiffness (no scaling pass), and the first
-        // ball in contact writes the outputs instead of adding to zeroed buffers (no fill pass).
-        let kappa = self.kappa;
-        let k15 = 1.5 * kappa;
-        let mut first = true;
+        let (gap, kappa) = (self.gap, self.kappa);
         // The orbit's bounding box: with each ball's range of cos and sin it bounds the ball's
         // `X cos θ + Y sin θ` over the period, so most balls need no test pass (below).
         // (NaN samples are ignored, as the test pass ignores them; without a finite box every
@@ -268,6 +268,11 @@ impl Grid {
         let (xlo, xhi) = range(x);
         let (ylo, yhi) = range(y);
         let boxed = xlo.is_finite() && xhi.is_finite() && ylo.is_finite() && yhi.is_finite();
+        // Each ball that touches: its index and the samples `a..b` from its first contact to
+        // its last (outside them its force and stiffness are exactly zero).
+        // (At most `MAX_BALLS`, which the model's validation enforces.)
+        let mut spans = [(0usize, 0usize, 0usize); MAX_BALLS as usize];
+        let mut count = 0;
         for j in 0..t.nb {
             let cs = &t.cos[j * n..(j + 1) * n];
             let sn = &t.sin[j * n..(j + 1) * n];
@@ -285,63 +290,46 @@ impl Grid {
                 // Out of contact over the whole period: no pass at all.
                 continue;
             }
-            if !(boxed && lo > gap + margin) {
-                // Possibly in contact somewhere: one cheap test pass, no roots. (An OR of
-                // comparisons, which vectorises; a running f64::max does not, NaN rules.) A
-                // ball surely in contact skips it; the ball pass below is exact either way.
-                let mut touches = false;
-                for i in 0..n {
-                    touches |= x[i].mul_add(cs[i], y[i] * sn[i]) > gap;
-                }
-                if !touches {
-                    continue;
-                }
-            }
-            let (fx, fy) = (&mut out.fx[..n], &mut out.fy[..n]);
-            let (kxx, kxy, kyy) = (&mut out.kxx[..n], &mut out.kxy[..n], &mut out.kyy[..n]);
-            // `acc` is a constant within each loop: the compiler emits one vector loop per
-            // case, with no branch per sample.
-            macro_rules! ball_pass {
-                ($acc:tt) => {
-                    for i in 0..n {
-                        let (c, s) = (cs[i], sn[i]);
-                        let d = (x[i].mul_add(c, y[i] * s) - gap).max(0.0);
-                        let r = d.sqrt();
-                        let q = kappa * (d * r);
-                        ball_pass!(@w $acc, fx[i], q, c);
-                        ball_pass!(@w $acc, fy[i], q, s);
-                        if STIFF {
-                            let k = k15 * r;
-                            let (kc, ks) = (k * c, k * s);
-                            ball_pass!(@w $acc, kxx[i], kc, c);
-                            ball_pass!(@w $acc, kxy[i], kc, s);
-                            ball_pass!(@w $acc, kyy[i], ks, s);
-                        }
-                    }
-                };
-                (@w set, $o:expr, $a:expr, $b:expr) => {
-                    $o = $a * $b
-                };
-                // Fused multiply-adds (one rounding, one instruction in the AVX2/FMA build).
-                (@w add, $o:expr, $a:expr, $b:expr) => {
-                    $o = $a.mul_add($b, $o)
-                };
-            }
-            if first {
-                ball_pass!(set);
-                first = false;
+            let (a, b) = if boxed && lo > gap + margin {
+                (0, n)
             } else {
-                ball_pass!(add);
-            }
+                // Possibly in contact somewhere: cheap tests (no roots) find the span. A ball
+                // surely in contact skips them.
+                match contact_span(x, y, cs, sn, gap) {
+                    Some(span) => span,
+                    None => continue,
+                }
+            };
+            spans[count] = (j, a, b);
+            count += 1;
         }
-        if first {
-            out.fx[..n].fill(0.0);
-            out.fy[..n].fill(0.0);
-            if STIFF {
-                out.kxx[..n].fill(0.0);
-                out.kxy[..n].fill(0.0);
-                out.kyy[..n].fill(0.0);
+        let spans = &spans[..count];
+        // The spans' ends cut the period into intervals on which the same balls touch.
+        let mut cuts = [0usize; 2 * MAX_BALLS as usize + 2];
+        cuts[0] = 0;
+        cuts[1] = n;
+        let mut nc = 2;
+        for &(_, a, b) in spans {
+            cuts[nc] = a;
+            cuts[nc + 1] = b;
+            nc += 2;
+        }
+        let cuts = &mut cuts[..nc];
+        cuts.sort_unstable();
+        let mut active = [0usize; MAX_BALLS as usize];
+        for w in cuts.windows(2) {
+            let (p, q) = (w[0], w[1]);
+            if p == q {
+                continue;
             }
+            let mut na = 0;
+            for &(j, a, b) in spans {
+                if a <= p && q <= b {
+                    active[na] = j;
+                    na += 1;
+                }
+            }
+            self.interval::<STIFF>(p, q, &active[..na], x, y, out);
         }
         // The defect: replace the fraction f of the sample by the ball with its deflection
         // reduced by the depth (E11).
@@ -362,6 +350,127 @@ impl Grid {
             }
         }
     }
+
+    /// The forces (and with `STIFF` the stiffness) at samples `p..q`, where exactly the balls
+    /// `active` (ascending) may touch: sample by sample, in blocks of four, the balls' terms
+    /// summed in registers in ball order, the first ball's term written and each later one
+    /// added by a fused multiply-add, so every sample gets the same bits as a pass per ball
+    /// down its row would give (a ball out of contact adds an exact zero).
+    #[inline(always)]
+    fn interval<const STIFF: bool>(
+        &self,
+        p: usize,
+        q: usize,
+        active: &[usize],
+        x: &[f64],
+        y: &[f64],
+        out: &mut Samples,
+    ) {
+        let t = &*self.trig;
+        let (gap, kappa) = (self.gap, self.kappa);
+        let k15 = 1.5 * kappa;
+        let Some((&j0, rest)) = active.split_first() else {
+            for v in [&mut out.fx, &mut out.fy] {
+                v[p..q].fill(0.0);
+            }
+            if STIFF {
+                for v in [&mut out.kxx, &mut out.kxy, &mut out.kyy] {
+                    v[p..q].fill(0.0);
+                }
+            }
+            return;
+        };
+        // One ball's terms at `L` samples: `[fx, fy, kxx, kxy, kyy]`, written to `acc`
+        // (`set`) or added to it.
+        #[inline(always)]
+        fn terms<const L: usize, const STIFF: bool>(
+            (c, s): (&[f64], &[f64]),
+            (x, y): (&[f64], &[f64]),
+            (gap, kappa, k15): (f64, f64, f64),
+            acc: &mut [[f64; L]; 5],
+            set: bool,
+        ) {
+            for l in 0..L {
+                let (c, s) = (c[l], s[l]);
+                let d = (x[l].mul_add(c, y[l] * s) - gap).max(0.0);
+                let r = d.sqrt();
+                let q = kappa * (d * r);
+                let w =
+                    |o: &mut f64, a: f64, b: f64| *o = if set { a * b } else { a.mul_add(b, *o) };
+                w(&mut acc[0][l], q, c);
+                w(&mut acc[1][l], q, s);
+                if STIFF {
+                    let k = k15 * r;
+                    let (kc, ks) = (k * c, k * s);
+                    w(&mut acc[2][l], kc, c);
+                    w(&mut acc[3][l], kc, s);
+                    w(&mut acc[4][l], ks, s);
+                }
+            }
+        }
+        #[inline(always)]
+        fn block<const L: usize, const STIFF: bool>(
+            t: &Trig,
+            i: usize,
+            (j0, rest): (usize, &[usize]),
+            (x, y): (&[f64], &[f64]),
+            k: (f64, f64, f64),
+            out: &mut Samples,
+        ) {
+            let n = t.n;
+            let row = |j: usize| {
+                (
+                    &t.cos[j * n + i..j * n + i + L],
+                    &t.sin[j * n + i..j * n + i + L],
+                )
+            };
+            let xy = (&x[i..i + L], &y[i..i + L]);
+            let mut acc = [[0.0; L]; 5];
+            terms::<L, STIFF>(row(j0), xy, k, &mut acc, true);
+            for &j in rest {
+                terms::<L, STIFF>(row(j), xy, k, &mut acc, false);
+            }
+            out.fx[i..i + L].copy_from_slice(&acc[0]);
+            out.fy[i..i + L].copy_from_slice(&acc[1]);
+            if STIFF {
+                out.kxx[i..i + L].copy_from_slice(&acc[2]);
+                out.kxy[i..i + L].copy_from_slice(&acc[3]);
+                out.kyy[i..i + L].copy_from_slice(&acc[4]);
+            }
+        }
+        let k = (gap, kappa, k15);
+        let mut i = p;
+        while i + 4 <= q {
+            block::<4, STIFF>(t, i, (j0, rest), (x, y), k, out);
+            i += 4;
+        }
+        while i < q {
+            block::<1, STIFF>(t, i, (j0, rest), (x, y), k, out);
+            i += 1;
+        }
+    }
+}
+
+/// The samples `a..b` from the first at which `x·cos + y·sin > gap` to the last (`None` when
+/// there is none), scanned from each end in blocks of eight comparisons (an OR, which
+/// vectorises) and then sample by sample inside the block that holds the end.
+#[inline(always)]
+fn contact_span(x: &[f64], y: &[f64], cs: &[f64], sn: &[f64], gap: f64) -> Option<(usize, usize)> {
+    let n = x.len();
+    let on = |i: usize| x[i].mul_add(cs[i], y[i] * sn[i]) > gap;
+    let block = |i0: usize| (i0..i0 + 8).fold(false, |t, i| t | on(i));
+    const B: usize = 8;
+    let mut a = 0;
+    while a + B <= n && !block(a) {
+        a += B;
+    }
+    let a = (a..n).find(|&i| on(i))?;
+    let mut b = n;
+    while b >= a + B && !block(b - B) {
+        b -= B;
+    }
+    let b = (a..b).rev().find(|&i| on(i)).map_or(a + 1, |i| i + 1);
+    Some((a, b))
 }
 
 /// `(min, max)` of `v` ignoring NaN (`(∞, −∞)` when there is no other value), in four lanes
@@ -860,6 +969,73 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The sample-major kernel gives the bits of a pass per ball down its whole row (the first
+    /// ball written, each later one added by a fused multiply-add, a ball out of contact adding
+    /// an exact zero), on orbits whose balls touch on one stretch, on two separate stretches
+    /// of their row (the span then holds samples out of contact) and everywhere, at a sample
+    /// count that leaves a tail of odd samples after the blocks of four.
+    #[test]
+    fn the_sample_major_kernel_gives_the_ball_pass_bits() {
+        let nd = Nondim::new(&Model::default(), 3000.0);
+        let n = 203;
+        let g = Grid::new(&nd, n);
+        let t = &*g.trig;
+        let wave = |a: f64, f: f64, c: f64| -> Vec<f64> {
+            (0..n).map(|i| c + a * (f * i as f64).sin()).collect()
+        };
+        let w = TAU / n as f64;
+        let orbits = [
+            (wave(0.3, 0.1, 0.0), wave(0.5, 0.07, -7.0)),
+            // Grazing: the row's deflection rises above the gap twice.
+            (
+                wave(0.0, 0.0, 0.0),
+                wave(nd.gap * 0.2, 9.0 * w, -1.05 * nd.gap),
+            ),
+            (wave(3.0, w, 0.0), wave(3.0, 2.0 * w, 0.5)),
+        ];
+        let mut split = false;
+        for (x, y) in orbits {
+            let mut out = Samples::new(n);
+            g.eval(&x, &y, &mut out, true);
+            let mut rows = Samples::new(n);
+            let mut first = true;
+            for j in 0..t.nb {
+                let on: Vec<bool> = (0..n)
+                    .map(|i| x[i].mul_add(t.cos[j * n + i], y[i] * t.sin[j * n + i]) > nd.gap)
+                    .collect();
+                if !on.contains(&true) {
+                    continue;
+                }
+                split |= on.windows(2).filter(|p| p[0] != p[1]).count() > 2;
+                for i in 0..n {
+                    let (c, s) = (t.cos[j * n + i], t.sin[j * n + i]);
+                    let d = (x[i].mul_add(c, y[i] * s) - nd.gap).max(0.0);
+                    let r = d.sqrt();
+                    let q = nd.kappa * (d * r);
+                    let k = 1.5 * nd.kappa * r;
+                    let terms = [(q, c), (q, s), (k * c, c), (k * c, s), (k * s, s)];
+                    let outs = [
+                        &mut rows.fx[i],
+                        &mut rows.fy[i],
+                        &mut rows.kxx[i],
+                        &mut rows.kxy[i],
+                        &mut rows.kyy[i],
+                    ];
+                    for (o, (a, b)) in outs.into_iter().zip(terms) {
+                        *o = if first { a * b } else { a.mul_add(b, *o) };
+                    }
+                }
+                first = false;
+            }
+            assert_eq!(out.fx, rows.fx);
+            assert_eq!(out.fy, rows.fy);
+            assert_eq!(out.kxx, rows.kxx);
+            assert_eq!(out.kxy, rows.kxy);
+            assert_eq!(out.kyy, rows.kyy);
+        }
+        assert!(split, "no orbit touches a row on two stretches");
     }
 
     #[test]
