@@ -1,7 +1,8 @@
-//! Engine benchmarks (issue 2): residual, Jacobian, cold and warm HB solves at the defective
-//! 4055 rpm case, the brute-force RK steady state and shooting; issue 12: the period-2 orbit at
-//! the period-doubled 1850 rpm (HB at Ω/2, K = 16, N = 2048) warm from its neighbour and found
-//! from the period-1 orbit (Floquet-eigenvector start). Figures only; no assertions.
+//! Engine benchmarks (issue 2): residual, Jacobian, the monodromy product, cold and warm HB
+//! solves at the defective 4055 rpm case, the brute-force RK steady state and shooting; issue
+//! 12: the period-2 orbit at the period-doubled 1850 rpm (HB at Ω/2, K = 16, N = 2048) warm
+//! from its neighbour and found from the period-1 orbit (Floquet-eigenvector start). Figures
+//! only; no assertions.
 
 use bearing::engine::hb::Hb;
 use bearing::engine::model::Nondim;
@@ -24,6 +25,12 @@ fn engine(c: &mut Criterion) {
     });
     c.bench_function("residual+jacobian K=8 N=1024 defective 4055", |b| {
         b.iter(|| hb.evaluate(black_box(&sol.coefficients), &mut r, Some(&mut j)))
+    });
+    // The Floquet product alone: the orbit's stiffness samples are still in the buffers from
+    // the first call, so each later call is the product over the N samples.
+    hb.monodromy(&sol.coefficients);
+    c.bench_function("monodromy product K=8 N=1024 defective 4055", |b| {
+        b.iter(|| hb.monodromy(black_box(&sol.coefficients)))
     });
     c.bench_function("cold solve defective 4055", |b| {
         b.iter(|| solve(black_box(&spec), None).unwrap())
