@@ -29,8 +29,8 @@ pub fn ball(d: f64) -> (f64, f64) {
 
 /// cos/sin of every ball angle at every AFT sample, `θ_j(s_n) = 2π(j−1)/Nb + ν·s_n/Nb` with
 /// `s_n = 2πn/N` (E7 in the variable `s = Ωt/ν` of a period-ν orbit, E30; ν = 1 for E12).
-/// Ball-major: one contiguous row of `N` samples per ball, so the force kernel runs down a row
-/// with vector instructions.
+/// Ball-major: one contiguous row of `N` samples per ball, so the force kernel reads four
+/// consecutive samples of a row with one vector load.
 #[derive(Debug)]
 pub struct Trig {
     /// Samples per period.
@@ -262,9 +262,9 @@ impl Grid {
         let (x, y) = (&x[..n], &y[..n]);
         let (gap, kappa) = (self.gap, self.kappa);
         // The orbit's bounding box: with each ball's range of cos and sin it bounds the ball's
-        // `X cos θ + Y sin θ` over the period, so most balls need no test pass (below).
-        // (NaN samples are ignored, as the test pass ignores them; without a finite box every
-        // ball takes the test pass.)
+        // `X cos θ + Y sin θ` over the period, so most balls need no span search (below).
+        // (NaN samples are ignored, as the search ignores them; without a finite box every
+        // ball takes the search.)
         let (xlo, xhi) = range(x);
         let (ylo, yhi) = range(y);
         let boxed = xlo.is_finite() && xhi.is_finite() && ylo.is_finite() && yhi.is_finite();
