@@ -39,18 +39,20 @@ unsafe fn monodromy_product_avx2(
 /// most of the time), and the stretches' products are multiplied at the end.
 const CHAINS: usize = 4;
 
+/// The 4×4 identity, each stretch's start.
+const EYE: [[f64; 4]; 4] = [
+    [1.0, 0.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0, 0.0],
+    [0.0, 0.0, 1.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+];
+
 #[inline(always)]
 fn monodromy_product_generic(out: &Samples, n: usize, h: f64, zeta: f64, kb: f64) -> [[f64; 4]; 4] {
     let (kxx_s, kxy_s, kyy_s) = (&out.kxx[..n], &out.kxy[..n], &out.kyy[..n]);
-    let eye = [
-        [1.0, 0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-    ];
     // Stretch c holds the samples c·len..(c + 1)·len, the last one also the remainder.
     let len = n / CHAINS;
-    let mut phi = [eye; CHAINS];
+    let mut phi = [EYE; CHAINS];
     for i in 0..len {
         for (c, p) in phi.iter_mut().enumerate() {
             let i = c * len + i;
@@ -121,12 +123,7 @@ mod tests {
             ..Samples::default()
         };
         let (h, zeta, kb) = (std::f64::consts::TAU / n as f64, 0.05, 0.3);
-        let mut one = [
-            [1.0, 0.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-        ];
+        let mut one = EYE;
         for i in 0..n {
             sample_step(&mut one, (out.kxx[i] + kb, out.kxy[i], out.kyy[i]), h, zeta);
         }
