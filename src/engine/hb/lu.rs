@@ -2,8 +2,10 @@
 //! K = 8) factorised in buffers kept across iterations, with partial pivoting in the same order
 //! of operations as `nalgebra::LU` (the largest modulus of the column is the pivot, the column
 //! below it is scaled by the pivot's reciprocal, each trailing column updated by the same
-//! multiply-and-subtract), so the steps agree with it to round-off. Column-major like `DMatrix`: every inner loop runs
-//! down a contiguous column and vectorises, and no allocation happens after the first use.
+//! multiply-and-subtract), so the steps agree with it to round-off. Column-major like
+//! `DMatrix`: every inner loop runs down a contiguous column and vectorises, and no allocation
+//! happens after the first use. The steps go in pairs, one pass over the trailing columns for
+//! both, with each entry's operations in the one-step-a-pass order (the same bits; test).
 
 use nalgebra::DMatrix;
 
@@ -75,73 +77,154 @@ impl Lu {
 #[inline(always)]
 fn factor_generic(a: &mut [f64], perm: &mut Vec<usize>, n: usize) -> bool {
     let mut ok = true;
-    for k in 0..n {
-        // Pivot: the first entry of largest modulus in column k, rows k.. .
-        let col = &a[k * n..(k + 1) * n];
-        let mut p = k;
-        let mut best = col[k].abs();
-        for (i, v) in col.iter().enumerate().skip(k + 1) {
-            if v.abs() > best {
-                best = v.abs();
-                p = i;
-            }
-        }
-        perm.push(p);
-        let diag = col[p];
-        if diag == 0.0 || !diag.is_finite() {
+    let mut k = 0;
+    while k < n {
+        let Some(inv) = pivot(a, perm, n, k) else {
+            // A zero or non-finite pivot: the matrix is singular (the factors go unused); the
+            // step is skipped, as nalgebra does.
             ok = false;
+            k += 1;
             continue;
+        };
+        scale(a, n, k, inv);
+        if k + 1 == n {
+            break;
         }
-        if p != k {
-            for c in a.chunks_exact_mut(n) {
-                c.swap(k, p);
+        // Two steps in one pass over the trailing columns: column k + 1 takes step k's update
+        // first (its pivot needs it), then every later column takes step k's and step k + 1's
+        // updates entry by entry in that order — the same operations on the same values as
+        // two passes, so the same bits, for half the loads and stores.
+        let j1 = k + 1;
+        {
+            let (left, right) = a.split_at_mut(j1 * n);
+            let l0 = &left[k * n + k + 1..j1 * n];
+            let c = &mut right[..n];
+            let pr = c[k];
+            for (v, l) in c[k + 1..].iter_mut().zip(l0) {
+                *v -= pr * l;
             }
         }
-        let inv = 1.0 / diag;
-        let (left, right) = a.split_at_mut((k + 1) * n);
-        let coeffs = &mut left[k * n + k + 1..(k + 1) * n];
-        for v in coeffs.iter_mut() {
-            *v *= inv;
-        }
-        let coeffs: &[f64] = coeffs;
-        // Four trailing columns per pass (one load of the multipliers for four updates).
+        let Some(inv1) = pivot(a, perm, n, j1) else {
+            ok = false;
+            update_one(a, n, k);
+            k += 2;
+            continue;
+        };
+        scale(a, n, j1, inv1);
+        let (left, right) = a.split_at_mut((j1 + 1) * n);
+        let l0 = &left[k * n + k + 1..j1 * n];
+        let l1 = &left[j1 * n + j1 + 1..(j1 + 1) * n];
+        // Row k + 1 of column j takes step k's update alone (u₁ = the result); rows below
+        // take both.
+        let (l0a, l0) = (l0[0], &l0[1..]);
         let mut blocks = right.chunks_exact_mut(4 * n);
         for b in &mut blocks {
             let (c0, rest) = b.split_at_mut(n);
             let (c1, rest) = rest.split_at_mut(n);
             let (c2, c3) = rest.split_at_mut(n);
-            let p = [c0[k], c1[k], c2[k], c3[k]];
-            update4(
-                &mut c0[k + 1..],
-                &mut c1[k + 1..],
-                &mut c2[k + 1..],
-                &mut c3[k + 1..],
-                coeffs,
-                p,
+            let u0 = [c0[k], c1[k], c2[k], c3[k]];
+            c0[j1] -= u0[0] * l0a;
+            c1[j1] -= u0[1] * l0a;
+            c2[j1] -= u0[2] * l0a;
+            c3[j1] -= u0[3] * l0a;
+            let u1 = [c0[j1], c1[j1], c2[j1], c3[j1]];
+            update4x2(
+                &mut c0[j1 + 1..],
+                &mut c1[j1 + 1..],
+                &mut c2[j1 + 1..],
+                &mut c3[j1 + 1..],
+                (l0, l1),
+                u0,
+                u1,
             );
         }
         for c in blocks.into_remainder().chunks_exact_mut(n) {
-            let pr = c[k];
-            for (v, l) in c[k + 1..].iter_mut().zip(coeffs) {
-                *v -= pr * l;
+            let u0 = c[k];
+            c[j1] -= u0 * l0a;
+            let u1 = c[j1];
+            for ((v, x0), x1) in c[j1 + 1..].iter_mut().zip(l0).zip(l1) {
+                *v -= u0 * x0;
+                *v -= u1 * x1;
             }
         }
+        k += 2;
     }
     ok
 }
 
-/// `c_j ← c_j − p_j·l` for four columns. Separate slices as arguments: the compiler knows
-/// they do not overlap and vectorises the loop (inline, it did not).
+/// Step `k`'s pivot: the first entry of largest modulus in column `k`, rows `k..`, recorded
+/// in `perm` and swapped into row `k` of every column; the reciprocal of the pivot, `None`
+/// (nothing swapped) when it is zero or not finite.
 #[inline(always)]
-fn update4(c0: &mut [f64], c1: &mut [f64], c2: &mut [f64], c3: &mut [f64], l: &[f64], p: [f64; 4]) {
-    let m = l.len();
-    let (c0, c1, c2, c3) = (&mut c0[..m], &mut c1[..m], &mut c2[..m], &mut c3[..m]);
+fn pivot(a: &mut [f64], perm: &mut Vec<usize>, n: usize, k: usize) -> Option<f64> {
+    let col = &a[k * n..(k + 1) * n];
+    let mut p = k;
+    let mut best = col[k].abs();
+    for (i, v) in col.iter().enumerate().skip(k + 1) {
+        if v.abs() > best {
+            best = v.abs();
+            p = i;
+        }
+    }
+    perm.push(p);
+    let diag = col[p];
+    if diag == 0.0 || !diag.is_finite() {
+        return None;
+    }
+    if p != k {
+        for c in a.chunks_exact_mut(n) {
+            c.swap(k, p);
+        }
+    }
+    Some(1.0 / diag)
+}
+
+/// Scales column `k` below the diagonal by the pivot's reciprocal (the multipliers of `L`).
+#[inline(always)]
+fn scale(a: &mut [f64], n: usize, k: usize, inv: f64) {
+    for v in a[k * n + k + 1..(k + 1) * n].iter_mut() {
+        *v *= inv;
+    }
+}
+
+/// Step `k`'s update alone of the columns after `k + 1` (whose own pivot was singular).
+#[inline(always)]
+fn update_one(a: &mut [f64], n: usize, k: usize) {
+    let (left, right) = a.split_at_mut((k + 2) * n);
+    let l0 = &left[k * n + k + 1..(k + 1) * n];
+    for c in right.chunks_exact_mut(n) {
+        let pr = c[k];
+        for (v, l) in c[k + 1..].iter_mut().zip(l0) {
+            *v -= pr * l;
+        }
+    }
+}
+
+/// `c_j ← (c_j − u0_j·l0) − u1_j·l1` for four columns, entry by entry in that order.
+#[inline(always)]
+fn update4x2(
+    c0: &mut [f64],
+    c1: &mut [f64],
+    c2: &mut [f64],
+    c3: &mut [f64],
+    (l0, l1): (&[f64], &[f64]),
+    u0: [f64; 4],
+    u1: [f64; 4],
+) {
+    let m = l0.len();
+    let (c0, c1, c2, c3, l1) = (
+        &mut c0[..m],
+        &mut c1[..m],
+        &mut c2[..m],
+        &mut c3[..m],
+        &l1[..m],
+    );
     for i in 0..m {
-        let li = l[i];
-        c0[i] -= p[0] * li;
-        c1[i] -= p[1] * li;
-        c2[i] -= p[2] * li;
-        c3[i] -= p[3] * li;
+        let (x0, x1) = (l0[i], l1[i]);
+        c0[i] = (c0[i] - u0[0] * x0) - u1[0] * x1;
+        c1[i] = (c1[i] - u0[1] * x0) - u1[1] * x1;
+        c2[i] = (c2[i] - u0[2] * x0) - u1[2] * x1;
+        c3[i] = (c3[i] - u0[3] * x0) - u1[3] * x1;
     }
 }
 
@@ -165,6 +248,127 @@ fn factor_in_place(a: &mut [f64], perm: &mut Vec<usize>, n: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The factorisation before its steps were paired (nalgebra's order, one pass over the
+    /// trailing columns a step): the reference the paired one must match bit for bit.
+    fn factor_sequential(a: &mut [f64], perm: &mut Vec<usize>, n: usize) -> bool {
+        let mut ok = true;
+        for k in 0..n {
+            // Pivot: the first entry of largest modulus in column k, rows k.. .
+            let col = &a[k * n..(k + 1) * n];
+            let mut p = k;
+            let mut best = col[k].abs();
+            for (i, v) in col.iter().enumerate().skip(k + 1) {
+                if v.abs() > best {
+                    best = v.abs();
+                    p = i;
+                }
+            }
+            perm.push(p);
+            let diag = col[p];
+            if diag == 0.0 || !diag.is_finite() {
+                ok = false;
+                continue;
+            }
+            if p != k {
+                for c in a.chunks_exact_mut(n) {
+                    c.swap(k, p);
+                }
+            }
+            let inv = 1.0 / diag;
+            let (left, right) = a.split_at_mut((k + 1) * n);
+            let coeffs = &mut left[k * n + k + 1..(k + 1) * n];
+            for v in coeffs.iter_mut() {
+                *v *= inv;
+            }
+            let coeffs: &[f64] = coeffs;
+            // Four trailing columns per pass (one load of the multipliers for four updates).
+            let mut blocks = right.chunks_exact_mut(4 * n);
+            for b in &mut blocks {
+                let (c0, rest) = b.split_at_mut(n);
+                let (c1, rest) = rest.split_at_mut(n);
+                let (c2, c3) = rest.split_at_mut(n);
+                let p = [c0[k], c1[k], c2[k], c3[k]];
+                update4(
+                    &mut c0[k + 1..],
+                    &mut c1[k + 1..],
+                    &mut c2[k + 1..],
+                    &mut c3[k + 1..],
+                    coeffs,
+                    p,
+                );
+            }
+            for c in blocks.into_remainder().chunks_exact_mut(n) {
+                let pr = c[k];
+                for (v, l) in c[k + 1..].iter_mut().zip(coeffs) {
+                    *v -= pr * l;
+                }
+            }
+        }
+        ok
+    }
+
+    /// `c_j ← c_j − p_j·l` for four columns.
+    fn update4(
+        c0: &mut [f64],
+        c1: &mut [f64],
+        c2: &mut [f64],
+        c3: &mut [f64],
+        l: &[f64],
+        p: [f64; 4],
+    ) {
+        let m = l.len();
+        let (c0, c1, c2, c3) = (&mut c0[..m], &mut c1[..m], &mut c2[..m], &mut c3[..m]);
+        for i in 0..m {
+            let li = l[i];
+            c0[i] -= p[0] * li;
+            c1[i] -= p[1] * li;
+            c2[i] -= p[2] * li;
+            c3[i] -= p[3] * li;
+        }
+    }
+
+    /// The paired steps give the sequential factorisation's bits: every factor entry and
+    /// every pivot row the same, on matrices of every size from 1 to 40 (odd and even counts
+    /// of steps, remainders of 0–3 columns after the blocks of four), with pivots forced off
+    /// the diagonal, and on singular ones (a zero column at an even or an odd step, a NaN),
+    /// which both report. A single differing operation would change some entry's last bits.
+    #[test]
+    fn paired_steps_give_the_sequential_bits() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in 1..=40usize {
+            for case in 0..5 {
+                let mut m = vec![0.0; n * n];
+                for (i, v) in m.iter_mut().enumerate() {
+                    let (r, c) = (i % n, i / n);
+                    *v = rnd() + if r == c && case == 1 { 4.0 } else { 0.0 };
+                }
+                match case {
+                    2 => m[(n / 2) * n..(n / 2 + 1) * n].fill(0.0),
+                    3 if n > 1 => m[((n / 2) | 1).min(n - 1) * n..][..n].fill(0.0),
+                    4 => m[n * n / 3] = f64::NAN,
+                    _ => {}
+                }
+                let (mut a, mut pa) = (m.clone(), Vec::new());
+                let (mut b, mut pb) = (m.clone(), Vec::new());
+                let oa = factor_in_place(&mut a, &mut pa, n);
+                let ob = factor_sequential(&mut b, &mut pb, n);
+                assert_eq!(oa, ob, "n {n} case {case}: invertibility");
+                let singular = case == 2 || case == 4 || (case == 3 && n > 1);
+                assert_eq!(oa, !singular, "n {n} case {case}");
+                assert_eq!(pa, pb, "n {n} case {case}: pivots");
+                for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+                    assert_eq!(x.to_bits(), y.to_bits(), "n {n} case {case}: entry {i}");
+                }
+            }
+        }
+    }
 
     /// The factorisation solves like nalgebra's LU: on a Jacobian-like matrix (diagonally
     /// weighted, with row swaps forced by small diagonal entries) the two solutions agree to
