@@ -250,38 +250,18 @@ mod tests {
     use super::*;
 
     /// The factorisation before its steps were paired (nalgebra's order, one pass over the
-    /// trailing columns a step): the reference the paired one must match bit for bit.
+    /// trailing columns a step, with the same pivot and scaling): the reference the paired
+    /// one must match bit for bit.
     fn factor_sequential(a: &mut [f64], perm: &mut Vec<usize>, n: usize) -> bool {
         let mut ok = true;
         for k in 0..n {
-            // Pivot: the first entry of largest modulus in column k, rows k.. .
-            let col = &a[k * n..(k + 1) * n];
-            let mut p = k;
-            let mut best = col[k].abs();
-            for (i, v) in col.iter().enumerate().skip(k + 1) {
-                if v.abs() > best {
-                    best = v.abs();
-                    p = i;
-                }
-            }
-            perm.push(p);
-            let diag = col[p];
-            if diag == 0.0 || !diag.is_finite() {
+            let Some(inv) = pivot(a, perm, n, k) else {
                 ok = false;
                 continue;
-            }
-            if p != k {
-                for c in a.chunks_exact_mut(n) {
-                    c.swap(k, p);
-                }
-            }
-            let inv = 1.0 / diag;
+            };
+            scale(a, n, k, inv);
             let (left, right) = a.split_at_mut((k + 1) * n);
-            let coeffs = &mut left[k * n + k + 1..(k + 1) * n];
-            for v in coeffs.iter_mut() {
-                *v *= inv;
-            }
-            let coeffs: &[f64] = coeffs;
+            let coeffs = &left[k * n + k + 1..(k + 1) * n];
             // Four trailing columns per pass (one load of the multipliers for four updates).
             let mut blocks = right.chunks_exact_mut(4 * n);
             for b in &mut blocks {
