@@ -97,12 +97,7 @@ fn factor_generic(a: &mut [f64], perm: &mut Vec<usize>, n: usize) -> bool {
         let j1 = k + 1;
         {
             let (left, right) = a.split_at_mut(j1 * n);
-            let l0 = &left[k * n + k + 1..j1 * n];
-            let c = &mut right[..n];
-            let pr = c[k];
-            for (v, l) in c[k + 1..].iter_mut().zip(l0) {
-                *v -= pr * l;
-            }
+            update_column(&mut right[..n], &left[k * n + k + 1..j1 * n], k);
         }
         let Some(inv1) = pivot(a, perm, n, j1) else {
             ok = false;
@@ -119,9 +114,7 @@ fn factor_generic(a: &mut [f64], perm: &mut Vec<usize>, n: usize) -> bool {
         let (l0a, l0) = (l0[0], &l0[1..]);
         let mut blocks = right.chunks_exact_mut(4 * n);
         for b in &mut blocks {
-            let (c0, rest) = b.split_at_mut(n);
-            let (c1, rest) = rest.split_at_mut(n);
-            let (c2, c3) = rest.split_at_mut(n);
+            let [c0, c1, c2, c3] = columns4(b, n);
             let u0 = [c0[k], c1[k], c2[k], c3[k]];
             c0[j1] -= u0[0] * l0a;
             c1[j1] -= u0[1] * l0a;
@@ -193,11 +186,27 @@ fn update_one(a: &mut [f64], n: usize, k: usize) {
     let (left, right) = a.split_at_mut((k + 2) * n);
     let l0 = &left[k * n + k + 1..(k + 1) * n];
     for c in right.chunks_exact_mut(n) {
-        let pr = c[k];
-        for (v, l) in c[k + 1..].iter_mut().zip(l0) {
-            *v -= pr * l;
-        }
+        update_column(c, l0, k);
     }
+}
+
+/// Step `k`'s update of one later column `c`: rows below `k` less `c[k]` times the step's
+/// multipliers `l` (rows `k + 1..` of column `k`).
+#[inline(always)]
+fn update_column(c: &mut [f64], l: &[f64], k: usize) {
+    let pr = c[k];
+    for (v, l) in c[k + 1..].iter_mut().zip(l) {
+        *v -= pr * l;
+    }
+}
+
+/// The four consecutive columns of a block of `4·n` entries.
+#[inline(always)]
+fn columns4(b: &mut [f64], n: usize) -> [&mut [f64]; 4] {
+    let (c0, rest) = b.split_at_mut(n);
+    let (c1, rest) = rest.split_at_mut(n);
+    let (c2, c3) = rest.split_at_mut(n);
+    [c0, c1, c2, c3]
 }
 
 /// `c_j ← (c_j − u0_j·l0) − u1_j·l1` for four columns, entry by entry in that order.
@@ -265,9 +274,7 @@ mod tests {
             // Four trailing columns per pass (one load of the multipliers for four updates).
             let mut blocks = right.chunks_exact_mut(4 * n);
             for b in &mut blocks {
-                let (c0, rest) = b.split_at_mut(n);
-                let (c1, rest) = rest.split_at_mut(n);
-                let (c2, c3) = rest.split_at_mut(n);
+                let [c0, c1, c2, c3] = columns4(b, n);
                 let p = [c0[k], c1[k], c2[k], c3[k]];
                 update4(
                     &mut c0[k + 1..],
@@ -279,10 +286,7 @@ mod tests {
                 );
             }
             for c in blocks.into_remainder().chunks_exact_mut(n) {
-                let pr = c[k];
-                for (v, l) in c[k + 1..].iter_mut().zip(coeffs) {
-                    *v -= pr * l;
-                }
+                update_column(c, coeffs, k);
             }
         }
         ok
