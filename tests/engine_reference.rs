@@ -179,10 +179,12 @@ fn floquet_multipliers_healthy() {
     }
 }
 
-/// A run stopped early says so, with its residual and iteration count.
+/// A run stopped early says so, with its residual and iteration count. At 1080 rpm no cold
+/// route lands (the motion from rest is not VC-periodic); at 2345 rpm the cold start's last
+/// route, HB Newton from a settled time integration, converges within one iteration.
 #[test]
 fn non_convergence_is_reported() {
-    let mut spec = SolveSpec::new(Model::study_defective(), 2345.0);
+    let mut spec = SolveSpec::new(Model::study_defective(), 1080.0);
     spec.options.max_iterations = 1;
     let s = solve(&spec, None).unwrap();
     assert!(!s.converged);

@@ -347,3 +347,93 @@ fn sweep_validation_names_fields() {
     spec.step_rpm = 1e-3;
     assert_eq!(spec.validate().unwrap_err().field(), Some("step_rpm"));
 }
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// Just past the defective run-up's 4310.7 rpm fold the resonance's upper branch is the only
+/// stable orbit, and each continuation of the cold start (from the static equilibrium, in
+/// damping, in defect depth) ends on a fold of its own: the cold solve lands by a time
+/// integration from rest instead (route `integration`; it used to answer "not converged" at
+/// 4320–4400 rpm). Checked three ways: it is the orbit the run-up reaches by continuation and
+/// its jump (an independent path), the RK period map's fixed point by shooting from its state
+/// lies within the robustness table's bound of it, and its Floquet multipliers are inside the
+/// unit circle. The up_down sweep's run-down starts from the run-up's answer at the top
+/// speed: it used to take the continuation's last point, a step beyond the top speed, so it
+/// fell back to a cold solve there, which fails at 1500 rpm (and failed at 4320–4400) and so
+/// lost the whole run-down.
+#[test]
+fn cold_solve_past_a_fold_lands_by_integration_and_the_run_down_starts_from_the_run_up() {
+    let model = Model::study_defective();
+    let (pts, _) = run(model.clone(), 4300.0, 4350.0, 10.0, Direction::UpDown);
+    assert_eq!(pts.len(), 12);
+    for p in &pts {
+        assert!(
+            p.converged,
+            "{:?} {} rpm: {:?}",
+            p.pass, p.speed_rpm, p.reason
+        );
+    }
+    let at = |pass: Pass| {
+        pts.iter()
+            .find(|p| p.pass == pass && p.speed_rpm == 4350.0)
+            .unwrap()
+    };
+    let (up, down) = (at(Pass::Up), at(Pass::Down));
+    let size = up.coefficients.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    // The run-down's first point is Newton (tolerance 1e-12 relative) from the run-up's orbit.
+    assert!(max_diff(&up.coefficients, &down.coefficients) <= 1e-10 * size);
+
+    let sol = solve(&SolveSpec::new(model.clone(), 4350.0), None).unwrap();
+    assert!(sol.converged, "{:?}", sol.termination);
+    assert_eq!(sol.route, solve::Route::Integration);
+    // Both are Newton-converged to 1e-12 relative on the same orbit; the lower branch at
+    // 4300 rpm is O(1) away (|Y1| 3.2 against 7.1).
+    let d = max_diff(&sol.coefficients, &up.coefficients);
+    assert!(d <= 1e-8 * size, "cold landing vs run-up: {d:e}");
+    let nd = Nondim::new(&model, 4350.0);
+    let sh = rk::shooting(
+        &nd,
+        sol.initial_state(),
+        sol.harmonics,
+        1024,
+        solve::RK_STEADY_TOL,
+        30,
+        RkOptions::default(),
+    )
+    .unwrap();
+    assert!(sh.converged);
+    let eta = sol.truncation_estimate.unwrap();
+    let d = max_diff(&sh.coefficients, &sol.coefficients);
+    // The robustness table's bound: 3 η, at least 1e-6 of the orbit's size.
+    assert!(
+        d <= (3.0 * eta).max(1e-6 * size),
+        "HB vs shooting: {d:e}, eta {eta:e}"
+    );
+    let st = stability_from_monodromy(&sh.monodromy).unwrap();
+    assert!(st.stable, "max |mu| {}", st.max_floquet_multiplier);
+
+    // At 1500 rpm no cold route lands (the motion from rest goes elsewhere): the run-down of
+    // 1470→1500 rpm has the run-up's answer at 1500 rpm to start from, or nothing.
+    let cold = solve(&SolveSpec::new(model.clone(), 1500.0), None).unwrap();
+    assert!(!cold.converged);
+    let (pts, _) = run(model, 1470.0, 1500.0, 10.0, Direction::UpDown);
+    assert_eq!(pts.len(), 8);
+    for p in &pts {
+        assert!(
+            p.converged,
+            "{:?} {} rpm: {:?}",
+            p.pass, p.speed_rpm, p.reason
+        );
+    }
+    let (up, down) = (&pts[3], &pts[4]);
+    assert_eq!(
+        (up.pass, up.speed_rpm, down.pass, down.speed_rpm),
+        (Pass::Up, 1500.0, Pass::Down, 1500.0)
+    );
+    let size = up.coefficients.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    assert!(max_diff(&up.coefficients, &down.coefficients) <= 1e-10 * size);
+}

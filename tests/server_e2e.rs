@@ -449,7 +449,9 @@ async fn non_converged_solve_is_200_with_converged_false() {
     let (st, _, v) = s
         .post(
             "/v1/solve",
-            &json!({"speed_rpm": 4055.0, "model": {"defect": {}}, "max_iterations": 1}),
+            // No cold route lands at 1080 rpm (at 4055 rpm the time-integration route's
+            // Newton converges within one iteration).
+            &json!({"speed_rpm": 1080.0, "model": {"defect": {}}, "max_iterations": 1}),
         )
         .await;
     assert_eq!(st, 200, "{v}");

@@ -65,6 +65,9 @@ pub struct Integrator {
     h8: f64,
     /// Right-hand-side evaluations so far.
     pub evaluations: u64,
+    /// A DOP5 segment stops (fails) once [`Integrator::evaluations`] exceeds this, checked
+    /// every 256 steps ([`Integrator::with_budget`]; unbounded by default).
+    budget: u64,
     /// The general excitation (`None` for the study's form).
     general: Option<Excitation>,
     /// VC periods integrated so far (the absolute time of the next period is `2π·periods`).
@@ -130,11 +133,20 @@ impl Integrator {
             h: 1e-2,
             h8: 1e-2,
             evaluations: 0,
+            budget: u64::MAX,
             general: nd.excitation.general.then_some(nd.excitation),
             periods: 0,
             red: vec![0.0; nd.balls],
             t0: 0.0,
         }
+    }
+
+    /// The integrator with a budget of `evaluations` right-hand sides: past it (checked every
+    /// 256 steps, as the cancel flag is) a period fails, so a caller's cost is bounded
+    /// whatever the model's stiffness makes a period cost.
+    pub fn with_budget(mut self, evaluations: u64) -> Integrator {
+        self.budget = evaluations;
+        self
     }
 
     /// The absolute time `s = Ωt` of the start of the next period (`2π` × periods done). Only
@@ -239,7 +251,10 @@ impl Integrator {
         let mut guard = 0u32;
         while s < s1 {
             guard += 1;
-            if guard > 2_000_000 || (guard.is_multiple_of(256) && super::cancel::requested()) {
+            if guard > 2_000_000
+                || (guard.is_multiple_of(256)
+                    && (super::cancel::requested() || self.evaluations > self.budget))
+            {
                 return false;
             }
             let last = self.h >= s1 - s;
@@ -479,7 +494,7 @@ pub struct SteadyState {
     pub evaluations: u64,
 }
 
-fn project_orbit(x: &[[f64; 2]], k: usize) -> Vec<f64> {
+pub(crate) fn project_orbit(x: &[[f64; 2]], k: usize) -> Vec<f64> {
     let xs: Vec<f64> = x.iter().map(|p| p[0]).collect();
     let ys: Vec<f64> = x.iter().map(|p| p[1]).collect();
     let mut c = project(&xs, k);

@@ -45,7 +45,9 @@ pub enum Route {
     DampingContinuation,
     /// Continuation in defect depth from the healthy bearing.
     DepthContinuation,
-    /// Time integration (RK or shooting) from the static equilibrium.
+    /// Time integration (RK or shooting) from the static equilibrium; for HB, the orbit HB
+    /// Newton polishes from such an integration's transient, where the continuations from
+    /// the static equilibrium all fail (just past a resonance's fold).
     Integration,
 }
 
@@ -418,12 +420,101 @@ fn hb_cold(nd: &Nondim, o: &SolverOptions, rpm: f64) -> Run {
             }
         }
     }
+    // Where a resonance's upper branch is the only stable orbit (just past a run-up's fold),
+    // every continuation above ends on a fold of its own: go where the motion from rest goes.
+    let from_rest = [st.z[0], st.z[1], 0.0, 0.0];
+    if let Some((out, slope)) = landing_from_rest(nd, o, rpm, from_rest, &mut total) {
+        return Run {
+            out,
+            total,
+            route: Route::Integration,
+            slope,
+        };
+    }
     Run {
         out: first,
         total,
         route: Route::Static,
         slope: None,
     }
+}
+
+/// Whether Newton's orbit `z` lies within 5 % of the projection `proj` of a transient it
+/// started from (max norm, relative to the projection's largest coefficient or 1): the
+/// transient is then inside the orbit's basin and would only creep closer. The landing test
+/// of the sweep's jumps and of the cold start's [`landing_from_rest`].
+pub(crate) fn lands_near(z: &[f64], proj: &[f64]) -> bool {
+    let dist = z
+        .iter()
+        .zip(proj)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    let size = proj.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    dist <= 0.05 * size
+}
+
+/// Periods between the landing tries of [`landing_from_rest`] (the sweep's jumps use the same).
+const LANDING_CHUNK: usize = 100;
+
+/// The most periods [`landing_from_rest`] integrates (3000 land no more of the study's
+/// defective 1000→6000 rpm grid than 1000 do).
+const LANDING_PERIODS: usize = 1000;
+
+/// The most right-hand-side evaluations [`landing_from_rest`] spends, whatever the model's
+/// stiffness makes a period cost: the 21 landings of the study's
+/// defective 1000→6000 rpm grid take 100–200 periods, at most 386 436 evaluations (1480 rpm).
+const LANDING_EVALUATIONS: u64 = 1_000_000;
+
+/// The cold start's last route: a Dormand–Prince transient from `start` (rtol 1e-8, the
+/// sweep's jumps' setting), and every [`LANDING_CHUNK`] periods HB Newton from the
+/// projection of the next period onto the harmonics. A landing counts when Newton converges
+/// near the transient ([`lands_near`]) on a stable orbit (not one the transient is passing):
+/// the sweep's jump test. `None` after [`LANDING_PERIODS`] periods or [`LANDING_EVALUATIONS`]
+/// evaluations, a failed integration or a cancel; else the orbit and its
+/// [`Solution::speed_slope`] at `rpm`.
+fn landing_from_rest(
+    nd: &Nondim,
+    o: &SolverOptions,
+    rpm: f64,
+    start: [f64; 4],
+    total: &mut usize,
+) -> Option<(NewtonOutcome, Option<Vec<f64>>)> {
+    let (k, n) = (o.harmonics, o.samples);
+    let nopts = newton_opts(o);
+    let n_out = (4 * k + 2).max(256);
+    let mut it = rk::Integrator::new(
+        nd,
+        RkOptions {
+            rtol: 1e-8,
+            atol: 1e-10,
+        },
+    )
+    .with_budget(LANDING_EVALUATIONS);
+    let mut hb = Hb::new(nd, k, n);
+    let mut y = [0.0; 20];
+    y[..4].copy_from_slice(&start);
+    for periods in 1..=LANDING_PERIODS {
+        it.period(&mut y, 4, None)?;
+        if !periods.is_multiple_of(LANDING_CHUNK) {
+            continue;
+        }
+        let mut probe = y;
+        let samples = it.period(&mut probe, 4, Some(n_out))?;
+        let proj = rk::project_orbit(&samples, k);
+        let out = hb.newton(&proj, &nopts);
+        *total += out.iterations;
+        if !out.converged() {
+            continue;
+        }
+        if !lands_near(&out.z, &proj) {
+            continue;
+        }
+        // Before the monodromy, from the factorisation Newton ended with.
+        let slope = hb.speed_slope(&out.z, rpm);
+        if stability_from_monodromy(&hb.monodromy(&out.z)).is_some_and(|s| s.stable) {
+            return Some((out, slope));
+        }
+    }
+    None
 }
 
 /// Solves the steady state of `spec` starting from `prev`, a solution of the same model at a

@@ -35,6 +35,7 @@ use super::period::{self, Doubled};
 use super::rk::{self, RkOptions};
 use super::solve::{self, stability_from_monodromy, state_at_zero, SolveSpec, Stability};
 use nalgebra::DMatrix;
+use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Sweep direction.
@@ -930,6 +931,10 @@ fn run_pass(
             sol.coefficients
         }
     };
+    // The orbit answered at the pass's last speed: where the next pass starts (the
+    // continuation's own last point lies up to a step beyond it).
+    let last_answer: RefCell<Option<PassEnd>> = RefCell::new(None);
+    let p_last = speeds[speeds.len() - 1];
     let emit = |c: &mut Cont<'_>,
                 summary: &mut SweepSummary,
                 observer: &mut dyn FnMut(&SweepPoint),
@@ -938,6 +943,9 @@ fn run_pass(
                 it: usize,
                 rn: f64,
                 branch: usize| {
+        if p == p_last {
+            *last_answer.borrow_mut() = Some((z.clone(), p));
+        }
         // The monodromy evaluates the orbit's forces and stiffness: the truncation estimate
         // comes from the same evaluation.
         let st = c.stability(&z, p);
@@ -1300,7 +1308,7 @@ fn run_pass(
             ds *= 0.6;
         }
     }
-    let end = Some((u_z, u_p));
+    let end = last_answer.into_inner().or(Some((u_z, u_p)));
     Ok((path, end))
 }
 
@@ -1476,20 +1484,13 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
         let samples = it
             .period(&mut probe, 4, Some(n_out))
             .ok_or(failed(periods))?;
-        let xs: Vec<f64> = samples.iter().map(|q| q[0]).collect();
-        let ys: Vec<f64> = samples.iter().map(|q| q[1]).collect();
-        let mut proj = super::hb::project(&xs, k);
-        proj.extend(super::hb::project(&ys, k));
+        let proj = rk::project_orbit(&samples, k);
         let o = c.fixed(p, &proj);
-        if o.converged() {
-            let dist =
-                o.z.iter()
-                    .zip(&proj)
-                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-            let size = proj.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-            if (dist <= 0.05 * size || change <= 1e-6) && c.is_stable(&o.z, p) {
-                return Ok((o.z, periods));
-            }
+        if o.converged()
+            && (solve::lands_near(&o.z, &proj) || change <= 1e-6)
+            && c.is_stable(&o.z, p)
+        {
+            return Ok((o.z, periods));
         }
         if settled.is_some() {
             return Err(NoLanding {
