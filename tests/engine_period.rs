@@ -5,6 +5,7 @@
 //! scaling in the reference), finite differences of the ν-HB Jacobian, the exact defect
 //! coverage over ν periods, the line labels, and the sweep's switch at a period doubling.
 
+mod common;
 use bearing::engine::contact::{defect_edges, defect_mask, Coverage, Grid, PointForce, Samples};
 use bearing::engine::hb::{Hb, NewtonOptions};
 use bearing::engine::model::Nondim;
@@ -32,12 +33,6 @@ fn opts(k: usize, n: usize, period: usize) -> SolverOptions {
         period,
         ..Default::default()
     }
-}
-
-fn max_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
 }
 
 /// ν = 2 applied to a period-1 orbit: the embedded coefficients solve the period-2 HB to
@@ -75,7 +70,7 @@ fn period_two_of_a_period_one_orbit_is_the_same_orbit() {
     // Newton's tolerance 1e-12 · max(1, w) on the residual; the odd harmonics' linear response
     // is O(1), so they are zero to ~1e-10.
     assert!(odd <= 1e-9, "{odd:e}");
-    let d = max_diff(&p2.coefficients, &z_emb);
+    let d = common::max_diff(&p2.coefficients, &z_emb);
     assert!(d <= 1e-8, "{d:e}");
     assert!(period::is_merged(&p2.coefficients, 16));
 
@@ -203,7 +198,7 @@ fn period_two_orbit_matches_the_twice_iterated_period_map() {
     let (zr, mr, res) = shoot_twice(&nd1, z0);
     assert!(res <= 1e-10, "shooting residual {res:e}");
     let rk_coef = project_two_periods(&nd1, zr, 2048, 32);
-    let dist16 = max_diff(
+    let dist16 = common::max_diff(
         &d.z,
         &bearing::engine::hb::resize_coefficients(&rk_coef, 32, 16),
     );
@@ -213,7 +208,7 @@ fn period_two_orbit_matches_the_twice_iterated_period_map() {
     let z32 = bearing::engine::hb::resize_coefficients(&d.z, 16, 32);
     let o32 = hb32.newton(&z32, &newton);
     assert!(o32.converged());
-    let dist32 = max_diff(&o32.z, &rk_coef);
+    let dist32 = common::max_diff(&o32.z, &rk_coef);
     println!(
         "|HB(Ω/2) − RK period-2 orbit|: K = 16: {dist16:.2e} δ0 (η {eta:.2e}); K = 32: {dist32:.2e} δ0 (η {:.2e})",
         o32.truncation_estimate.unwrap_or(f64::NAN)
@@ -261,7 +256,7 @@ fn period_two_orbit_matches_the_twice_iterated_period_map() {
     };
     let p2 = solve(&s2, Some(g)).unwrap();
     assert!(p2.converged && p2.stability.as_ref().unwrap().stable);
-    assert!(max_diff(&p2.coefficients, &d.z) < 1e-9);
+    assert!(common::max_diff(&p2.coefficients, &d.z) < 1e-9);
     let mut it2 = Integrator::new(&nd2, RkOptions::default());
     let mut zs = zr;
     zs[2] *= 2.0;
@@ -480,7 +475,7 @@ fn sweep_switches_to_period_two_and_back() {
             p.speed_rpm
         );
         let rk_coef = project_periods(&nd1, zr, 1024, k, nu);
-        let d = max_diff(&p.coefficients, &rk_coef);
+        let d = common::max_diff(&p.coefficients, &rk_coef);
         let eta = p.truncation_estimate.unwrap();
         println!(
             "{} rpm, period {nu}: |HB − RK| = {d:.2e}, η = {eta:.2e}",

@@ -3,6 +3,7 @@
 //! estimate E17–E20, honest reports for the defective bearing, the cheap AFT monodromy against
 //! the RK variational equations, ∂R/∂speed against finite differences, observer and cancel.
 
+mod common;
 use bearing::engine::hb::Hb;
 use bearing::engine::model::Nondim;
 use bearing::engine::rk::{self, RkOptions};
@@ -348,10 +349,14 @@ fn sweep_validation_names_fields() {
     assert_eq!(spec.validate().unwrap_err().field(), Some("step_rpm"));
 }
 
-fn max_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+fn all_converged(pts: &[SweepPoint]) {
+    for p in pts {
+        assert!(
+            p.converged,
+            "{:?} {} rpm: {:?}",
+            p.pass, p.speed_rpm, p.reason
+        );
+    }
 }
 
 /// Just past the defective run-up's 4310.7 rpm fold the resonance's upper branch is the only
@@ -370,13 +375,7 @@ fn cold_solve_past_a_fold_lands_by_integration_and_the_run_down_starts_from_the_
     let model = Model::study_defective();
     let (pts, _) = run(model.clone(), 4300.0, 4350.0, 10.0, Direction::UpDown);
     assert_eq!(pts.len(), 12);
-    for p in &pts {
-        assert!(
-            p.converged,
-            "{:?} {} rpm: {:?}",
-            p.pass, p.speed_rpm, p.reason
-        );
-    }
+    all_converged(&pts);
     let at = |pass: Pass| {
         pts.iter()
             .find(|p| p.pass == pass && p.speed_rpm == 4350.0)
@@ -385,14 +384,14 @@ fn cold_solve_past_a_fold_lands_by_integration_and_the_run_down_starts_from_the_
     let (up, down) = (at(Pass::Up), at(Pass::Down));
     let size = up.coefficients.iter().fold(1.0f64, |m, v| m.max(v.abs()));
     // The run-down's first point is Newton (tolerance 1e-12 relative) from the run-up's orbit.
-    assert!(max_diff(&up.coefficients, &down.coefficients) <= 1e-10 * size);
+    assert!(common::max_diff(&up.coefficients, &down.coefficients) <= 1e-10 * size);
 
     let sol = solve(&SolveSpec::new(model.clone(), 4350.0), None).unwrap();
     assert!(sol.converged, "{:?}", sol.termination);
     assert_eq!(sol.route, solve::Route::Integration);
     // Both are Newton-converged to 1e-12 relative on the same orbit; the lower branch at
     // 4300 rpm is O(1) away (|Y1| 3.2 against 7.1).
-    let d = max_diff(&sol.coefficients, &up.coefficients);
+    let d = common::max_diff(&sol.coefficients, &up.coefficients);
     assert!(d <= 1e-8 * size, "cold landing vs run-up: {d:e}");
     let nd = Nondim::new(&model, 4350.0);
     let sh = rk::shooting(
@@ -407,7 +406,7 @@ fn cold_solve_past_a_fold_lands_by_integration_and_the_run_down_starts_from_the_
     .unwrap();
     assert!(sh.converged);
     let eta = sol.truncation_estimate.unwrap();
-    let d = max_diff(&sh.coefficients, &sol.coefficients);
+    let d = common::max_diff(&sh.coefficients, &sol.coefficients);
     // The robustness table's bound: 3 η, at least 1e-6 of the orbit's size.
     assert!(
         d <= (3.0 * eta).max(1e-6 * size),
@@ -422,18 +421,12 @@ fn cold_solve_past_a_fold_lands_by_integration_and_the_run_down_starts_from_the_
     assert!(!cold.converged);
     let (pts, _) = run(model, 1470.0, 1500.0, 10.0, Direction::UpDown);
     assert_eq!(pts.len(), 8);
-    for p in &pts {
-        assert!(
-            p.converged,
-            "{:?} {} rpm: {:?}",
-            p.pass, p.speed_rpm, p.reason
-        );
-    }
+    all_converged(&pts);
     let (up, down) = (&pts[3], &pts[4]);
     assert_eq!(
         (up.pass, up.speed_rpm, down.pass, down.speed_rpm),
         (Pass::Up, 1500.0, Pass::Down, 1500.0)
     );
     let size = up.coefficients.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-    assert!(max_diff(&up.coefficients, &down.coefficients) <= 1e-10 * size);
+    assert!(common::max_diff(&up.coefficients, &down.coefficients) <= 1e-10 * size);
 }

@@ -22,12 +22,6 @@ fn newton() -> NewtonOptions {
     }
 }
 
-fn max_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
-}
-
 /// The period-2 orbit at 1850 rpm found by the eigenvector start (whose Newton trials are now
 /// capped), then both Newtons from that orbit perturbed by 1 % of its largest coefficient in
 /// every coefficient: the trial converges within its cap to the orbit the uncapped Newton
@@ -71,9 +65,9 @@ fn capped_trial_lands_on_the_uncapped_newtons_orbit() {
         period::TRIAL_ITERATIONS
     );
     assert!(trial.iterations <= period::TRIAL_ITERATIONS);
-    let diff = max_diff(&full.z, &trial.z);
+    let diff = common::max_diff(&full.z, &trial.z);
     assert!(diff <= 1e-8 * (1.0 + big), "orbits differ by {diff:.3e}");
-    let diff_d = max_diff(&d.z, &trial.z);
+    let diff_d = common::max_diff(&d.z, &trial.z);
     assert!(
         diff_d <= 1e-8 * (1.0 + big),
         "not the start's orbit: {diff_d:.3e}"

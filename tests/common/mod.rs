@@ -89,3 +89,10 @@ pub fn shooting_multipliers(
     assert!(sh.converged, "{sh:?}");
     rk::floquet_multipliers(&sh.monodromy).unwrap()
 }
+
+/// The largest absolute difference between two coefficient vectors, entry by entry.
+pub fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+}
