@@ -65,8 +65,8 @@ pub struct Integrator {
     h8: f64,
     /// Right-hand-side evaluations so far.
     pub evaluations: u64,
-    /// A DOP5 segment stops (fails) once [`Integrator::evaluations`] exceeds this, checked
-    /// every 256 steps ([`Integrator::with_budget`]; unbounded by default).
+    /// A DOP5 segment stops (fails) once [`Integrator::evaluations`] exceeds this, checked at
+    /// its start and every 256 steps ([`Integrator::with_budget`]; unbounded by default).
     budget: u64,
     /// The general excitation (`None` for the study's form).
     general: Option<Excitation>,
@@ -141,9 +141,9 @@ impl Integrator {
         }
     }
 
-    /// The integrator with a budget of `evaluations` right-hand sides: past it (checked every
-    /// 256 steps, as the cancel flag is) a period fails, so a caller's cost is bounded
-    /// whatever the model's stiffness makes a period cost.
+    /// The integrator with a budget of `evaluations` right-hand sides: past it (checked at each
+    /// segment's start and every 256 steps, as the cancel flag is) a period fails, so a
+    /// caller's cost is bounded whatever the model's stiffness makes a period cost.
     pub fn with_budget(mut self, evaluations: u64) -> Integrator {
         self.budget = evaluations;
         self
@@ -246,6 +246,9 @@ impl Integrator {
         let mut k = [[0.0; MAXD]; 7];
         let mut tmp = [0.0; MAXD];
         let mut need_k1 = true;
+        if self.evaluations > self.budget {
+            return false;
+        }
         // The cage angle at the step's start: one `sin_cos` a step, its stages rotated from it.
         let mut base = self.cage(s);
         let mut guard = 0u32;
@@ -679,5 +682,37 @@ mod tests {
         for (a, b) in moduli.iter().zip([2.0, 0.5, 0.25, 0.1]) {
             assert!((a - b).abs() < 1e-12, "{moduli:?}");
         }
+    }
+
+    /// A budget stops the integration once spent (the period fails) and changes nothing
+    /// before: within it, the same bits as without one.
+    #[test]
+    fn a_budget_bounds_the_evaluations_and_leaves_the_steps_alone() {
+        let model = crate::engine::Model::study_defective();
+        let nd = Nondim::new(&model, 4055.0);
+        let opts = RkOptions {
+            rtol: 1e-8,
+            atol: 1e-10,
+        };
+        let mut free = Integrator::new(&nd, opts);
+        let mut y = [0.0; MAXD];
+        y[1] = -1.0;
+        let start = y;
+        assert!(free.period(&mut y, 4, None).is_some());
+        let per_period = free.evaluations;
+
+        let mut roomy = Integrator::new(&nd, opts).with_budget(2 * per_period);
+        let mut z = start;
+        assert!(roomy.period(&mut z, 4, None).is_some());
+        assert_eq!(y, z);
+        assert_eq!(roomy.evaluations, per_period);
+
+        let budget = per_period / 2;
+        let mut tight = Integrator::new(&nd, opts).with_budget(budget);
+        let mut w = start;
+        assert!(tight.period(&mut w, 4, None).is_none());
+        // Checked at each segment's start (the defect's edges split the period) and every 256
+        // steps: the period stops before its end.
+        assert!(tight.evaluations > budget && tight.evaluations < per_period);
     }
 }
