@@ -460,8 +460,8 @@ const LANDING_CHUNK: usize = 100;
 const LANDING_PERIODS: usize = 1000;
 
 /// The most right-hand-side evaluations [`landing_from_rest`] spends, whatever the model's
-/// stiffness makes a period cost: the 21 landings of the study's
-/// defective 1000→6000 rpm grid take 100–200 periods, at most 386 436 evaluations (1480 rpm).
+/// stiffness makes a period cost: the 21 landings of the study's defective 1000→6000 rpm grid
+/// take 100–200 periods, at most 386 436 evaluations (1480 rpm).
 const LANDING_EVALUATIONS: u64 = 1_000_000;
 
 /// The cold start's last route: a Dormand–Prince transient from `start` (rtol 1e-8, the
@@ -502,10 +502,7 @@ fn landing_from_rest(
         let proj = rk::project_orbit(&samples, k);
         let out = hb.newton(&proj, &nopts);
         *total += out.iterations;
-        if !out.converged() {
-            continue;
-        }
-        if !lands_near(&out.z, &proj) {
+        if !out.converged() || !lands_near(&out.z, &proj) {
             continue;
         }
         // Before the monodromy, from the factorisation Newton ended with.
