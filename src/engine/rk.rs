@@ -149,6 +149,16 @@ impl Integrator {
         self
     }
 
+    /// The orbit the next period from the state `y` traces, sampled at `max(4k + 2, 256)`
+    /// points and projected onto `k` harmonics, `y` itself left where it is: the HB start a
+    /// transient offers (the sweep's jumps, the cold start's landing). `None` when the period
+    /// fails.
+    pub fn next_period_coefficients(&mut self, y: &[f64; MAXD], k: usize) -> Option<Vec<f64>> {
+        let mut probe = *y;
+        let samples = self.period(&mut probe, 4, Some((4 * k + 2).max(256)))?;
+        Some(project_orbit(&samples, k))
+    }
+
     /// The absolute time `s = Ωt` of the start of the next period (`2π` × periods done). Only
     /// the general excitation depends on it; the study's form is periodic in one period.
     pub fn time(&self) -> f64 {
@@ -497,7 +507,7 @@ pub struct SteadyState {
     pub evaluations: u64,
 }
 
-pub(crate) fn project_orbit(x: &[[f64; 2]], k: usize) -> Vec<f64> {
+fn project_orbit(x: &[[f64; 2]], k: usize) -> Vec<f64> {
     let xs: Vec<f64> = x.iter().map(|p| p[0]).collect();
     let ys: Vec<f64> = x.iter().map(|p| p[1]).collect();
     let mut c = project(&xs, k);

@@ -480,7 +480,6 @@ fn landing_from_rest(
 ) -> Option<(NewtonOutcome, Option<Vec<f64>>)> {
     let (k, n) = (o.harmonics, o.samples);
     let nopts = newton_opts(o);
-    let n_out = (4 * k + 2).max(256);
     let mut it = rk::Integrator::new(
         nd,
         RkOptions {
@@ -497,9 +496,7 @@ fn landing_from_rest(
         if !periods.is_multiple_of(LANDING_CHUNK) {
             continue;
         }
-        let mut probe = y;
-        let samples = it.period(&mut probe, 4, Some(n_out))?;
-        let proj = rk::project_orbit(&samples, k);
+        let proj = it.next_period_coefficients(&y, k)?;
         let out = hb.newton(&proj, &nopts);
         *total += out.iterations;
         if !out.converged() || !lands_near(&out.z, &proj) {

@@ -1428,7 +1428,6 @@ const JUMP_SETTLE_STRIDE: usize = 10;
 fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, usize), NoLanding> {
     let nd = c.nd(p);
     let k = c.k;
-    let n_out = (4 * k + 2).max(256);
     let mut it = rk::Integrator::new(
         &nd,
         RkOptions {
@@ -1480,11 +1479,7 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
         // Try to polish the transient's last period into an HB orbit. Accept it when Newton
         // converges close to where the transient is and the orbit is stable — the transient
         // is then inside its basin and would only creep closer.
-        let mut probe = y;
-        let samples = it
-            .period(&mut probe, 4, Some(n_out))
-            .ok_or(failed(periods))?;
-        let proj = rk::project_orbit(&samples, k);
+        let proj = it.next_period_coefficients(&y, k).ok_or(failed(periods))?;
         let o = c.fixed(p, &proj);
         if o.converged()
             && (solve::lands_near(&o.z, &proj) || change <= 1e-6)
