@@ -331,6 +331,64 @@ fn observer_and_cancellation() {
     assert!((3..=4).contains(&seen), "{seen}");
 }
 
+/// On three threads (the attractor characterisations on two helpers) the defective sweep
+/// through its 3040–3070 rpm points without a stable periodic orbit hands the observer the
+/// same points in the same order, bit for bit, and the same summary, as on one; the
+/// characterised points are there (the helpers did the work). Raising the flag while the
+/// helpers hold characterisations stops the sweep with `Cancelled`, without a hang, and no
+/// point after the flag's reaches the observer.
+#[test]
+fn helper_threads_change_nothing_but_the_wall_time() {
+    let spec = SweepSpec {
+        model: Model::study_defective(),
+        options: SolverOptions::default(),
+        from_rpm: 3000.0,
+        to_rpm: 3100.0,
+        step_rpm: 10.0,
+        direction: Direction::UpDown,
+    };
+    let on = |threads: usize| {
+        let cancel = AtomicBool::new(false);
+        let mut pts = Vec::new();
+        let s = sweep::sweep_on(
+            &spec,
+            &mut |p: &SweepPoint| pts.push(p.clone()),
+            &cancel,
+            threads,
+        )
+        .unwrap();
+        (pts, s)
+    };
+    let (one, s1) = on(1);
+    let (three, s3) = on(3);
+    let characterised = one.iter().filter(|p| p.attractor.is_some()).count();
+    assert!(characterised >= 4, "{characterised} points characterised");
+    assert_eq!(one.len(), 22);
+    assert_eq!(s1.points, one.len());
+    // `PartialEq` on f64 fields: bit for bit (no NaN among the compared values, or the
+    // points would differ from themselves; checked first).
+    assert_eq!(one, one.clone());
+    assert_eq!(one, three);
+    assert_eq!(s1, s3);
+
+    let cancel = AtomicBool::new(false);
+    let mut seen = Vec::new();
+    let r = sweep::sweep_on(
+        &spec,
+        &mut |p: &SweepPoint| {
+            seen.push(p.speed_rpm);
+            if p.attractor.is_some() {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        },
+        &cancel,
+        3,
+    );
+    assert!(matches!(r, Err(EngineError::Cancelled)), "{r:?}");
+    let first = one.iter().position(|p| p.attractor.is_some()).unwrap();
+    assert_eq!(seen.len(), first + 1, "{seen:?}");
+}
+
 #[test]
 fn sweep_validation_names_fields() {
     let mut spec = SweepSpec {

@@ -57,6 +57,13 @@ struct Args {
     /// `--workers` or for a dedicated single-core server; see the README's "Performance".
     #[arg(long, env = "BEARING_INLINE_SOLVES")]
     inline_solves: bool,
+    /// Threads one sweep may use, its solve worker included (1..=64): a defective sweep's
+    /// attractor characterisations (its points without a stable periodic orbit) run on the
+    /// others while the continuation goes on; the points are the same. Above 1 a sweep can
+    /// use more cores than `--workers` counts.
+    #[arg(long, env = "BEARING_SWEEP_THREADS", default_value_t = 1,
+          value_parser = clap::value_parser!(u16).range(1..=64))]
+    sweep_threads: u16,
     /// Deadline of a request that names none [ms].
     #[arg(long, env = "BEARING_DEFAULT_TIMEOUT_MS", default_value_t = 60_000)]
     default_timeout_ms: u64,
@@ -94,6 +101,7 @@ fn main() -> anyhow::Result<()> {
         queue_depth: a.queue_depth.unwrap_or(4 * workers),
         default_timeout: Duration::from_millis(a.default_timeout_ms),
         inline_solves: a.inline_solves,
+        sweep_threads: usize::from(a.sweep_threads),
     };
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let runtime = tokio::runtime::Builder::new_multi_thread()

@@ -398,6 +398,11 @@ pub(crate) struct SweepArgs {
     /// Draw the frequency–amplitude curves to this SVG or PNG file.
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub(crate) plot: Option<std::path::PathBuf>,
+    /// With --local, threads the sweep may use (1..=64; default: the number of cores): the
+    /// attractor characterisations of a defective sweep's points without a stable periodic
+    /// orbit run on the others while the continuation goes on. The same points either way.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=64))]
+    pub(crate) threads: Option<u16>,
 }
 
 #[derive(Args)]

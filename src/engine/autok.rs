@@ -283,6 +283,7 @@ pub fn sweep_to_tolerance(
     tol: f64,
     observer: &mut dyn FnMut(&SweepPoint),
     cancel: &AtomicBool,
+    threads: usize,
 ) -> Result<SweepSummary> {
     let mut base = spec.clone();
     base.options.truncation_tolerance = None;
@@ -299,7 +300,7 @@ pub fn sweep_to_tolerance(
     };
     // `r` borrows `base` for the whole sweep; the continuation reads its own copy.
     let cont = base.clone();
-    sweep::sweep(
+    sweep::sweep_on(
         &cont,
         &mut |pt: &SweepPoint| {
             let mut q = pt.clone();
@@ -307,6 +308,7 @@ pub fn sweep_to_tolerance(
             observer(&q);
         },
         cancel,
+        threads,
     )
 }
 

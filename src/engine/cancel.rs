@@ -37,6 +37,12 @@ pub fn with_flag<R>(flag: Arc<AtomicBool>, f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// This thread's flag, if one is installed: a helper thread that does part of this thread's
+/// work installs it too ([`with_flag`]), so the same request's flag stops it.
+pub fn current() -> Option<Arc<AtomicBool>> {
+    FLAG.with(|f| f.borrow().clone())
+}
+
 /// Whether this thread's flag is raised (never, without one).
 pub fn requested() -> bool {
     FLAG.with(|f| {

@@ -199,21 +199,19 @@ fn sweep_attractor_options() -> AttractorOptions {
 ///
 /// Either way those periods count in `transient_periods`.
 fn characterise_at(
-    c: &Cont<'_>,
+    model: &Model,
     p: f64,
     start: [f64; 4],
-    jump: Option<&NoLanding>,
+    jump: Option<Prior>,
 ) -> Option<SweepAttractor> {
     let mut opts = sweep_attractor_options();
     let section = attractor::section_from_state(start);
     let prior = jump.map_or(0, |j| j.periods);
     let a = match jump {
-        Some(j) if j.settled.is_some() => {
-            attractor::characterise_settled(c.model, p, section, &opts)
-        }
+        Some(j) if j.settled => attractor::characterise_settled(model, p, section, &opts),
         _ => {
             opts.transient_periods_min = opts.transient_periods_min.saturating_sub(prior);
-            attractor::characterise(c.model, p, Some(section), &opts)
+            attractor::characterise(model, p, Some(section), &opts)
         }
     }
     .ok()?;
@@ -466,6 +464,9 @@ struct Cont<'a> {
 mod continuation;
 #[path = "resonance.rs"]
 mod resonance;
+#[path = "sweep_points.rs"]
+mod sweep_points;
+use sweep_points::{Job, Points};
 
 /// One doubled level of the cascade: its HB problem and its last orbit (the next speed's
 /// Newton start).
@@ -811,16 +812,47 @@ pub fn linear_estimates(model: &Model, samples: usize) -> Vec<LinearEstimate> {
 }
 
 /// Runs the sweep, handing each point to `observer` as soon as it is solved; stops with
-/// [`EngineError::Cancelled`] between points when `cancel` is raised.
+/// [`EngineError::Cancelled`] between points when `cancel` is raised. On this thread alone:
+/// [`sweep_on`] with one thread.
 pub fn sweep(
     spec: &SweepSpec,
     observer: &mut dyn FnMut(&SweepPoint),
     cancel: &AtomicBool,
 ) -> Result<SweepSummary> {
+    sweep_on(spec, observer, cancel, 1)
+}
+
+/// [`sweep`] on `threads` threads (this one included, at least one): the attractor
+/// characterisations of the points without a stable periodic orbit run on the others while
+/// the continuation goes on ([`Points`]). The same points in the same order and the same
+/// summary, bit for bit, whatever `threads`; each point reaches `observer` once it and every
+/// point before it are complete.
+pub fn sweep_on(
+    spec: &SweepSpec,
+    observer: &mut dyn FnMut(&SweepPoint),
+    cancel: &AtomicBool,
+    threads: usize,
+) -> Result<SweepSummary> {
     spec.validate()?;
     if let Some(tol) = spec.options.truncation_tolerance {
-        return super::autok::sweep_to_tolerance(spec, tol, observer, cancel);
+        return super::autok::sweep_to_tolerance(spec, tol, observer, cancel, threads);
     }
+    std::thread::scope(|scope| {
+        let mut points = Points::new(scope, &spec.model, observer, cancel, threads);
+        let summary = passes(spec, &mut points, cancel);
+        points.finish();
+        let summary = summary?;
+        // A flag raised during the last point or the peak search cut their loops short.
+        if cancel.load(Ordering::Relaxed) {
+            return Err(EngineError::Cancelled);
+        }
+        super::cancel::check()?;
+        Ok(summary)
+    })
+}
+
+/// The sweep's passes and their peak searches, each point to `points`.
+fn passes(spec: &SweepSpec, points: &mut Points<'_>, cancel: &AtomicBool) -> Result<SweepSummary> {
     let grid = spec.grid();
     let o = &spec.options;
     let mut summary = SweepSummary {
@@ -863,7 +895,7 @@ pub fn sweep(
             pass,
             &speeds,
             carry.take(),
-            observer,
+            points,
             cancel,
             &mut summary,
         )?;
@@ -874,11 +906,6 @@ pub fn sweep(
         carry = end;
     }
     summary.continuation_steps = c.steps;
-    // A flag raised during the last point or the peak search cut their loops short.
-    if cancel.load(Ordering::Relaxed) {
-        return Err(EngineError::Cancelled);
-    }
-    super::cancel::check()?;
     Ok(summary)
 }
 
@@ -889,7 +916,7 @@ fn run_pass(
     pass: Pass,
     speeds: &[f64],
     start: Option<PassEnd>,
-    observer: &mut dyn FnMut(&SweepPoint),
+    observer: &mut Points<'_>,
     cancel: &AtomicBool,
     summary: &mut SweepSummary,
 ) -> Result<(Vec<PathPoint>, Option<PassEnd>)> {
@@ -937,7 +964,7 @@ fn run_pass(
     let p_last = speeds[speeds.len() - 1];
     let emit = |c: &mut Cont<'_>,
                 summary: &mut SweepSummary,
-                observer: &mut dyn FnMut(&SweepPoint),
+                observer: &mut Points<'_>,
                 p: f64,
                 z: Vec<f64>,
                 it: usize,
@@ -973,6 +1000,7 @@ fn run_pass(
             attractor: None,
         };
         let switch = doubling(c, &mut pt, 2.5 * step);
+        let mut job = None;
         if !pt.stable() {
             // No stable periodic orbit here: where the motion goes, from where the confirming
             // integration left the orbit (its periods count towards the transient).
@@ -983,7 +1011,11 @@ fn run_pass(
                 }
                 _ => fallback,
             };
-            pt.attractor = characterise_at(c, p, start, None);
+            job = Some(Job {
+                p,
+                start,
+                prior: None,
+            });
         }
         if pt.period != c.shown {
             summary.period_switches.push(PeriodSwitch {
@@ -996,7 +1028,7 @@ fn run_pass(
             c.shown = pt.period;
         }
         summary.points += 1;
-        observer(&pt);
+        observer.push(pt, job);
         stable
     };
     // At the pass's first speed: a cold start leaves `c.hb` wherever the last pass's peak
@@ -1034,7 +1066,7 @@ fn run_pass(
     // ones already answered): Newton at each speed from the path interpolated there.
     let answer_between = |c: &mut Cont<'_>,
                           summary: &mut SweepSummary,
-                          observer: &mut dyn FnMut(&SweepPoint),
+                          observer: &mut Points<'_>,
                           next: &mut usize,
                           a: (&[f64], f64),
                           b: (&[f64], f64),
@@ -1057,7 +1089,11 @@ fn run_pass(
                 );
             } else {
                 let start = vc_state(&interpolate(a.0, a.1, b.0, b.1, p), k, period);
-                let att = characterise_at(c, p, start, None);
+                let att = Some(Job {
+                    p,
+                    start,
+                    prior: None,
+                });
                 emit_failure(
                     observer,
                     summary,
@@ -1148,7 +1184,11 @@ fn run_pass(
                     reached = end.state;
                     // The attractor the run goes to, from where the jump's integration ended
                     // (its periods are the transient: the cost does not double).
-                    let att = reached.and_then(|st| characterise_at(c, p, st, Some(&end)));
+                    let att = reached.map(|start| Job {
+                        p,
+                        start,
+                        prior: Some(end.prior()),
+                    });
                     let why = match end.settled {
                         Some(q) => format!(
                             "a time integration from the last state settled after {} periods (its Poincaré section repeating at a lag of {q} periods within {SETTLED_SECTION:.0e} units of L over {JUMP_CHUNK} periods) on a motion HB Newton from it does not polish into a stable VC-periodic orbit (subharmonic response, or an orbit beyond K = {k})",
@@ -1314,7 +1354,7 @@ fn run_pass(
 
 #[allow(clippy::too_many_arguments)]
 fn emit_failure(
-    observer: &mut dyn FnMut(&SweepPoint),
+    observer: &mut Points<'_>,
     summary: &mut SweepSummary,
     pass: Pass,
     p: f64,
@@ -1323,11 +1363,11 @@ fn emit_failure(
     it: usize,
     rn: f64,
     reason: String,
-    attractor: Option<SweepAttractor>,
+    attractor: Option<Job>,
 ) {
     summary.points += 1;
     summary.failed_points += 1;
-    observer(&SweepPoint {
+    let pt = SweepPoint {
         speed_rpm: p,
         pass,
         converged: false,
@@ -1342,8 +1382,9 @@ fn emit_failure(
         reason: Some(reason),
         truncation_estimate: None,
         period,
-        attractor,
-    });
+        attractor: None,
+    };
+    observer.push(pt, attractor);
 }
 
 fn interpolate(z0: &[f64], p0: f64, z1: &[f64], p1: f64, p: f64) -> Vec<f64> {
@@ -1392,6 +1433,24 @@ struct NoLanding {
     /// first test (the last chunk of section points periodic within the classification
     /// tolerance), after at least the characterisation's minimum transient.
     chunk_periodic: bool,
+}
+
+/// What the characterisation after a jump needs of its [`NoLanding`].
+#[derive(Clone, Copy)]
+struct Prior {
+    /// [`NoLanding::periods`].
+    periods: usize,
+    /// Whether [`NoLanding::settled`] is `Some`.
+    settled: bool,
+}
+
+impl NoLanding {
+    fn prior(&self) -> Prior {
+        Prior {
+            periods: self.periods,
+            settled: self.settled.is_some(),
+        }
+    }
 }
 
 /// Periods between the tests of whether a jump's last [`JUMP_CHUNK`] section points have

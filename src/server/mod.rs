@@ -100,6 +100,10 @@ pub struct Config {
     /// Unary jobs run on the calling I/O thread when a solve place is free and no job waits
     /// (see [`pool`]).
     pub inline_solves: bool,
+    /// Threads one sweep may use, its pool worker included: the attractor characterisations
+    /// of a defective sweep's points without a stable periodic orbit run on the others
+    /// (`--sweep-threads`; 1, the default, keeps every job to its worker's core).
+    pub sweep_threads: usize,
 }
 
 impl Default for Config {
@@ -113,6 +117,7 @@ impl Default for Config {
             queue_depth: 4 * workers,
             default_timeout: Duration::from_secs(60),
             inline_solves: false,
+            sweep_threads: 1,
         }
     }
 }

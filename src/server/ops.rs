@@ -173,6 +173,7 @@ pub async fn sweep(
     let budget_ms = deadline.budget_ms();
     let ready = state.ready.clone();
     let points = state.metrics.sweep_points.clone();
+    let threads = state.config.sweep_threads;
     let job = state.pool.stream(deadline, SWEEP_BUFFER, move |ctx, out| {
         let cancel = ctx.cancel_flag();
         let mut sent = 0usize;
@@ -188,6 +189,7 @@ pub async fn sweep(
                 }
             },
             &cancel,
+            threads,
         );
         // Why the sweep stopped early: the stream's last line says so (nothing for a client
         // that left).

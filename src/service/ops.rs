@@ -205,10 +205,13 @@ fn linear_json(l: &sweep::LinearEstimate) -> LinearEstimateJson {
 
 /// `Sweep`: each point goes to `on_point` as soon as it is solved; `cancel` stops the sweep
 /// between points (the transport raises it when the client leaves or the deadline passes).
+/// `threads`: how many threads a study-form sweep may use, this one included (its attractor
+/// characterisations run on the others, [`sweep::sweep_on`]; the points are the same).
 pub fn sweep(
     req: &SweepRequest,
     on_point: &mut dyn FnMut(SweepPointJson),
     cancel: &AtomicBool,
+    threads: usize,
 ) -> Result<SweepSummaryJson> {
     let spec = sweep_spec(req)?;
     if !spec.model.is_study_form() {
@@ -221,7 +224,12 @@ pub fn sweep(
         )?;
         return Ok(torus_summary_json(&s));
     }
-    let s = sweep::sweep(&spec, &mut |p: &SweepPoint| on_point(point_json(p)), cancel)?;
+    let s = sweep::sweep_on(
+        &spec,
+        &mut |p: &SweepPoint| on_point(point_json(p)),
+        cancel,
+        threads,
+    )?;
     Ok(summary_json(&s))
 }
 

@@ -902,6 +902,7 @@ pub fn run_engine(input: &EngineInput) -> &'static str {
             }
             let cancel = AtomicBool::new(false);
             let mut n = 0usize;
+            // Two threads: the helper path (the points are the same as on one).
             let r = service_ops::sweep(
                 &wreq,
                 &mut |p| {
@@ -916,6 +917,7 @@ pub fn run_engine(input: &EngineInput) -> &'static str {
                     }
                 },
                 &cancel,
+                2,
             );
             match r {
                 Ok(s) => assert_eq!(s.points, n, "{wreq:?}"),

@@ -31,6 +31,7 @@ pub(crate) fn run(args: SweepArgs) -> anyhow::Result<()> {
         progress,
         split,
         plot,
+        threads,
     } = args;
     check_plot_path(plot.as_deref())?;
     let passes = if direction == "up_down" { 2 } else { 1 };
@@ -133,7 +134,13 @@ pub(crate) fn run(args: SweepArgs) -> anyhow::Result<()> {
         points.push(p);
     };
     let summary = match &target {
-        Target::Local => ops::sweep(&req, &mut on_point, cancel).map_err(anyhow::Error::from),
+        Target::Local => {
+            let threads = threads.map_or_else(
+                || std::thread::available_parallelism().map_or(1, |n| n.get()),
+                usize::from,
+            );
+            ops::sweep(&req, &mut on_point, cancel, threads).map_err(anyhow::Error::from)
+        }
         Target::Remote(r) => r.sweep(&req, &mut on_point),
     };
     bar.finish_and_clear();
