@@ -331,10 +331,11 @@ fn observer_and_cancellation() {
     assert!((3..=4).contains(&seen), "{seen}");
 }
 
-/// On three threads (the attractor characterisations on two helpers) the defective sweep
-/// through its 3040–3070 rpm points without a stable periodic orbit hands the observer the
-/// same points in the same order, bit for bit, and the same summary, as on one; the
-/// characterised points are there (the helpers did the work). Raising the flag while the
+/// On more threads (the requested speeds' solves and the attractor characterisations on
+/// helpers) a sweep hands the observer the same points in the same order, bit for bit, and
+/// the same summary, as on one: the healthy up_down sweep through its folds and jumps, and
+/// the defective one through its 3040–3070 rpm points without a stable periodic orbit
+/// (characterised: the helpers did that work too). Raising the flag while the
 /// helpers hold characterisations stops the sweep with `Cancelled`, without a hang, and no
 /// point after the flag's reaches the observer.
 #[test]
@@ -359,6 +360,33 @@ fn helper_threads_change_nothing_but_the_wall_time() {
         .unwrap();
         (pts, s)
     };
+    // The healthy run-up and run-down through their folds, jumps and peaks: the helpers
+    // solve the requested speeds.
+    let healthy = SweepSpec {
+        model: Model::default(),
+        from_rpm: 1500.0,
+        to_rpm: 6000.0,
+        ..spec.clone()
+    };
+    let healthy_on = |threads: usize| {
+        let cancel = AtomicBool::new(false);
+        let mut pts = Vec::new();
+        let s = sweep::sweep_on(
+            &healthy,
+            &mut |p: &SweepPoint| pts.push(p.clone()),
+            &cancel,
+            threads,
+        )
+        .unwrap();
+        (pts, s)
+    };
+    let (h1, hs1) = healthy_on(1);
+    let (h2, hs2) = healthy_on(2);
+    assert_eq!(h1.len(), 902);
+    assert!(hs1.jumps.len() >= 4 && hs1.resonances.len() >= 4, "{hs1:?}");
+    assert_eq!(h1, h2);
+    assert_eq!(hs1, hs2);
+
     let (one, s1) = on(1);
     let (three, s3) = on(3);
     let characterised = one.iter().filter(|p| p.attractor.is_some()).count();

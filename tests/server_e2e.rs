@@ -930,6 +930,49 @@ async fn sweep_stops_when_the_client_disconnects() {
     s.stop().await.unwrap();
 }
 
+/// `sweep_threads: 2`: the defective 2000→4000 rpm sweep, whose 3040–3070 rpm points are
+/// characterised on the helper, streams the same lines as on one thread, value for value;
+/// and a client that leaves a long sweep still frees the pool at once (the helper's
+/// characterisations stop with the job's flag).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sweep_on_helper_threads_streams_the_same_lines_and_stops_with_its_client() {
+    let one = TestServer::start(no_cache()).await;
+    let two = TestServer::start(Config {
+        sweep_threads: 2,
+        ..no_cache()
+    })
+    .await;
+    let req =
+        json!({"model": {"defect": {}}, "from_rpm": 2000.0, "to_rpm": 4000.0, "step_rpm": 10.0});
+    let (a, b) = (
+        one.post_lines("/v1/sweep", &req).await,
+        two.post_lines("/v1/sweep", &req).await,
+    );
+    assert_eq!((a.status, b.status), (200, 200));
+    let values = |r: Lines| r.lines.into_iter().map(|(_, v)| v).collect::<Vec<_>>();
+    let (a, b) = (values(a), values(b));
+    let characterised = a.iter().filter(|v| v.get("attractor").is_some()).count();
+    assert!(characterised >= 4, "{characterised} points characterised");
+    assert_eq!(a.len(), 202);
+    assert_eq!(a, b);
+    one.stop().await.unwrap();
+
+    let mut r = two
+        .http
+        .post(two.url("/v1/sweep"))
+        .json(&long_sweep())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    r.chunk().await.unwrap().expect("a first chunk");
+    assert_eq!(two.in_flight().await, 1, "the sweep is running");
+    drop(r);
+    let t = two.idle_within(Duration::from_secs(2)).await;
+    eprintln!("two threads: pool idle {t:?} after the disconnect");
+    two.stop().await.unwrap();
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sweep_and_resonance_deadlines_end_the_work() {
     let s = TestServer::start(no_cache()).await;

@@ -10,7 +10,6 @@
 //! control) is unchanged, so its points, folds and jumps are bit for bit those it had.
 
 use super::{interpolate, Cont, RHO};
-use crate::engine::hb::NewtonOutcome;
 use nalgebra::{DMatrix, DVector};
 
 /// The last two path points' tangents and speeds (the Hermite interpolant's ends).
@@ -101,9 +100,9 @@ impl<'a> Cont<'a> {
         self.ext.solve_mut(&mut b).then(|| DVector::from_vec(b))
     }
 
-    /// Newton at the requested speed `p` between the path points `a` and `b` (the last two,
-    /// when their tangents are kept) from the Hermite interpolant, else from the linear one.
-    pub(super) fn between(&mut self, p: f64, a: (&[f64], f64), b: (&[f64], f64)) -> NewtonOutcome {
+    /// Newton's start at the requested speed `p` between the path points `a` and `b` (the
+    /// last two, when their tangents are kept): the Hermite interpolant, else the linear one.
+    pub(super) fn between(&self, p: f64, a: (&[f64], f64), b: (&[f64], f64)) -> Vec<f64> {
         let n = self.dim;
         let dir = (b.1 - a.1).signum();
         let slopes = self.tangents.as_ref().and_then(|tg| {
@@ -118,11 +117,10 @@ impl<'a> Cont<'a> {
                 (d(ta), d(tb))
             })
         });
-        let start = match slopes {
+        match slopes {
             Some((da, db)) => hermite(a, &da, b, &db, p),
             None => interpolate(a.0, a.1, b.0, b.1, p),
-        };
-        self.fixed(p, &start)
+        }
     }
 }
 

@@ -466,7 +466,10 @@ mod continuation;
 mod resonance;
 #[path = "sweep_points.rs"]
 mod sweep_points;
-use sweep_points::{Job, Points};
+use super::hb::NewtonOutcome;
+use std::collections::VecDeque;
+use std::sync::mpsc::Receiver;
+use sweep_points::{check, Checked, Job, Points, Problem, Solved};
 
 /// One doubled level of the cascade: its HB problem and its last orbit (the next speed's
 /// Newton start).
@@ -838,7 +841,18 @@ pub fn sweep_on(
         return super::autok::sweep_to_tolerance(spec, tol, observer, cancel, threads);
     }
     std::thread::scope(|scope| {
-        let mut points = Points::new(scope, &spec.model, observer, cancel, threads);
+        let o = &spec.options;
+        let problem = Problem {
+            model: &spec.model,
+            period: o.period,
+            k: o.harmonics,
+            n: o.samples,
+            opts: NewtonOptions {
+                tolerance: o.tolerance,
+                max_iterations: o.max_iterations,
+            },
+        };
+        let mut points = Points::new(scope, problem, observer, cancel, threads);
         let summary = passes(spec, &mut points, cancel);
         points.finish();
         let summary = summary?;
@@ -969,17 +983,24 @@ fn run_pass(
                 z: Vec<f64>,
                 it: usize,
                 rn: f64,
-                branch: usize| {
+                branch: usize,
+                checked: Option<Checked>| {
         if p == p_last {
             *last_answer.borrow_mut() = Some((z.clone(), p));
         }
-        // The monodromy evaluates the orbit's forces and stiffness: the truncation estimate
-        // comes from the same evaluation.
-        let st = c.stability(&z, p);
-        let truncation = c.hb.last_truncation_estimate();
+        // The stability, the truncation estimate (from the monodromy's evaluation of the
+        // orbit's forces and stiffness) and the confirming integration: a helper's, or here.
+        let Checked {
+            stability: st,
+            truncation,
+            left,
+        } = checked.unwrap_or_else(|| {
+            let nd = c.nd(p);
+            c.at(p);
+            check(&mut c.hb, &nd, &z)
+        });
         let stable = st.as_ref().is_some_and(|s| s.stable);
         let instability = st.as_ref().and_then(classify);
-        let left = instability.map(|_| integration_from(&c.nd(p), &z, k));
         let confirmed = left.map(|l| l.0);
         let fallback = vc_state(&z, k, c.period);
         let mut pt = SweepPoint {
@@ -1035,7 +1056,7 @@ fn run_pass(
     // search put it.
     c.at(p0);
     let r0 = c.hb.residual_norm(&z0);
-    let st0 = emit(c, summary, observer, p0, z0.clone(), 0, r0, branch);
+    let st0 = emit(c, summary, observer, p0, z0.clone(), 0, r0, branch, None);
     path.push(PathPoint {
         z: z0.clone(),
         p: p0,
@@ -1064,51 +1085,96 @@ fn run_pass(
     let passed = |p: f64, target: f64| (p - target) * sigma >= -1e-9 * target;
     // Answers the requested speeds the path crossed between `a` and `b` (exclusive of the
     // ones already answered): Newton at each speed from the path interpolated there.
+    // Reports a requested speed's solve (`checked` when a helper made it).
+    let settle = |c: &mut Cont<'_>,
+                  summary: &mut SweepSummary,
+                  observer: &mut Points<'_>,
+                  q: Requested,
+                  o: NewtonOutcome,
+                  checked: Option<Checked>| {
+        if o.converged() {
+            emit(
+                c,
+                summary,
+                observer,
+                q.p,
+                o.z,
+                o.iterations,
+                o.residual_norm,
+                q.branch,
+                checked,
+            );
+        } else {
+            let att = Some(Job {
+                p: q.p,
+                start: q.fallback,
+                prior: None,
+            });
+            emit_failure(
+                observer,
+                summary,
+                pass,
+                q.p,
+                (k, period),
+                &o.z,
+                o.iterations,
+                o.residual_norm,
+                format!("{}: {}", q.what, o.termination.as_str()),
+                att,
+            );
+        }
+    };
+    // Reports the solves the helpers have made, in order; with `wait`, all of them (none
+    // come back once the sweep is cancelled).
+    let drain = |c: &mut Cont<'_>,
+                 summary: &mut SweepSummary,
+                 observer: &mut Points<'_>,
+                 pending: &mut VecDeque<(Requested, Receiver<Solved>)>,
+                 wait: bool| {
+        while let Some((_, rx)) = pending.front() {
+            let Some(s) = observer.solved(rx, wait) else {
+                if wait {
+                    pending.clear();
+                }
+                return;
+            };
+            let Some((q, _)) = pending.pop_front() else {
+                return;
+            };
+            settle(c, summary, observer, q, s.outcome, s.checked);
+        }
+    };
+    let mut pending = VecDeque::new();
+    #[allow(clippy::too_many_arguments)]
     let answer_between = |c: &mut Cont<'_>,
                           summary: &mut SweepSummary,
                           observer: &mut Points<'_>,
+                          pending: &mut VecDeque<(Requested, Receiver<Solved>)>,
                           next: &mut usize,
                           a: (&[f64], f64),
                           b: (&[f64], f64),
                           branch: usize,
-                          what: &str| {
+                          what: &'static str| {
         while *next < speeds.len() && passed(b.1, speeds[*next]) && !cancel.load(Ordering::Relaxed)
         {
             let p = speeds[*next];
-            let o = c.between(p, a, b);
-            if o.converged() {
-                emit(
-                    c,
-                    summary,
-                    observer,
-                    p,
-                    o.z,
-                    o.iterations,
-                    o.residual_norm,
-                    branch,
-                );
-            } else {
-                let start = vc_state(&interpolate(a.0, a.1, b.0, b.1, p), k, period);
-                let att = Some(Job {
-                    p,
-                    start,
-                    prior: None,
-                });
-                emit_failure(
-                    observer,
-                    summary,
-                    pass,
-                    p,
-                    (k, period),
-                    &o.z,
-                    o.iterations,
-                    o.residual_norm,
-                    format!("{what}: {}", o.termination.as_str()),
-                    att,
-                );
+            let start = c.between(p, a, b);
+            let q = Requested {
+                p,
+                branch,
+                fallback: vc_state(&interpolate(a.0, a.1, b.0, b.1, p), k, period),
+                what,
+            };
+            match observer.solve(p, start) {
+                Ok(rx) => pending.push_back((q, rx)),
+                Err(start) => {
+                    let o = c.fixed(p, &start);
+                    settle(c, summary, observer, q, o, None);
+                }
             }
             *next += 1;
         }
+        drain(c, summary, observer, pending, false);
     };
     while next < speeds.len() {
         if cancel.load(Ordering::Relaxed) {
@@ -1117,6 +1183,7 @@ fn run_pass(
         local_steps += 1;
         c.steps += 1;
         if local_steps > max_steps {
+            drain(c, summary, observer, &mut pending, true);
             while next < speeds.len() {
                 emit_failure(
                     observer,
@@ -1137,7 +1204,9 @@ fn run_pass(
         if ds < ds_min {
             // The continuation stalled (a corner of the non-smooth branch, or its end). A real
             // run-up or run-down goes on from the last state: Newton at the next requested
-            // speed from the last point, else a time integration from the last state.
+            // speed from the last point, else a time integration from the last state. (The
+            // speeds before it are reported first.)
+            drain(c, summary, observer, &mut pending, true);
             let p = speeds[next];
             let n = c.dim;
             let o = c.fixed(p, &u_z);
@@ -1163,7 +1232,7 @@ fn run_pass(
                         });
                         branch += 1;
                     }
-                    let st = emit(c, summary, observer, p, z.clone(), its, rn, branch);
+                    let st = emit(c, summary, observer, p, z.clone(), its, rn, branch, None);
                     path.push(PathPoint {
                         z: z.clone(),
                         p,
@@ -1260,6 +1329,7 @@ fn run_pass(
                 c,
                 summary,
                 observer,
+                &mut pending,
                 &mut next,
                 (&u_z, u_p),
                 (&z_fold, p_fold),
@@ -1323,6 +1393,7 @@ fn run_pass(
             c,
             summary,
             observer,
+            &mut pending,
             &mut next,
             (&u_z, u_p),
             (&z_new, p_new),
@@ -1347,6 +1418,10 @@ fn run_pass(
         } else if its >= 5 {
             ds *= 0.6;
         }
+    }
+    drain(c, summary, observer, &mut pending, true);
+    if cancel.load(Ordering::Relaxed) {
+        return Err(EngineError::Cancelled);
     }
     let end = last_answer.into_inner().or(Some((u_z, u_p)));
     Ok((path, end))
@@ -1433,6 +1508,16 @@ struct NoLanding {
     /// first test (the last chunk of section points periodic within the classification
     /// tolerance), after at least the characterisation's minimum transient.
     chunk_periodic: bool,
+}
+
+/// A requested speed handed to a helper's solve: what its report needs besides the solve.
+struct Requested {
+    p: f64,
+    branch: usize,
+    /// The characterisation's start if the solve fails (the path's state there).
+    fallback: [f64; 4],
+    /// Where the start came from (a failure's reason).
+    what: &'static str,
 }
 
 /// What the characterisation after a jump needs of its [`NoLanding`].

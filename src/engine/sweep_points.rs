@@ -1,20 +1,31 @@
-//! The sweep's points on their way to the observer, and their attractor characterisations off
-//! the continuation's thread.
+//! The sweep's points on their way to the observer, and the work the continuation does not
+//! wait for, on helper threads.
 //!
-//! A point without a stable periodic orbit is answered with the attractor its motion goes to
-//! ([`characterise_at`]): a time integration of hundreds to thousands of periods, most of a
-//! defective sweep's time. It depends on nothing the continuation does next (it starts from
-//! the point's own state, and its result is only reported), and the continuation does not
-//! depend on it. With more than one thread ([`Points::new`]) the characterisations run on
-//! helper threads while the continuation goes on, and the points still reach the observer in
-//! the sweep's order, each as soon as it and every point before it are complete. Each
-//! characterisation is a pure function of its job, so the points are the serial sweep's, bit
-//! for bit, in less wall time on more cores (the CPU time is the same). With one thread each
-//! characterisation runs in place and each point goes out at once, as it always did.
+//! Two kinds of a sweep's work depend on nothing the continuation does next, and the
+//! continuation does not depend on them:
+//! - **The requested speeds' solves** ([`Solve`]): Newton at fixed speed from the path
+//!   interpolated there, then the orbit's stability from its monodromy, its truncation
+//!   estimate, and, when it is unstable, the integration that confirms it
+//!   ([`integration_from`]). Only the point's report uses them (the path is the
+//!   continuation's own points).
+//! - **The attractor characterisations** ([`Job`]) of the points without a stable periodic
+//!   orbit: a time integration of hundreds to thousands of periods, most of a defective
+//!   sweep's time. Each starts from its point's own state and is only reported.
+//!
+//! With more than one thread ([`Points::new`]) both run on helpers while the continuation
+//! goes on. What does depend on the order (the period-doubling cascade followed from speed to
+//! speed, the period switches) the sweep's own thread still does, point by point in the
+//! sweep's order, as each solve comes back; and the points reach the observer in that order,
+//! each once it and every point before it are complete. Every task is a pure function of its
+//! inputs (a helper's HB problem set to the task's speed gives the same bits as the sweep's
+//! own), so the points are the serial sweep's, bit for bit, in less wall time on more cores;
+//! the CPU time is the same. With one thread everything runs in place, as it always did.
 
-use super::{characterise_at, Prior, SweepAttractor, SweepPoint};
+use super::{characterise_at, classify, integration_from, Prior, SweepAttractor, SweepPoint};
 use crate::engine::cancel;
-use crate::engine::model::Model;
+use crate::engine::hb::{Hb, NewtonOptions, NewtonOutcome};
+use crate::engine::model::{Model, Nondim};
+use crate::engine::solve::{stability_from_monodromy, Stability};
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
@@ -30,13 +41,76 @@ pub(super) struct Job {
     pub(super) prior: Option<Prior>,
 }
 
-type Reply = Sender<Option<SweepAttractor>>;
+/// What the sweep's HB problem is: the model, the branch's period ν, `K`, `N` and Newton's
+/// options (a helper sets up its own problem from it).
+#[derive(Clone, Copy)]
+pub(super) struct Problem<'a> {
+    pub(super) model: &'a Model,
+    pub(super) period: usize,
+    pub(super) k: usize,
+    pub(super) n: usize,
+    pub(super) opts: NewtonOptions,
+}
 
-/// The jobs not yet taken, and whether more can come.
+impl Problem<'_> {
+    pub(super) fn nd(&self, p: f64) -> Nondim {
+        Nondim::new(self.model, p).with_period(self.period)
+    }
+}
+
+/// A converged orbit's stability, its truncation estimate from the monodromy's evaluation,
+/// and for an unstable one the confirming integration ([`integration_from`]).
+pub(super) struct Checked {
+    pub(super) stability: Option<Stability>,
+    pub(super) truncation: Option<f64>,
+    pub(super) left: Option<(bool, Option<[f64; 4]>)>,
+}
+
+/// The orbit `z` at `p` checked on `hb` (already at `p`'s speed, `nd`).
+pub(super) fn check(hb: &mut Hb, nd: &Nondim, z: &[f64]) -> Checked {
+    let stability = stability_from_monodromy(&hb.monodromy(z));
+    let truncation = hb.last_truncation_estimate();
+    let left = stability
+        .as_ref()
+        .and_then(classify)
+        .map(|_| integration_from(nd, z, hb.harmonics()));
+    Checked {
+        stability,
+        truncation,
+        left,
+    }
+}
+
+/// A requested speed's solve: Newton at `p` from `start`, and when it converges its
+/// [`Checked`].
+pub(super) struct Solved {
+    pub(super) outcome: NewtonOutcome,
+    pub(super) checked: Option<Checked>,
+}
+
+/// Solves `p` from `start` on `hb` (any speed; set here).
+pub(super) fn solve_at(hb: &mut Hb, problem: &Problem<'_>, p: f64, start: &[f64]) -> Solved {
+    let nd = problem.nd(p);
+    hb.set_speed(&nd);
+    let outcome = hb.newton(start, &problem.opts);
+    let checked = outcome.converged().then(|| check(hb, &nd, &outcome.z));
+    Solved { outcome, checked }
+}
+
+enum Task {
+    Characterise(Job, Sender<Option<SweepAttractor>>),
+    Solve(f64, Vec<f64>, Sender<Solved>),
+}
+
+/// The tasks not yet taken, whether more can come, and how many helpers sleep.
 #[derive(Default)]
 struct Queue {
-    jobs: VecDeque<(Job, Reply)>,
+    tasks: VecDeque<Task>,
     closed: bool,
+    /// Helpers waiting on [`Shared::more`]: a task is announced only when one is (a wake-up
+    /// is a system call, ~one per requested speed otherwise, which on this VM cost the
+    /// healthy sweep more than its solves saved).
+    sleeping: usize,
 }
 
 #[derive(Default)]
@@ -46,48 +120,87 @@ struct Shared {
 }
 
 impl Shared {
-    fn take(&self) -> Option<(Job, Reply)> {
-        self.queue.lock().ok()?.jobs.pop_front()
+    fn put(&self, t: Task) {
+        let Ok(mut q) = self.queue.lock() else {
+            return;
+        };
+        q.tasks.push_back(t);
+        if q.sleeping > 0 {
+            drop(q);
+            self.more.notify_one();
+        }
     }
 
-    /// A helper's next job, waiting for one; `None` once the queue is closed and empty.
-    fn wait(&self) -> Option<(Job, Reply)> {
+    fn take(&self) -> Option<Task> {
+        self.queue.lock().ok()?.tasks.pop_front()
+    }
+
+    /// A helper's next task, waiting for one; `None` once the queue is closed.
+    fn wait(&self) -> Option<Task> {
         let mut q = self.queue.lock().ok()?;
         loop {
-            if let Some(j) = q.jobs.pop_front() {
-                return Some(j);
-            }
             if q.closed {
                 return None;
             }
+            if let Some(t) = q.tasks.pop_front() {
+                return Some(t);
+            }
+            q.sleeping += 1;
             q = self.more.wait(q).ok()?;
+            q.sleeping -= 1;
         }
     }
 
     fn close(&self) {
         if let Ok(mut q) = self.queue.lock() {
             q.closed = true;
-            q.jobs.clear();
+            q.tasks.clear();
         }
         self.more.notify_all();
     }
 }
 
-/// Runs `job`, unless the sweep was cancelled meanwhile (its point is then never sent).
-fn run(model: &Model, cancel: &AtomicBool, job: Job) -> Option<SweepAttractor> {
-    if cancel.load(Ordering::Relaxed) || cancel::requested() {
-        return None;
-    }
-    characterise_at(model, job.p, job.start, job.prior)
+/// One thread's HB problem for the solves, set up at its first.
+struct Worker<'a> {
+    problem: Problem<'a>,
+    hb: Option<Hb>,
 }
 
-/// The sweep's points in order, to the observer (module doc).
+impl Worker<'_> {
+    /// Runs `task`, unless the sweep was cancelled meanwhile (its point is then never sent:
+    /// dropping the reply says so).
+    fn run(&mut self, cancel: &AtomicBool, task: Task) {
+        if cancel.load(Ordering::Relaxed) || cancel::requested() {
+            return;
+        }
+        match task {
+            Task::Characterise(job, reply) => {
+                let _ = reply.send(characterise_at(
+                    self.problem.model,
+                    job.p,
+                    job.start,
+                    job.prior,
+                ));
+            }
+            Task::Solve(p, start, reply) => {
+                let problem = self.problem;
+                let hb = self
+                    .hb
+                    .get_or_insert_with(|| Hb::new(&problem.nd(p), problem.k, problem.n));
+                let _ = reply.send(solve_at(hb, &problem, p, &start));
+            }
+        }
+    }
+}
+
+/// The sweep's points in order, to the observer, and its helpers (module doc).
 pub(super) struct Points<'a> {
     observer: &'a mut dyn FnMut(&SweepPoint),
-    model: &'a Model,
     cancel: &'a AtomicBool,
-    /// Points held back: each with its characterisation's answer still to come, or behind one
-    /// that has.
+    /// This thread's own problem for the tasks it takes while it waits.
+    own: Worker<'a>,
+    /// Points held back: each with its characterisation still to come, or behind one that
+    /// has.
     held: VecDeque<(SweepPoint, Option<Receiver<Option<SweepAttractor>>>)>,
     /// The helpers' queue (`None`: one thread, everything in place).
     shared: Option<Arc<Shared>>,
@@ -98,7 +211,7 @@ impl<'a> Points<'a> {
     /// end when this is dropped.
     pub(super) fn new<'scope>(
         scope: &'scope Scope<'scope, '_>,
-        model: &'a Model,
+        problem: Problem<'a>,
         observer: &'a mut dyn FnMut(&SweepPoint),
         cancel: &'a AtomicBool,
         threads: usize,
@@ -113,8 +226,9 @@ impl<'a> Points<'a> {
                 let (shared, flag) = (shared.clone(), flag.clone());
                 scope.spawn(move || {
                     let work = || {
-                        while let Some((job, reply)) = shared.wait() {
-                            let _ = reply.send(run(model, cancel, job));
+                        let mut w = Worker { problem, hb: None };
+                        while let Some(t) = shared.wait() {
+                            w.run(cancel, t);
                         }
                     };
                     match flag {
@@ -127,10 +241,40 @@ impl<'a> Points<'a> {
         });
         Points {
             observer,
-            model,
             cancel,
+            own: Worker { problem, hb: None },
             held: VecDeque::new(),
             shared,
+        }
+    }
+
+    /// Hands the solve of `p` from `start` to the helpers; without helpers, gives `start`
+    /// back (nothing done).
+    pub(super) fn solve(&mut self, p: f64, start: Vec<f64>) -> Result<Receiver<Solved>, Vec<f64>> {
+        let Some(shared) = &self.shared else {
+            return Err(start);
+        };
+        let (tx, rx) = channel();
+        shared.put(Task::Solve(p, start, tx));
+        Ok(rx)
+    }
+
+    /// The answer of a solve handed out by [`Points::solve`], waiting for it (this thread
+    /// taking queued tasks itself meanwhile) when `wait`; `None` when it is not there yet, or
+    /// will never be (the sweep cancelled).
+    pub(super) fn solved(&mut self, rx: &Receiver<Solved>, wait: bool) -> Option<Solved> {
+        loop {
+            match rx.try_recv() {
+                Ok(s) => return Some(s),
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => return None,
+                Err(_) if !wait => return None,
+                Err(_) => {}
+            }
+            match self.shared.as_ref().and_then(|s| s.take()) {
+                Some(t) => self.own.run(self.cancel, t),
+                // Every queued task is taken: this one is running on a helper.
+                None => return rx.recv().ok(),
+            }
         }
     }
 
@@ -138,17 +282,14 @@ impl<'a> Points<'a> {
     pub(super) fn push(&mut self, mut pt: SweepPoint, job: Option<Job>) {
         let Some(shared) = &self.shared else {
             if let Some(job) = job {
-                pt.attractor = characterise_at(self.model, job.p, job.start, job.prior);
+                pt.attractor = characterise_at(self.own.problem.model, job.p, job.start, job.prior);
             }
             (self.observer)(&pt);
             return;
         };
         let reply = job.map(|job| {
             let (tx, rx) = channel();
-            if let Ok(mut q) = shared.queue.lock() {
-                q.jobs.push_back((job, tx));
-            }
-            shared.more.notify_one();
+            shared.put(Task::Characterise(job, tx));
             rx
         });
         self.held.push_back((pt, reply));
@@ -156,7 +297,7 @@ impl<'a> Points<'a> {
     }
 
     /// Sends the held points that are complete, in order; with `wait`, all of them, this
-    /// thread taking queued jobs itself while it waits. None once the sweep is cancelled
+    /// thread taking queued tasks itself while it waits. None once the sweep is cancelled
     /// (the observer itself may raise the flag): their characterisations may have been cut
     /// short, and a cancelled sweep sends nothing after the point that stopped it.
     fn send_ready(&mut self, wait: bool) {
@@ -171,11 +312,11 @@ impl<'a> Points<'a> {
                     Ok(a) => a,
                     Err(_) if !wait => return,
                     Err(_) => {
-                        if let Some((job, tx)) = self.shared.as_ref().and_then(|s| s.take()) {
-                            let _ = tx.send(run(self.model, self.cancel, job));
+                        if let Some(t) = self.shared.as_ref().and_then(|s| s.take()) {
+                            self.own.run(self.cancel, t);
                             continue;
                         }
-                        // Every queued job is taken: this point's is running on a helper.
+                        // Every queued task is taken: this point's is running on a helper.
                         rx.recv().ok().flatten()
                     }
                 },
