@@ -105,7 +105,12 @@ enum Task {
 /// The tasks not yet taken, whether more can come, and how many helpers sleep.
 #[derive(Default)]
 struct Queue {
-    tasks: VecDeque<Task>,
+    /// The solves, first in, first out: each takes tens of microseconds, and the sweep's
+    /// thread waits for them where the order of its reports needs them (a stall, a pass's
+    /// end), so they go before any characterisation.
+    solves: VecDeque<Task>,
+    /// The characterisations, first in, first out.
+    characterisations: VecDeque<Task>,
     closed: bool,
     /// Helpers waiting on [`Shared::more`]: a task is announced only when one is (a wake-up
     /// is a system call, ~one per requested speed otherwise, which on this VM cost the
@@ -124,15 +129,26 @@ impl Shared {
         let Ok(mut q) = self.queue.lock() else {
             return;
         };
-        q.tasks.push_back(t);
+        match t {
+            Task::Solve(..) => q.solves.push_back(t),
+            Task::Characterise(..) => q.characterisations.push_back(t),
+        }
         if q.sleeping > 0 {
             drop(q);
             self.more.notify_one();
         }
     }
 
-    fn take(&self) -> Option<Task> {
-        self.queue.lock().ok()?.tasks.pop_front()
+    /// The next task (a solve first), if any; only a solve with `solves_only`.
+    fn take(&self, solves_only: bool) -> Option<Task> {
+        let mut q = self.queue.lock().ok()?;
+        q.solves.pop_front().or_else(|| {
+            if solves_only {
+                None
+            } else {
+                q.characterisations.pop_front()
+            }
+        })
     }
 
     /// A helper's next task, waiting for one; `None` once the queue is closed.
@@ -142,7 +158,10 @@ impl Shared {
             if q.closed {
                 return None;
             }
-            if let Some(t) = q.tasks.pop_front() {
+            if let Some(t) = q.solves.pop_front() {
+                return Some(t);
+            }
+            if let Some(t) = q.characterisations.pop_front() {
                 return Some(t);
             }
             q.sleeping += 1;
@@ -154,7 +173,8 @@ impl Shared {
     fn close(&self) {
         if let Ok(mut q) = self.queue.lock() {
             q.closed = true;
-            q.tasks.clear();
+            q.solves.clear();
+            q.characterisations.clear();
         }
         self.more.notify_all();
     }
@@ -260,8 +280,8 @@ impl<'a> Points<'a> {
     }
 
     /// The answer of a solve handed out by [`Points::solve`], waiting for it (this thread
-    /// taking queued tasks itself meanwhile) when `wait`; `None` when it is not there yet, or
-    /// will never be (the sweep cancelled).
+    /// taking queued solves itself meanwhile, not a characterisation that would hold it up)
+    /// when `wait`; `None` when it is not there yet, or will never be (the sweep cancelled).
     pub(super) fn solved(&mut self, rx: &Receiver<Solved>, wait: bool) -> Option<Solved> {
         loop {
             match rx.try_recv() {
@@ -270,9 +290,9 @@ impl<'a> Points<'a> {
                 Err(_) if !wait => return None,
                 Err(_) => {}
             }
-            match self.shared.as_ref().and_then(|s| s.take()) {
+            match self.shared.as_ref().and_then(|s| s.take(true)) {
                 Some(t) => self.own.run(self.cancel, t),
-                // Every queued task is taken: this one is running on a helper.
+                // Every queued solve is taken: this one is running on a helper.
                 None => return rx.recv().ok(),
             }
         }
@@ -312,7 +332,7 @@ impl<'a> Points<'a> {
                     Ok(a) => a,
                     Err(_) if !wait => return,
                     Err(_) => {
-                        if let Some(t) = self.shared.as_ref().and_then(|s| s.take()) {
+                        if let Some(t) = self.shared.as_ref().and_then(|s| s.take(false)) {
                             self.own.run(self.cancel, t);
                             continue;
                         }
