@@ -6,7 +6,7 @@
 # Prints user CPU seconds (load-independent up to cache effects) and wall seconds.
 #
 # Knobs (env): BIN (a prebuilt `bearing`, default target/release/bearing after a build),
-# TOL (1e-3), CALLGRIND=1 also counts instructions of the 1000→1200 rpm part under
+# TOL (1e-3), THREADS (the sweep's `--threads`; default the CLI's, the cores), CALLGRIND=1 also counts instructions of the 1000→1200 rpm part under
 # valgrind --tool=callgrind (the figure that does not move with the machine's load; slow).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,7 +22,8 @@ run() { # name from to extra...
     local name=$1 from=$2 to=$3
     shift 3
     /usr/bin/time -f "%U %e" -o "$OUT/$name.time" \
-        "$BIN" sweep --local --from "$from" --to "$to" --step 10 --direction up_down --defect --json "$@" \
+        "$BIN" sweep --local --from "$from" --to "$to" --step 10 --direction up_down --defect --json \
+        ${THREADS:+--threads "$THREADS"} "$@" \
         >"$OUT/$name.ndjson"
     read -r user wall <"$OUT/$name.time"
     printf '%-28s %7s s user  %7s s wall\n' "$name" "$user" "$wall"

@@ -268,8 +268,9 @@ pub async fn resonance(
     deadline: Deadline,
 ) -> Result<ResonanceResponse, ServerError> {
     service::validate_resonance(&req)?;
+    let threads = state.config.sweep_threads;
     on_pool(state, deadline, move |ctx| {
-        service::resonance(&req, &ctx.cancel_flag())
+        service::resonance(&req, &ctx.cancel_flag(), threads)
     })
     .await
 }

@@ -549,10 +549,14 @@ pub fn validate_resonance(req: &ResonanceRequest) -> Result<()> {
 }
 
 /// `Resonance`: E17–E20 and the nonlinear peaks of a sweep (default 1000→6000 rpm, 25 rpm,
-/// up and down).
-pub fn resonance(req: &ResonanceRequest, cancel: &AtomicBool) -> Result<ResonanceResponse> {
+/// up and down), on `threads` threads as [`sweep`].
+pub fn resonance(
+    req: &ResonanceRequest,
+    cancel: &AtomicBool,
+    threads: usize,
+) -> Result<ResonanceResponse> {
     let spec = resonance_spec(req)?;
-    let s = sweep::sweep(&spec, &mut |_p: &SweepPoint| {}, cancel)?;
+    let s = sweep::sweep_on(&spec, &mut |_p: &SweepPoint| {}, cancel, threads)?;
     let j = summary_json(&s);
     Ok(ResonanceResponse {
         linear_estimates: j.linear_estimates,

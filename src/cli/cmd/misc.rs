@@ -57,7 +57,8 @@ pub(crate) fn resonance(args: ResonanceArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     let r: ResonanceResponse = target.call("/v1/resonance", &req, |q| {
-        ops::resonance(q, &AtomicBool::new(false))
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        ops::resonance(q, &AtomicBool::new(false), cores)
     })?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
