@@ -348,11 +348,11 @@ fn helper_threads_change_nothing_but_the_wall_time() {
         step_rpm: 10.0,
         direction: Direction::UpDown,
     };
-    let on = |threads: usize| {
+    let on = |spec: &SweepSpec, threads: usize| {
         let cancel = AtomicBool::new(false);
         let mut pts = Vec::new();
         let s = sweep::sweep_on(
-            &spec,
+            spec,
             &mut |p: &SweepPoint| pts.push(p.clone()),
             &cancel,
             threads,
@@ -368,27 +368,15 @@ fn helper_threads_change_nothing_but_the_wall_time() {
         to_rpm: 6000.0,
         ..spec.clone()
     };
-    let healthy_on = |threads: usize| {
-        let cancel = AtomicBool::new(false);
-        let mut pts = Vec::new();
-        let s = sweep::sweep_on(
-            &healthy,
-            &mut |p: &SweepPoint| pts.push(p.clone()),
-            &cancel,
-            threads,
-        )
-        .unwrap();
-        (pts, s)
-    };
-    let (h1, hs1) = healthy_on(1);
-    let (h2, hs2) = healthy_on(2);
+    let (h1, hs1) = on(&healthy, 1);
+    let (h2, hs2) = on(&healthy, 2);
     assert_eq!(h1.len(), 902);
     assert!(hs1.jumps.len() >= 4 && hs1.resonances.len() >= 4, "{hs1:?}");
     assert_eq!(h1, h2);
     assert_eq!(hs1, hs2);
 
-    let (one, s1) = on(1);
-    let (three, s3) = on(3);
+    let (one, s1) = on(&spec, 1);
+    let (three, s3) = on(&spec, 3);
     let characterised = one.iter().filter(|p| p.attractor.is_some()).count();
     assert!(characterised >= 4, "{characterised} points characterised");
     assert_eq!(one.len(), 22);

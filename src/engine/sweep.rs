@@ -825,11 +825,11 @@ pub fn sweep(
     sweep_on(spec, observer, cancel, 1)
 }
 
-/// [`sweep`] on `threads` threads (this one included, at least one): the attractor
-/// characterisations of the points without a stable periodic orbit run on the others while
-/// the continuation goes on ([`Points`]). The same points in the same order and the same
-/// summary, bit for bit, whatever `threads`; each point reaches `observer` once it and every
-/// point before it are complete.
+/// [`sweep`] on `threads` threads (this one included, at least one): the requested speeds'
+/// fixed-speed solves and the attractor characterisations of the points without a stable
+/// periodic orbit run on the others while the continuation goes on (`sweep_points.rs`). The
+/// same points in the same order and the same summary, bit for bit, whatever `threads`; each
+/// point reaches `observer` once it and every point before it are complete.
 pub fn sweep_on(
     spec: &SweepSpec,
     observer: &mut dyn FnMut(&SweepPoint),
