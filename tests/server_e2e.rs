@@ -889,10 +889,9 @@ async fn sweep_streams_points_as_solved_then_the_summary_over_rest_and_grpc() {
     s.stop().await.unwrap();
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn sweep_stops_when_the_client_disconnects() {
-    let s = TestServer::start(no_cache()).await;
-    // REST: read the first line, then drop the connection.
+/// Starts [`long_sweep`] over REST, reads its first line (1000 rpm) while the sweep runs, drops
+/// the connection, and returns how soon the pool was idle (at most 2 s, or it panics).
+async fn rest_sweep_left_after_its_first_line(s: &TestServer) -> Duration {
     let mut r = s
         .http
         .post(s.url("/v1/sweep"))
@@ -907,7 +906,13 @@ async fn sweep_stops_when_the_client_disconnects() {
     assert_eq!(first["speed_rpm"], 1000.0);
     assert_eq!(s.in_flight().await, 1, "the sweep is running");
     drop(r);
-    let t = s.idle_within(Duration::from_secs(2)).await;
+    s.idle_within(Duration::from_secs(2)).await
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sweep_stops_when_the_client_disconnects() {
+    let s = TestServer::start(no_cache()).await;
+    let t = rest_sweep_left_after_its_first_line(&s).await;
     eprintln!("REST: pool idle {t:?} after the disconnect");
 
     // gRPC: take the first event, then drop the call (the client cancels it).
@@ -957,18 +962,7 @@ async fn a_sweep_on_helper_threads_streams_the_same_lines_and_stops_with_its_cli
     assert_eq!(a, b);
     one.stop().await.unwrap();
 
-    let mut r = two
-        .http
-        .post(two.url("/v1/sweep"))
-        .json(&long_sweep())
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 200);
-    r.chunk().await.unwrap().expect("a first chunk");
-    assert_eq!(two.in_flight().await, 1, "the sweep is running");
-    drop(r);
-    let t = two.idle_within(Duration::from_secs(2)).await;
+    let t = rest_sweep_left_after_its_first_line(&two).await;
     eprintln!("two threads: pool idle {t:?} after the disconnect");
     two.stop().await.unwrap();
 }
