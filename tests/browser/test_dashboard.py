@@ -156,6 +156,11 @@ def load_page():
 
 def default_sweep():
     tab("runup")
+    # The default form at a 5 rpm step: the stream must outlast several of the page's 40 ms
+    # redraw delays. At the default 25 rpm the healthy sweep's 402 points stream in ~50 ms,
+    # and in one CI run the chart grew in two steps only (107, then all 402).
+    form = d.find_element(By.ID, "runup-form")
+    set_value(form.find_element(By.NAME, "step_rpm"), "5")
     before = metric("bearing_sweep_points_total")
     d.find_element(By.ID, "runup-run").click()
     check("the sweep stream opens", wait("window.dash.streamOpen || window.dash.sweepDone", 20))
@@ -174,7 +179,7 @@ def default_sweep():
         show=True,
     )
     check("the chart grew in several steps", len({x["plotted"] for x in draws}) >= 3, draws)
-    ref = sweep_lines({"from_rpm": 1000, "to_rpm": 6000, "step_rpm": 25, "direction": "up_down"})
+    ref = sweep_lines({"from_rpm": 1000, "to_rpm": 6000, "step_rpm": 5, "direction": "up_down"})
     stream_points = sum(1 for line in ref if "summary" not in line and "error" not in line)
     check(
         "plotted count = stream's point lines = summary.points",
@@ -187,6 +192,7 @@ def default_sweep():
     text = js("document.getElementById('runup-side').textContent")
     check("resonances and linear estimates listed", "Linearised" in text and "peak" in text, text[:200])
     shot("runup")
+    set_value(form.find_element(By.NAME, "step_rpm"), "25")
     console_errors("default sweep")
 
 
