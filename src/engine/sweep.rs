@@ -853,7 +853,7 @@ pub fn sweep_on(
             },
         };
         let mut points = Points::new(scope, problem, observer, cancel, threads);
-        let summary = passes(spec, &mut points, cancel);
+        let summary = passes(spec, problem, &mut points, cancel);
         points.finish();
         let summary = summary?;
         // A flag raised during the last point or the peak search cut their loops short.
@@ -865,29 +865,31 @@ pub fn sweep_on(
     })
 }
 
-/// The sweep's passes and their peak searches, each point to `points`.
-fn passes(spec: &SweepSpec, points: &mut Points<'_>, cancel: &AtomicBool) -> Result<SweepSummary> {
+/// The sweep's passes and their peak searches on `problem` (the helpers' too), each point to
+/// `points`.
+fn passes(
+    spec: &SweepSpec,
+    problem: Problem<'_>,
+    points: &mut Points<'_>,
+    cancel: &AtomicBool,
+) -> Result<SweepSummary> {
     let grid = spec.grid();
-    let o = &spec.options;
     let mut summary = SweepSummary {
-        linear_estimates: linear_estimates(&spec.model, o.samples),
+        linear_estimates: linear_estimates(&spec.model, problem.n),
         ..Default::default()
     };
-    let nd0 = Nondim::new(&spec.model, grid[0]).with_period(o.period);
+    let (k, n) = (problem.k, problem.n);
     let mut c = Cont {
         model: &spec.model,
-        k: o.harmonics,
-        n: o.samples,
-        period: o.period,
+        k,
+        n,
+        period: problem.period,
         levels: Vec::new(),
-        shown: o.period,
-        hb: Hb::new(&nd0, o.harmonics, o.samples),
-        dim: 2 * (2 * o.harmonics + 1),
-        tol: o.tolerance,
-        opts: NewtonOptions {
-            tolerance: o.tolerance,
-            max_iterations: o.max_iterations,
-        },
+        shown: problem.period,
+        hb: Hb::new(&problem.nd(grid[0]), k, n),
+        dim: 2 * (2 * k + 1),
+        tol: problem.opts.tolerance,
+        opts: problem.opts,
         steps: 0,
         tangents: None,
         ext: Lu::default(),
