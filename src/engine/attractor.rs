@@ -78,6 +78,16 @@
 //! class at three of its 24 attractor points, all near the chaotic run-down (1800 rpm up
 //! unknown → period-1, 1040 down chaotic → period-1, 1030 down unknown → chaotic): there the
 //! attractor reached depends on the trajectory itself, not only on the error budget.
+//!
+//! The transient (the state alone, no samples) runs on DOP853 at those same tolerances
+//! ([`Integrator::period_state`]; the window, λ1 and the monodromy keep DOP5 with its output
+//! times): at rtol 1e-10 it is no less accurate than DOP5 (rk/dop853.rs's tests) and 1.5–3×
+//! faster a period. The trajectory differs at the integrator's error, so the same kind of
+//! points move: in the defective sweep 1000→6000 rpm up and down three of its 27 attractor
+//! points (1800 rpm up period-1 → period-4, which the points up to 1820 rpm show; 1100 down
+//! unknown → chaotic, λ1 10.8 ± 3.2 1/s; 1040 down chaotic → unknown, λ1 1.2 ± 0.6 1/s), in the bifurcation
+//! diagram 1000→2000 rpm two of 101 (1800 rpm period-4 → chaotic, 1810 period-4 → period-1,
+//! where period-1 and period-4 attractors coexist past the 1808 rpm fold).
 
 use super::cancel;
 use super::error::{EngineError, Result};
@@ -428,8 +438,16 @@ impl BearingFlow<'_> {
         } else {
             4
         };
-        let s = self.it.period_at(&mut y, dim, &self.times)?;
-        self.samples.extend(s);
+        // The state alone with no samples to take (the transient): DOP853, 1.5–3× faster a
+        // period at rtol 1e-10 ([`Integrator::period_state`]).
+        if tangent.is_none() && self.times.is_empty() {
+            if !self.it.period_state(&mut y) {
+                return None;
+            }
+        } else {
+            let s = self.it.period_at(&mut y, dim, &self.times)?;
+            self.samples.extend(s);
+        }
         state[..4].copy_from_slice(&y[..4]);
         if let Some(t) = tangent {
             t[..4].copy_from_slice(&y[4..8]);

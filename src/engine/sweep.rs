@@ -1598,9 +1598,11 @@ fn jump(c: &mut Cont<'_>, z: &[f64], p: f64) -> std::result::Result<(Vec<f64>, u
     for periods in 1..=JUMP_PERIODS {
         let prev = y;
         // The healthy force is smooth in time: DOP853 takes far fewer evaluations per period
-        // at these tolerances (the probes below keep DOP5 and its output times).
+        // at these tolerances (the probes below keep DOP5 and its output times); the
+        // defective jumps keep DOP5: on DOP853 their landings moved (the 1000→6000 rpm
+        // up_down sweep failed at 12 speeds instead of 5).
         if smooth {
-            if !it.period8(&mut y) {
+            if !it.period_state(&mut y) {
                 return Err(failed(periods - 1));
             }
         } else {

@@ -1,12 +1,19 @@
 //! The Dormand–Prince 8(5,3) pair (DOP853: Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.10;
-//! the coefficients are the published tableau) for the state alone on a smooth force: the
-//! healthy bearing's period, one segment `[0, 2π)` with no defect edge. At the jump transients'
-//! tolerances (rtol 1e-8) it takes 12 evaluations a step (the last one the next step's first)
+//! the coefficients are the published tableau) for the state alone, over the same
+//! defect-split grid as DOP5 (the force jumps in time at a defect edge and is smooth in time
+//! between edges; the healthy period is one segment `[0, 2π)`). Its users: the healthy
+//! sweep's jumps (rtol 1e-8) and the attractor characterisation's transient (rtol 1e-10,
+//! healthy or defective). At the jump transients' tolerances it takes 12 evaluations a step
+//! (the last one the next step's first)
 //! against DOP5's 6, and ~2.5× fewer steps once the motion is near an orbit: over 100 periods
 //! from a displaced state 53 135–76 746 evaluations against 57 514–121 330 (1800–4640 rpm),
 //! over the healthy sweep's three jumps (600 periods) 329 762 against ~416 000. In the first
 //! periods of a large transient it needs more than DOP5 (the contact's onset, `δ^{3/2}`, is
-//! only C¹ and limits both to short steps there). The error estimate is the pair's own, the
+//! only C¹ and limits both to short steps there). On the defective bearing at rtol 1e-10, one
+//! period on its attractor took 212 / 94 / 43 / 22 µs against DOP5's 324 / 190 / 90 / 67 µs at
+//! 1100 / 1510 / 3050 / 4060 rpm (6239 / 2630 / 1209 / 653 evaluations against 6712 / 3923 /
+//! 1899 / 1421: at 1100 rpm, where balls leave and meet the race many times a period, 192 of
+//! its 520 steps a period are rejected at those onsets). The error estimate is the pair's own, the
 //! 5th-order error scaled by the 3rd-order one, `‖e5‖² / √(‖e5‖² + 0.01‖e3‖²)`, with the
 //! step factor `0.9·err^(−1/8)` clamped to `[0.2, 10]` (no growth after a rejection).
 
@@ -14,6 +21,9 @@
 #![allow(clippy::excessive_precision)]
 
 use super::{Integrator, MAXD};
+
+/// The state's dimension.
+const D: usize = 4;
 
 /// The stages' nodes `c_i`, `i < 12` (stage 11 at `s + h`).
 const C8: [f64; 12] = [
@@ -238,9 +248,6 @@ const E5: [f64; 12] = [
     -0.2235530786388629525884427845e-1,
 ];
 
-/// The state's dimension.
-const D: usize = 4;
-
 impl Integrator {
     /// Whether the force is smooth in time over the period: no defect (so no edges) and the
     /// study's form (no general excitation).
@@ -248,15 +255,31 @@ impl Integrator {
         self.general.is_none() && self.nd.defect.is_none()
     }
 
-    /// One period `s ∈ [0, 2π)` of the state alone (`y[..4]`) by DOP853, with its own step
-    /// size (the DOP5 steps of [`Integrator::period`] keep theirs). Only for
-    /// [`Integrator::is_smooth`]; `false` when the step size collapses or the state is not
-    /// finite.
-    pub fn period8(&mut self, y: &mut [f64; MAXD]) -> bool {
-        debug_assert!(self.is_smooth());
+    /// One period `s ∈ [0, 2π)` of the state alone (`y[..4]`), with DOP853's own step size
+    /// (the DOP5 steps of [`Integrator::period`] keep theirs): on the study's form by DOP853
+    /// over the defect-split grid of [`Integrator::period_at`] (the healthy force: one
+    /// segment), on the general excitation by DOP5 ([`Integrator::period`]). `false` when the
+    /// step size collapses, the budget is spent or the state is not finite.
+    pub fn period_state(&mut self, y: &mut [f64; MAXD]) -> bool {
+        if self.general.is_some() {
+            return self.period(y, D, None).is_some();
+        }
         self.periods += 1;
-        let (s1, mask) = (std::f64::consts::TAU, 0u64);
-        let mut s = 0.0;
+        for i in 0..self.masks.len() {
+            let (s0, s1, mask) = (self.edges[i], self.edges[i + 1], self.masks[i]);
+            if !self.segment8(y, s0, s1, mask) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// DOP853 on the state from `s0` to `s1` (inside one defect segment with `mask`).
+    fn segment8(&mut self, y: &mut [f64; MAXD], s0: f64, s1: f64, mask: u64) -> bool {
+        if self.evaluations > self.budget {
+            return false;
+        }
+        let mut s = s0;
         let mut k = [[0.0; MAXD]; 13];
         let mut tmp = [0.0; MAXD];
         // The cage angle at the step's start: one `sin_cos` a step, its stages rotated from it.
@@ -270,7 +293,8 @@ impl Integrator {
         while s < s1 {
             guard += 1;
             if guard > 2_000_000
-                || (guard.is_multiple_of(256) && crate::engine::cancel::requested())
+                || (guard.is_multiple_of(256)
+                    && (crate::engine::cancel::requested() || self.evaluations > self.budget))
             {
                 return false;
             }
@@ -378,7 +402,7 @@ mod tests {
             y[..4].copy_from_slice(&start);
             for _ in 0..n {
                 if eight {
-                    assert!(it.period8(&mut y));
+                    assert!(it.period_state(&mut y));
                 } else {
                     it.period(&mut y, 4, None).unwrap();
                 }
@@ -409,5 +433,51 @@ mod tests {
         assert!(
             !Integrator::new(&Nondim::new(&Model::study_defective(), 3000.0), loose).is_smooth()
         );
+    }
+
+    /// On the defective bearing DOP853 runs over the same defect-split grid as DOP5 (the
+    /// force jumps at the edges, so no step may straddle one): from a displaced state at
+    /// 3000 rpm, at rtol 1e-12 both agree to 1e-7 after 5 periods (measured 4.8e-9); at the
+    /// characterisation's rtol 1e-10 DOP853's error against that reference is at most twice
+    /// DOP5's (measured 1.3e-7
+    /// against 4.4e-7), and over 100 periods it needs fewer evaluations
+    /// (measured 171 699
+    /// against 218 280). A wrong edge or mask would cost far more than 1e-7.
+    #[test]
+    fn dop853_matches_dop5_on_the_defective_bearing() {
+        let nd = Nondim::new(&Model::study_defective(), 3000.0);
+        let start = [0.3, 1.2, 0.05, -0.1];
+        let run = |opts: RkOptions, eight: bool, n: usize| {
+            let mut it = Integrator::new(&nd, opts);
+            let mut y = [0.0; MAXD];
+            y[..4].copy_from_slice(&start);
+            for _ in 0..n {
+                if eight {
+                    assert!(it.period_state(&mut y));
+                } else {
+                    it.period(&mut y, 4, None).unwrap();
+                }
+            }
+            (y, it.evaluations)
+        };
+        let char_tol = RkOptions::default();
+        let tight = RkOptions {
+            rtol: 1e-12,
+            atol: 1e-14,
+        };
+        let dist = |a: &[f64; MAXD], b: &[f64; MAXD]| {
+            (0..4).fold(0.0f64, |m, i| m.max((a[i] - b[i]).abs()))
+        };
+        let (reference, _) = run(tight, false, 5);
+        let (y8t, _) = run(tight, true, 5);
+        let et = dist(&y8t, &reference);
+        let (y8, _) = run(char_tol, true, 5);
+        let (y5, _) = run(char_tol, false, 5);
+        let (e8, e5) = (dist(&y8, &reference), dist(&y5, &reference));
+        let (_, n8) = run(char_tol, true, 100);
+        let (_, n5) = run(char_tol, false, 100);
+        assert!(et <= 1e-7, "{y8t:?} {reference:?}");
+        assert!(e8 <= 2.0 * e5.max(1e-9), "DOP853 {e8:e}, DOP5 {e5:e}");
+        assert!(n8 < n5, "DOP853 {n8} evaluations, DOP5 {n5}");
     }
 }
