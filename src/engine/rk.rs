@@ -61,7 +61,7 @@ pub struct Integrator {
     masks: Vec<u64>,
     opts: RkOptions,
     h: f64,
-    /// The step size of [`Integrator::period8`] (DOP853), kept apart from DOP5's.
+    /// The step size of [`Integrator::period_state`] (DOP853), kept apart from DOP5's.
     h8: f64,
     /// Right-hand-side evaluations so far.
     pub evaluations: u64,

@@ -385,19 +385,13 @@ mod tests {
     use super::*;
     use crate::engine::model::{Model, Nondim};
 
-    /// DOP853 agrees with DOP5 on the healthy bearing, from a displaced state at 3000 rpm: at
-    /// rtol 1e-12 both agree to 1e-7 after 5 periods (measured 5e-9); at the jump transients'
-    /// rtol 1e-8 DOP853's error against that reference is at most twice DOP5's (measured
-    /// 1.3e-5 against 1.6e-5 after 5 periods), and over 100 periods it needs fewer
-    /// evaluations (measured 63 610 against 77 014). A wrong coefficient costs the order, and
-    /// with it the accuracy or the steps.
-    #[test]
-    fn dop853_matches_dop5_on_the_healthy_bearing() {
-        let nd = Nondim::new(&Model::default(), 3000.0);
+    /// From a displaced state at 3000 rpm: at rtol 1e-12 DOP853 agrees with DOP5 to 1e-7 after
+    /// 5 periods; at `opts` DOP853's error against that DOP5 reference is at most twice DOP5's
+    /// (or `floor`), and over 100 periods it needs fewer evaluations.
+    fn matches_dop5(nd: &Nondim, opts: RkOptions, floor: f64) {
         let start = [0.3, 1.2, 0.05, -0.1];
         let run = |opts: RkOptions, eight: bool, n: usize| {
-            let mut it = Integrator::new(&nd, opts);
-            assert!(it.is_smooth());
+            let mut it = Integrator::new(nd, opts);
             let mut y = [0.0; MAXD];
             y[..4].copy_from_slice(&start);
             for _ in 0..n {
@@ -408,10 +402,6 @@ mod tests {
                 }
             }
             (y, it.evaluations)
-        };
-        let loose = RkOptions {
-            rtol: 1e-8,
-            atol: 1e-10,
         };
         let tight = RkOptions {
             rtol: 1e-12,
@@ -423,61 +413,41 @@ mod tests {
         let (reference, _) = run(tight, false, 5);
         let (y8t, _) = run(tight, true, 5);
         assert!(dist(&y8t, &reference) <= 1e-7, "{y8t:?} {reference:?}");
-        let (y8, _) = run(loose, true, 5);
-        let (y5, _) = run(loose, false, 5);
+        let (y8, _) = run(opts, true, 5);
+        let (y5, _) = run(opts, false, 5);
         let (e8, e5) = (dist(&y8, &reference), dist(&y5, &reference));
-        assert!(e8 <= 2.0 * e5.max(1e-7), "DOP853 {e8:e}, DOP5 {e5:e}");
-        let (_, n8) = run(loose, true, 100);
-        let (_, n5) = run(loose, false, 100);
+        assert!(e8 <= 2.0 * e5.max(floor), "DOP853 {e8:e}, DOP5 {e5:e}");
+        let (_, n8) = run(opts, true, 100);
+        let (_, n5) = run(opts, false, 100);
         assert!(n8 < n5, "DOP853 {n8} evaluations, DOP5 {n5}");
+    }
+
+    /// The healthy bearing, one segment: at rtol 1e-12 the two agree to 5e-9 (measured); at
+    /// the jump transients' rtol 1e-8 DOP853's error is 1.3e-5 against DOP5's 1.6e-5 after 5
+    /// periods, with 63 610 against 77 014 evaluations over 100. A wrong coefficient costs the
+    /// order, and with it the accuracy or the steps.
+    #[test]
+    fn dop853_matches_dop5_on_the_healthy_bearing() {
+        let loose = RkOptions {
+            rtol: 1e-8,
+            atol: 1e-10,
+        };
+        let nd = Nondim::new(&Model::default(), 3000.0);
+        assert!(Integrator::new(&nd, loose).is_smooth());
+        matches_dop5(&nd, loose, 1e-7);
         assert!(
             !Integrator::new(&Nondim::new(&Model::study_defective(), 3000.0), loose).is_smooth()
         );
     }
 
-    /// On the defective bearing DOP853 runs over the same defect-split grid as DOP5 (the
-    /// force jumps at the edges, so no step may straddle one): from a displaced state at
-    /// 3000 rpm, at rtol 1e-12 both agree to 1e-7 after 5 periods (measured 4.8e-9); at the
-    /// characterisation's rtol 1e-10 DOP853's error against that reference is at most twice
-    /// DOP5's (measured 1.3e-7
-    /// against 4.4e-7), and over 100 periods it needs fewer evaluations
-    /// (measured 171 699
-    /// against 218 280). A wrong edge or mask would cost far more than 1e-7.
+    /// The defective bearing, over the defect-split grid (the force jumps at the edges, so no
+    /// step may straddle one): at rtol 1e-12 the two agree to 4.8e-9 (measured); at the
+    /// characterisation's rtol 1e-10 DOP853's error is 1.3e-7 against DOP5's 4.4e-7, with
+    /// 171 699 against 218 280 evaluations over 100 periods. A wrong edge or mask would cost
+    /// far more than 1e-7 (with every mask dropped this test fails).
     #[test]
     fn dop853_matches_dop5_on_the_defective_bearing() {
         let nd = Nondim::new(&Model::study_defective(), 3000.0);
-        let start = [0.3, 1.2, 0.05, -0.1];
-        let run = |opts: RkOptions, eight: bool, n: usize| {
-            let mut it = Integrator::new(&nd, opts);
-            let mut y = [0.0; MAXD];
-            y[..4].copy_from_slice(&start);
-            for _ in 0..n {
-                if eight {
-                    assert!(it.period_state(&mut y));
-                } else {
-                    it.period(&mut y, 4, None).unwrap();
-                }
-            }
-            (y, it.evaluations)
-        };
-        let char_tol = RkOptions::default();
-        let tight = RkOptions {
-            rtol: 1e-12,
-            atol: 1e-14,
-        };
-        let dist = |a: &[f64; MAXD], b: &[f64; MAXD]| {
-            (0..4).fold(0.0f64, |m, i| m.max((a[i] - b[i]).abs()))
-        };
-        let (reference, _) = run(tight, false, 5);
-        let (y8t, _) = run(tight, true, 5);
-        let et = dist(&y8t, &reference);
-        let (y8, _) = run(char_tol, true, 5);
-        let (y5, _) = run(char_tol, false, 5);
-        let (e8, e5) = (dist(&y8, &reference), dist(&y5, &reference));
-        let (_, n8) = run(char_tol, true, 100);
-        let (_, n5) = run(char_tol, false, 100);
-        assert!(et <= 1e-7, "{y8t:?} {reference:?}");
-        assert!(e8 <= 2.0 * e5.max(1e-9), "DOP853 {e8:e}, DOP5 {e5:e}");
-        assert!(n8 < n5, "DOP853 {n8} evaluations, DOP5 {n5}");
+        matches_dop5(&nd, RkOptions::default(), 1e-9);
     }
 }
