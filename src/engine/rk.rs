@@ -231,6 +231,15 @@ impl Integrator {
         }
     }
 
+    /// Whether a segment's step loop must stop at its `guard`-th step: past 2 000 000 steps,
+    /// or, checked every 256 steps, a raised cancel flag or the evaluation budget spent
+    /// ([`Integrator::with_budget`]). Both pairs' segments use it.
+    fn steps_end(&self, guard: u32) -> bool {
+        guard > 2_000_000
+            || (guard.is_multiple_of(256)
+                && (super::cancel::requested() || self.evaluations > self.budget))
+    }
+
     /// Integrates from `s0` to `s1` (both inside one defect segment with `mask`).
     fn segment(&mut self, y: &mut [f64; MAXD], dim: usize, s0: f64, s1: f64, mask: u64) -> bool {
         // The state alone gets its own copy with the loops' length known (the same operations
@@ -264,10 +273,7 @@ impl Integrator {
         let mut guard = 0u32;
         while s < s1 {
             guard += 1;
-            if guard > 2_000_000
-                || (guard.is_multiple_of(256)
-                    && (super::cancel::requested() || self.evaluations > self.budget))
-            {
+            if self.steps_end(guard) {
                 return false;
             }
             let last = self.h >= s1 - s;

@@ -292,10 +292,7 @@ impl Integrator {
         let mut rejected = false;
         while s < s1 {
             guard += 1;
-            if guard > 2_000_000
-                || (guard.is_multiple_of(256)
-                    && (crate::engine::cancel::requested() || self.evaluations > self.budget))
-            {
+            if self.steps_end(guard) {
                 return false;
             }
             let last = self.h8 >= s1 - s;
