@@ -821,6 +821,8 @@ fn passes(
         Direction::UpDown => vec![Pass::Up, Pass::Down],
     };
     let mut carry: Option<PassEnd> = None;
+    // Each pass's resonances, refined while the next pass runs (on the helpers).
+    let mut found = Vec::new();
     for pass in passes {
         let speeds: Vec<f64> = match pass {
             Pass::Up => grid.clone(),
@@ -837,10 +839,13 @@ fn passes(
             &mut summary,
         )?;
         let lin = summary.linear_estimates.clone();
-        summary
-            .resonances
-            .extend(resonance::find_resonances(&mut c, &path, pass, &lin));
+        found.push(resonance::find_resonances(
+            &mut c, &path, pass, &lin, points,
+        ));
         carry = end;
+    }
+    for f in found {
+        summary.resonances.extend(f.resonances(&mut c, points));
     }
     summary.continuation_steps = c.steps;
     Ok(summary)

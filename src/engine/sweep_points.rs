@@ -13,7 +13,9 @@
 //!   sweep's time. Each starts from its point's own state and is only reported.
 //!
 //! With more than one thread ([`Points::new`]) both run on helpers while the continuation
-//! goes on. What does depend on the order (the period-doubling cascade followed from speed to
+//! goes on. So do a pass's resonance refinements ([`Peak`], [`Points::refine`]): each peak's
+//! Brent search depends only on its three path points, so the next pass starts at once, and
+//! the sweep's thread, which waits for them at the sweep's end, takes its share itself. What does depend on the order (the period-doubling cascade followed from speed to
 //! speed, the period switches) the sweep's own thread still does, point by point in the
 //! sweep's order, as each solve comes back; and the points reach the observer in that order,
 //! each once it and every point before it are complete. Every task is a pure function of its
@@ -21,6 +23,7 @@
 //! own), so the points are the serial sweep's, bit for bit, in less wall time on more cores;
 //! the CPU time is the same. With one thread everything runs in place, as it always did.
 
+use super::resonance::Peak;
 use super::{characterise_at, classify, integration_from, Prior, SweepAttractor, SweepPoint};
 use crate::engine::cancel;
 use crate::engine::hb::{Hb, NewtonOptions, NewtonOutcome};
@@ -100,14 +103,16 @@ pub(super) fn solve_at(hb: &mut Hb, problem: &Problem<'_>, p: f64, start: &[f64]
 enum Task {
     Characterise(Job, Sender<Option<SweepAttractor>>),
     Solve(f64, Vec<f64>, Sender<Solved>),
+    Peak(Peak, Sender<Option<(f64, f64)>>),
 }
 
 /// The tasks not yet taken, whether more can come, and how many helpers sleep.
 #[derive(Default)]
 struct Queue {
-    /// The solves, first in, first out: each takes tens of microseconds, and the sweep's
-    /// thread waits for them where the order of its reports needs them (a stall, a pass's
-    /// end), so they go before any characterisation.
+    /// The solves and the peak refinements, first in, first out: a solve takes tens of
+    /// microseconds, a refinement ~ten solves, and the sweep's thread waits for them where
+    /// the order of its reports needs them (a stall, a pass's end), so they go before any
+    /// characterisation.
     solves: VecDeque<Task>,
     /// The characterisations, first in, first out.
     characterisations: VecDeque<Task>,
@@ -130,7 +135,7 @@ impl Shared {
             return;
         };
         match t {
-            Task::Solve(..) => q.solves.push_back(t),
+            Task::Solve(..) | Task::Peak(..) => q.solves.push_back(t),
             Task::Characterise(..) => q.characterisations.push_back(t),
         }
         if q.sleeping > 0 {
@@ -209,6 +214,17 @@ impl Worker<'_> {
                     .get_or_insert_with(|| Hb::new(&problem.nd(p), problem.k, problem.n));
                 let _ = reply.send(solve_at(hb, &problem, p, &start));
             }
+            Task::Peak(peak, reply) => {
+                let problem = self.problem;
+                let hb = self.hb.get_or_insert_with(|| {
+                    Hb::new(&problem.nd(peak.speed()), problem.k, problem.n)
+                });
+                let mut fixed = |p: f64, z0: &[f64]| {
+                    hb.set_speed(&problem.nd(p));
+                    hb.newton(z0, &problem.opts)
+                };
+                let _ = reply.send(peak.refine(problem.k, &mut fixed));
+            }
         }
     }
 }
@@ -280,9 +296,10 @@ impl<'a> Points<'a> {
     }
 
     /// The answer of a solve handed out by [`Points::solve`], waiting for it (this thread
-    /// taking queued solves itself meanwhile, not a characterisation that would hold it up)
-    /// when `wait`; `None` when it is not there yet, or will never be (the sweep cancelled).
-    pub(super) fn solved(&mut self, rx: &Receiver<Solved>, wait: bool) -> Option<Solved> {
+    /// taking queued solves and refinements itself meanwhile, not a characterisation that
+    /// would hold it up) when `wait`; `None` when it is not there yet, or will never be (the
+    /// sweep cancelled).
+    pub(super) fn solved<T>(&mut self, rx: &Receiver<T>, wait: bool) -> Option<T> {
         loop {
             match rx.try_recv() {
                 Ok(s) => return Some(s),
@@ -296,6 +313,29 @@ impl<'a> Points<'a> {
                 None => return rx.recv().ok(),
             }
         }
+    }
+
+    /// Hands the refinements of `peaks` ([`Peak::refine`]) to the helpers, in order (their
+    /// answers by [`Points::solved`]: `None` for one that did not converge, or was not run,
+    /// the sweep cancelled); without helpers, gives `peaks` back (nothing done). Each is a
+    /// pure function of its peak and the sweep's HB problem (a helper's set to each probe's
+    /// speed gives the sweep's own bits), so the answers are the same either way.
+    #[allow(clippy::type_complexity)]
+    pub(super) fn refine(
+        &mut self,
+        peaks: Vec<Peak>,
+    ) -> Result<Vec<Receiver<Option<(f64, f64)>>>, Vec<Peak>> {
+        let Some(shared) = &self.shared else {
+            return Err(peaks);
+        };
+        Ok(peaks
+            .into_iter()
+            .map(|peak| {
+                let (tx, rx) = channel();
+                shared.put(Task::Peak(peak, tx));
+                rx
+            })
+            .collect())
     }
 
     /// The point `pt`, its attractor from `job` when it has one.
