@@ -1142,7 +1142,7 @@ fn run_pass(
             let landing = if o.converged() {
                 Ok((o.z, o.iterations, o.residual_norm, None))
             } else {
-                jump(c, &u_z, p).map(|(z, periods)| {
+                jump(c, &u_z, p, observer).map(|(z, periods)| {
                     let rn = c.hb.residual_norm(&z);
                     (z, 0, rn, Some(periods))
                 })
@@ -1274,7 +1274,7 @@ fn run_pass(
                 .min(0.5 * (speeds[next] - p_fold).abs())
                 .max(1e-3 * step);
             let p_j = p_fold + sigma * dp;
-            match jump(c, &z_fold, p_j) {
+            match jump(c, &z_fold, p_j, observer) {
                 Ok((z_j, periods)) => {
                     summary.jumps.push(Jump {
                         pass,

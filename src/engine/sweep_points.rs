@@ -15,7 +15,9 @@
 //! With more than one thread ([`Points::new`]) both run on helpers while the continuation
 //! goes on. So do a pass's resonance refinements ([`Peak`], [`Points::refine`]): each peak's
 //! Brent search depends only on its three path points, so the next pass starts at once, and
-//! the sweep's thread, which waits for them at the sweep's end, takes its share itself. What does depend on the order (the period-doubling cascade followed from speed to
+//! the sweep's thread, which waits for them at the sweep's end, takes its share itself. And a
+//! jump's landing tries ([`Landing`], [`Points::land`]) go to a helper that is idle, while the
+//! jump integrates on; the jump ends at the try's period whatever it integrated meanwhile. What does depend on the order (the period-doubling cascade followed from speed to
 //! speed, the period switches) the sweep's own thread still does, point by point in the
 //! sweep's order, as each solve comes back; and the points reach the observer in that order,
 //! each once it and every point before it are complete. Every task is a pure function of its
@@ -28,7 +30,7 @@ use super::{characterise_at, classify, integration_from, Prior, SweepAttractor, 
 use crate::engine::cancel;
 use crate::engine::hb::{Hb, NewtonOptions, NewtonOutcome};
 use crate::engine::model::{Model, Nondim};
-use crate::engine::solve::{stability_from_monodromy, Stability};
+use crate::engine::solve::{lands_near, stability_from_monodromy, Stability};
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
@@ -104,6 +106,41 @@ enum Task {
     Characterise(Job, Sender<Option<SweepAttractor>>),
     Solve(f64, Vec<f64>, Sender<Solved>),
     Peak(Peak, Sender<Option<(f64, f64)>>),
+    Landing(Landing, Sender<Landed>),
+}
+
+/// A jump's landing try ([`super::transients::jump`]): HB Newton at `p` from `proj`, the
+/// projection of the transient's next period, whose section moved by `change` over its last
+/// period.
+pub(super) struct Landing {
+    pub(super) p: f64,
+    pub(super) proj: Vec<f64>,
+    pub(super) change: f64,
+}
+
+/// A landing try's answer: Newton's outcome, and whether the jump lands on it (converged near
+/// the transient, or on a transient that has stopped moving, and stable).
+pub(super) struct Landed {
+    pub(super) outcome: NewtonOutcome,
+    pub(super) lands: bool,
+}
+
+impl Landing {
+    /// The try, by `newton` (Newton at a speed from a start) and `stable` (an orbit's
+    /// stability at a speed, only asked of one that converged where the jump lands), both on
+    /// the sweep's HB problem held in `on`.
+    pub(super) fn run<T>(
+        &self,
+        on: &mut T,
+        newton: impl FnOnce(&mut T, f64, &[f64]) -> NewtonOutcome,
+        stable: impl FnOnce(&mut T, &[f64], f64) -> bool,
+    ) -> Landed {
+        let outcome = newton(on, self.p, &self.proj);
+        let lands = outcome.converged()
+            && (lands_near(&outcome.z, &self.proj) || self.change <= 1e-6)
+            && stable(on, &outcome.z, self.p);
+        Landed { outcome, lands }
+    }
 }
 
 /// The tasks not yet taken, whether more can come, and how many helpers sleep.
@@ -135,7 +172,7 @@ impl Shared {
             return;
         };
         match t {
-            Task::Solve(..) | Task::Peak(..) => q.solves.push_back(t),
+            Task::Solve(..) | Task::Peak(..) | Task::Landing(..) => q.solves.push_back(t),
             Task::Characterise(..) => q.characterisations.push_back(t),
         }
         if q.sleeping > 0 {
@@ -154,6 +191,13 @@ impl Shared {
                 q.characterisations.pop_front()
             }
         })
+    }
+
+    /// Whether a helper is waiting for a task, with none queued.
+    fn idle(&self) -> bool {
+        self.queue
+            .lock()
+            .is_ok_and(|q| q.sleeping > 0 && q.solves.is_empty())
     }
 
     /// A helper's next task, waiting for one; `None` once the queue is closed.
@@ -224,6 +268,21 @@ impl Worker<'_> {
                     hb.newton(z0, &problem.opts)
                 };
                 let _ = reply.send(peak.refine(problem.k, &mut fixed));
+            }
+            Task::Landing(landing, reply) => {
+                let problem = self.problem;
+                let hb = self
+                    .hb
+                    .get_or_insert_with(|| Hb::new(&problem.nd(landing.p), problem.k, problem.n));
+                let landed = landing.run(
+                    hb,
+                    |hb, p, z0| {
+                        hb.set_speed(&problem.nd(p));
+                        hb.newton(z0, &problem.opts)
+                    },
+                    |hb, z, _| stability_from_monodromy(&hb.monodromy(z)).is_some_and(|s| s.stable),
+                );
+                let _ = reply.send(landed);
             }
         }
     }
@@ -336,6 +395,17 @@ impl<'a> Points<'a> {
                 rx
             })
             .collect())
+    }
+
+    /// Hands a jump's landing try to the helpers when one of them is idle (so that it starts
+    /// at once, while the jump integrates on); otherwise gives it back, to be run here.
+    pub(super) fn land(&mut self, landing: Landing) -> Result<Receiver<Landed>, Landing> {
+        let Some(shared) = self.shared.as_ref().filter(|s| s.idle()) else {
+            return Err(landing);
+        };
+        let (tx, rx) = channel();
+        shared.put(Task::Landing(landing, tx));
+        Ok(rx)
     }
 
     /// The point `pt`, its attractor from `job` when it has one.

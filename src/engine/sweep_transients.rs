@@ -4,11 +4,13 @@
 //! attractor characterisation of a point without a stable periodic orbit
 //! ([`characterise_at`]), which goes on from where those integrations ended.
 
+use super::sweep_points::{Landed, Landing, Points};
 use super::{Cont, SweepAttractor};
 use crate::engine::attractor::{self, AttractorOptions};
 use crate::engine::model::{Model, Nondim};
 use crate::engine::rk::{self, RkOptions};
-use crate::engine::solve::{self, state_at_zero};
+use crate::engine::solve::state_at_zero;
+use std::sync::mpsc::Receiver;
 
 /// The characterisation's options in a sweep: the defaults (transient criterion, 128-point
 /// window at rtol 1e-10, λ1 by Benettin where the window is not periodic) without the
@@ -182,10 +184,16 @@ const JUMP_SETTLE_STRIDE: usize = 10;
 /// land on a stable orbit the transient is only passing: just past the defective run-up's
 /// 1808 rpm fold it lands on the stable period-1 orbit after 70 periods, while the full
 /// integration goes on to the period-4 section the points up to 1820 rpm show.
+///
+/// A landing try runs on an idle helper of `points` when there is one ([`Points::land`]),
+/// while this thread integrates on: its answer is taken at the first period it is there, and
+/// at the next try at the latest; the jump then ends at the try's period as it would have
+/// without helpers (the periods integrated past it are dropped), so the answer is the same.
 pub(super) fn jump(
     c: &mut Cont<'_>,
     z: &[f64],
     p: f64,
+    points: &mut Points<'_>,
 ) -> std::result::Result<(Vec<f64>, usize), NoLanding> {
     let nd = c.nd(p);
     let k = c.k;
@@ -210,18 +218,27 @@ pub(super) fn jump(
     // The characterisation's minimum transient and classification tolerance (the chunk
     // test below).
     let transient = sweep_attractor_options();
+    // The try under way on a helper, if any.
+    let mut pending: Option<(Try, Receiver<Landed>)> = None;
     for periods in 1..=JUMP_PERIODS {
         let prev = y;
         // The healthy force is smooth in time: DOP853 takes far fewer evaluations per period
         // at these tolerances (the probes below keep DOP5 and its output times); the
         // defective jumps keep DOP5: on DOP853 their landings moved (the 1000→6000 rpm
         // up_down sweep failed at 12 speeds instead of 5).
-        if smooth {
-            if !it.period_state(&mut y) {
-                return Err(failed(periods - 1));
-            }
+        let stepped = if smooth {
+            it.period_state(&mut y)
         } else {
-            it.period(&mut y, 4, None).ok_or(failed(periods - 1))?;
+            it.period(&mut y, 4, None).is_some()
+        };
+        if !stepped {
+            // A try before the failure ends the jump as it would have without helpers.
+            if let Some((t, rx)) = pending.take() {
+                if let Some(end) = points.solved(&rx, true).and_then(|l| t.end(l, &transient)) {
+                    return end;
+                }
+            }
+            return Err(failed(periods - 1));
         }
         let change = (0..4).fold(0.0f64, |m, i| m.max((y[i] - prev[i]).abs()));
         section.push([y[0], y[1], y[2], y[3]]);
@@ -236,38 +253,50 @@ pub(super) fn jump(
             } else {
                 (None, f64::INFINITY)
             };
-        if !(periods.is_multiple_of(JUMP_CHUNK) || settled.is_some()) {
+        let trying = periods.is_multiple_of(JUMP_CHUNK) || settled.is_some();
+        // The try under way: its answer if there, waited for before the next try.
+        if let Some((t, rx)) = pending.take() {
+            match points.solved(&rx, trying) {
+                Some(l) => {
+                    if let Some(end) = t.end(l, &transient) {
+                        return end;
+                    }
+                }
+                None if trying => return Err(failed(periods)),
+                None => pending = Some((t, rx)),
+            }
+        }
+        if !trying {
             continue;
         }
         // Try to polish the transient's last period into an HB orbit. Accept it when Newton
         // converges close to where the transient is and the orbit is stable — the transient
         // is then inside its basin and would only creep closer.
         let proj = it.next_period_coefficients(&y, k).ok_or(failed(periods))?;
-        let o = c.fixed(p, &proj);
-        if o.converged()
-            && (solve::lands_near(&o.z, &proj) || change <= 1e-6)
-            && c.is_stable(&o.z, p)
-        {
-            return Ok((o.z, periods));
+        let t = Try {
+            periods,
+            state: [y[0], y[1], y[2], y[3]],
+            settled,
+            defect,
+        };
+        match points.land(Landing { p, proj, change }) {
+            Ok(rx) => pending = Some((t, rx)),
+            Err(landing) => {
+                let l = landing.run(c, |c, p, z0| c.fixed(p, z0), |c, z, p| c.is_stable(z, p));
+                if let Some(end) = t.end(l, &transient) {
+                    return end;
+                }
+            }
         }
-        if settled.is_some() {
-            return Err(NoLanding {
-                state: Some([y[0], y[1], y[2], y[3]]),
-                periods,
-                settled,
-                chunk_periodic: false,
-            });
-        }
-        if periods.is_multiple_of(JUMP_CHUNK)
-            && periods >= transient.transient_periods_min
-            && defect <= transient.tolerance
-        {
-            return Err(NoLanding {
-                state: Some([y[0], y[1], y[2], y[3]]),
-                periods,
-                settled: None,
-                chunk_periodic: true,
-            });
+    }
+    if let Some((t, rx)) = pending.take() {
+        match points.solved(&rx, true) {
+            Some(l) => {
+                if let Some(end) = t.end(l, &transient) {
+                    return end;
+                }
+            }
+            None => return Err(failed(JUMP_PERIODS)),
         }
     }
     // The transient did not settle on a stable VC-periodic orbit (quasi-periodic,
@@ -279,4 +308,48 @@ pub(super) fn jump(
         settled: None,
         chunk_periodic: false,
     })
+}
+
+/// A jump's landing try, as the integration stood when it was made.
+struct Try {
+    periods: usize,
+    state: [f64; 4],
+    /// The settle test's answer at this period.
+    settled: Option<usize>,
+    /// The smallest period defect over the lags at this period (the chunk test's).
+    defect: f64,
+}
+
+impl Try {
+    /// How the jump ends on this try's answer `l`, if it does: on the orbit it landed on; at
+    /// a settled section Newton did not turn into a stable orbit; or once the characterisation's
+    /// minimum transient has run, at a chunk its transient criterion ends the transient on.
+    /// `None`: the jump goes on.
+    #[allow(clippy::type_complexity)]
+    fn end(
+        self,
+        l: Landed,
+        transient: &AttractorOptions,
+    ) -> Option<std::result::Result<(Vec<f64>, usize), NoLanding>> {
+        if l.lands {
+            return Some(Ok((l.outcome.z, self.periods)));
+        }
+        if self.settled.is_some() {
+            return Some(Err(NoLanding {
+                state: Some(self.state),
+                periods: self.periods,
+                settled: self.settled,
+                chunk_periodic: false,
+            }));
+        }
+        let chunk_periodic = self.periods.is_multiple_of(JUMP_CHUNK)
+            && self.periods >= transient.transient_periods_min
+            && self.defect <= transient.tolerance;
+        chunk_periodic.then_some(Err(NoLanding {
+            state: Some(self.state),
+            periods: self.periods,
+            settled: None,
+            chunk_periodic: true,
+        }))
+    }
 }
