@@ -146,10 +146,10 @@ impl Landing {
 /// The tasks not yet taken, whether more can come, and how many helpers sleep.
 #[derive(Default)]
 struct Queue {
-    /// The solves and the peak refinements, first in, first out: a solve takes tens of
-    /// microseconds, a refinement ~ten solves, and the sweep's thread waits for them where
-    /// the order of its reports needs them (a stall, a pass's end), so they go before any
-    /// characterisation.
+    /// The short tasks, first in, first out: the solves (tens of microseconds each), the peak
+    /// refinements (~ten solves) and the landing tries. The sweep's thread waits for them
+    /// where the order of its reports needs them (a stall, a pass's end, a jump's next try), so
+    /// they go before any characterisation.
     solves: VecDeque<Task>,
     /// The characterisations, first in, first out.
     characterisations: VecDeque<Task>,
@@ -354,10 +354,10 @@ impl<'a> Points<'a> {
         Ok(rx)
     }
 
-    /// The answer of a solve handed out by [`Points::solve`], waiting for it (this thread
-    /// taking queued solves and refinements itself meanwhile, not a characterisation that
-    /// would hold it up) when `wait`; `None` when it is not there yet, or will never be (the
-    /// sweep cancelled).
+    /// The answer of a task handed out by [`Points::solve`], [`Points::refine`] or
+    /// [`Points::land`], waiting for it (this thread taking the queued short tasks itself
+    /// meanwhile, not a characterisation that would hold it up) when `wait`; `None` when it
+    /// is not there yet, or will never be (the sweep cancelled).
     pub(super) fn solved<T>(&mut self, rx: &Receiver<T>, wait: bool) -> Option<T> {
         loop {
             match rx.try_recv() {
