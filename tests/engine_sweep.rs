@@ -335,9 +335,9 @@ fn observer_and_cancellation() {
 /// characterisations on helpers) a sweep hands the observer the same points in the same order,
 /// bit for bit, and the same summary, as on one: the healthy up_down sweep through its folds,
 /// jumps and refined peaks, and the defective one through its 3040–3070 rpm points without a
-/// stable periodic orbit (characterised: the helpers did that work too). Raising the flag while the
-/// helpers hold characterisations stops the sweep with `Cancelled`, without a hang, and no
-/// point after the flag's reaches the observer.
+/// stable periodic orbit (characterised: the helpers did that work too). Raising the flag
+/// while the helpers hold characterisations stops the sweep with `Cancelled`, without a hang,
+/// and no point after the flag's reaches the observer.
 #[test]
 fn helper_threads_change_nothing_but_the_wall_time() {
     let spec = SweepSpec {

@@ -190,11 +190,6 @@ pub(super) struct Peak {
 }
 
 impl Peak {
-    /// The path point's speed at the peak.
-    pub(super) fn speed(&self) -> f64 {
-        self.q[1].0
-    }
-
     /// The peak's speed and amplitude to within [`PEAK_TOLERANCE_RPM`], by Brent's method
     /// between the neighbouring path points, each probe Newton at fixed speed by `fixed`
     /// (speed, start) on the sweep's HB problem of `k` harmonics; `None` when a probe does not

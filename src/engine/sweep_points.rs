@@ -17,7 +17,9 @@
 //! Brent search depends only on its three path points, so the next pass starts at once, and
 //! the sweep's thread, which waits for them at the sweep's end, takes its share itself. And a
 //! jump's landing tries ([`Landing`], [`Points::land`]) go to a helper that is idle, while the
-//! jump integrates on; the jump ends at the try's period whatever it integrated meanwhile. What does depend on the order (the period-doubling cascade followed from speed to
+//! jump integrates on; the jump ends at the try's period whatever it integrated meanwhile.
+//!
+//! What does depend on the order (the period-doubling cascade followed from speed to
 //! speed, the period switches) the sweep's own thread still does, point by point in the
 //! sweep's order, as each solve comes back; and the points reach the observer in that order,
 //! each once it and every point before it are complete. Every task is a pure function of its
@@ -253,38 +255,40 @@ impl Worker<'_> {
             }
             Task::Solve(p, start, reply) => {
                 let problem = self.problem;
-                let hb = self
-                    .hb
-                    .get_or_insert_with(|| Hb::new(&problem.nd(p), problem.k, problem.n));
-                let _ = reply.send(solve_at(hb, &problem, p, &start));
+                let _ = reply.send(solve_at(self.hb_at(p), &problem, p, &start));
             }
             Task::Peak(peak, reply) => {
-                let problem = self.problem;
-                let hb = self.hb.get_or_insert_with(|| {
-                    Hb::new(&problem.nd(peak.speed()), problem.k, problem.n)
-                });
-                let mut fixed = |p: f64, z0: &[f64]| {
-                    hb.set_speed(&problem.nd(p));
-                    hb.newton(z0, &problem.opts)
-                };
-                let _ = reply.send(peak.refine(problem.k, &mut fixed));
+                let k = self.problem.k;
+                let _ = reply.send(peak.refine(k, &mut |p, z0| self.fixed(p, z0)));
             }
             Task::Landing(landing, reply) => {
-                let problem = self.problem;
-                let hb = self
-                    .hb
-                    .get_or_insert_with(|| Hb::new(&problem.nd(landing.p), problem.k, problem.n));
-                let landed = landing.run(
-                    hb,
-                    |hb, p, z0| {
-                        hb.set_speed(&problem.nd(p));
-                        hb.newton(z0, &problem.opts)
-                    },
-                    |hb, z, _| stability_from_monodromy(&hb.monodromy(z)).is_some_and(|s| s.stable),
-                );
+                let landed =
+                    landing.run(self, |w, p, z0| w.fixed(p, z0), |w, z, p| w.is_stable(z, p));
                 let _ = reply.send(landed);
             }
         }
+    }
+
+    /// Its HB problem at `p`'s speed (set up on first use).
+    fn hb_at(&mut self, p: f64) -> &mut Hb {
+        let problem = self.problem;
+        let nd = problem.nd(p);
+        let hb = self
+            .hb
+            .get_or_insert_with(|| Hb::new(&nd, problem.k, problem.n));
+        hb.set_speed(&nd);
+        hb
+    }
+
+    /// Newton at `p` from `z0`: the sweep's own `Cont::fixed` on this helper's problem.
+    fn fixed(&mut self, p: f64, z0: &[f64]) -> NewtonOutcome {
+        let opts = self.problem.opts;
+        self.hb_at(p).newton(z0, &opts)
+    }
+
+    /// Whether the orbit `z` at `p` is stable: the sweep's own `Cont::is_stable`.
+    fn is_stable(&mut self, z: &[f64], p: f64) -> bool {
+        stability_from_monodromy(&self.hb_at(p).monodromy(z)).is_some_and(|s| s.stable)
     }
 }
 
